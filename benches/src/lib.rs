@@ -1,0 +1,1 @@
+//! Benchmarks of naxle (see benches/benches).

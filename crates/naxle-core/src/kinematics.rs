@@ -1,0 +1,167 @@
+//! Body and wheel kinematics (MODEL.md §1, §3, §4): rotation, angular velocity, mount
+//! velocities, the constraint rows `gρ_j, gη_j` and the velocity-product accelerations.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::model::Model;
+
+/// Kinematics of the body for one state: everything the wheels share.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyKinematics {
+    /// Body velocities `(x', y', z', φ', θ', ψ')` (zeros for the held rates of the rigid variant).
+    pub vb: [f64; 6],
+    /// `cos ψ`, `sin ψ`.
+    pub cos_yaw: f64,
+    /// `sin ψ`.
+    pub sin_yaw: f64,
+    /// `sin φ, cos φ, sin θ, cos θ`.
+    pub trig: [f64; 4],
+    /// Rotation body → world, `R = Rz(ψ) Ry(θ) Rx(φ)`.
+    pub rot: Matrix3<f64>,
+    /// Map of Euler rates to body angular velocity, `ω_B = E Θ'`.
+    pub e: Matrix3<f64>,
+    /// `R E`: Euler rates to world angular velocity.
+    pub re: Matrix3<f64>,
+    /// Body angular velocity in body axes `ω_B`.
+    pub omega_body: Vector3<f64>,
+    /// World angular velocity `R ω_B`.
+    pub omega_world: Vector3<f64>,
+    /// `Ė Θ'` (body axes): the velocity-product part of the angular acceleration.
+    pub edot_rates: Vector3<f64>,
+    /// `R Ė Θ'`.
+    pub alpha_world: Vector3<f64>,
+}
+
+impl BodyKinematics {
+    /// Computes the body kinematics from `q` (size `nq`) and the body velocities `vb`.
+    #[inline]
+    pub fn new(q: &[f64], vb: [f64; 6]) -> BodyKinematics {
+        let (phi, theta, psi) = (q[3], q[4], q[5]);
+        let (sf, cf) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        let (sp, cp) = psi.sin_cos();
+        let rot = Matrix3::new(
+            cp * ct,
+            cp * st * sf - sp * cf,
+            cp * st * cf + sp * sf,
+            sp * ct,
+            sp * st * sf + cp * cf,
+            sp * st * cf - cp * sf,
+            -st,
+            ct * sf,
+            ct * cf,
+        );
+        let e = Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct);
+        let rates = Vector3::new(vb[3], vb[4], vb[5]);
+        let omega_body = e * rates;
+        let (fd, td, pd) = (vb[3], vb[4], vb[5]);
+        let edot_rates = Vector3::new(
+            -ct * td * pd,
+            -sf * fd * td + (cf * ct * fd - sf * st * td) * pd,
+            -cf * fd * td - (sf * ct * fd + cf * st * td) * pd,
+        );
+        let re = rot * e;
+        BodyKinematics {
+            vb,
+            cos_yaw: cp,
+            sin_yaw: sp,
+            trig: [sf, cf, st, ct],
+            rot,
+            e,
+            re,
+            omega_body,
+            omega_world: rot * omega_body,
+            edot_rates,
+            alpha_world: rot * edot_rates,
+        }
+    }
+}
+
+/// Kinematics of one wheel's mount.
+#[derive(Clone, Copy, Debug)]
+pub struct MountKinematics {
+    /// World-frame offset `R a_j` of the mount from `G`.
+    pub offset: Vector3<f64>,
+    /// Travel rate `ρ'_j` (MODEL.md §4).
+    pub rho_dot: f64,
+    /// Lateral rate `η'_j`.
+    pub eta_dot: f64,
+    /// World height of the mount `P_j.z`.
+    pub height: f64,
+    /// Its rate `P_j.z'`.
+    pub height_rate: f64,
+    /// `∂P_j.z/∂φ`, `∂P_j.z/∂θ`.
+    pub height_grad: [f64; 2],
+    /// Horizontal world Jacobian of the mount w.r.t. the Euler rates: rows x, y; columns φ', θ', ψ'.
+    pub jac_angular: [[f64; 3]; 2],
+    /// Horizontal world velocity-product acceleration of the mount.
+    pub accel_vp: [f64; 2],
+}
+
+impl MountKinematics {
+    /// Kinematics of the mount at body-frame point `a`.
+    #[inline]
+    pub fn new(q: &[f64], bk: &BodyKinematics, a: &Vector3<f64>) -> MountKinematics {
+        let p = bk.rot * a;
+        let w = bk.omega_world;
+        let wxp = w.cross(&p);
+        let vx = bk.vb[0] + wxp.x;
+        let vy = bk.vb[1] + wxp.y;
+        let acc = w.cross(&wxp) + bk.alpha_world.cross(&p);
+        let mut jac = [[0.0; 3]; 2];
+        for k in 0..3 {
+            let col = Vector3::new(bk.re[(0, k)], bk.re[(1, k)], bk.re[(2, k)]).cross(&p);
+            jac[0][k] = col.x;
+            jac[1][k] = col.y;
+        }
+        let [sf, cf, st, ct] = bk.trig;
+        let dphi = ct * cf * a.y - ct * sf * a.z;
+        let dtheta = -ct * a.x - st * sf * a.y - st * cf * a.z;
+        MountKinematics {
+            offset: p,
+            rho_dot: bk.cos_yaw * vx + bk.sin_yaw * vy,
+            eta_dot: -bk.sin_yaw * vx + bk.cos_yaw * vy,
+            height: q[2] + p.z,
+            height_rate: bk.vb[2] + dphi * bk.vb[3] + dtheta * bk.vb[4],
+            height_grad: [dphi, dtheta],
+            jac_angular: jac,
+            accel_vp: [acc.x, acc.y],
+        }
+    }
+
+    /// Horizontal world velocity of the mount.
+    #[inline]
+    pub fn horizontal_velocity(&self, bk: &BodyKinematics) -> [f64; 2] {
+        [bk.cos_yaw * self.rho_dot - bk.sin_yaw * self.eta_dot, bk.sin_yaw * self.rho_dot + bk.cos_yaw * self.eta_dot]
+    }
+
+    /// Constraint rows `(gρ, gη)`: `ρ' = gρ · vb`, `η' = gη · vb` over the 6 body velocities.
+    #[inline]
+    pub fn constraint_rows(&self, bk: &BodyKinematics) -> ([f64; 6], [f64; 6]) {
+        let (c, s) = (bk.cos_yaw, bk.sin_yaw);
+        let j = &self.jac_angular;
+        let g_rho = [c, s, 0.0, c * j[0][0] + s * j[1][0], c * j[0][1] + s * j[1][1], c * j[0][2] + s * j[1][2]];
+        let g_eta = [-s, c, 0.0, -s * j[0][0] + c * j[1][0], -s * j[0][1] + c * j[1][1], -s * j[0][2] + c * j[1][2]];
+        (g_rho, g_eta)
+    }
+
+    /// `(ġρ · vb, ġη · vb)`: the rates of the constraint rows applied to the body velocities,
+    /// i.e. `ρ''` and `η''` at zero body acceleration.
+    #[inline]
+    pub fn constraint_bias(&self, bk: &BodyKinematics) -> (f64, f64) {
+        let (c, s) = (bk.cos_yaw, bk.sin_yaw);
+        let [ax, ay] = self.accel_vp;
+        let yaw_rate = bk.vb[5];
+        (c * ax + s * ay + yaw_rate * self.eta_dot, -s * ax + c * ay - yaw_rate * self.rho_dot)
+    }
+}
+
+/// Body velocities `(x', y', z', φ', θ', ψ')` from `v` (size `nv`).
+#[inline]
+pub fn body_velocities(model: &Model, v: &[f64]) -> [f64; 6] {
+    if model.rigid {
+        [v[0], v[1], 0.0, 0.0, 0.0, v[2]]
+    } else {
+        [v[0], v[1], v[2], v[3], v[4], v[5]]
+    }
+}

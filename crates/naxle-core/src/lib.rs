@@ -1,0 +1,37 @@
+//! naxle-core: dynamics of a skid-steered mobile robot with N parallel axles.
+//!
+//! The physics contract is `MODEL.md` (shared with the project): `N` axles, `2N` driven wheels with
+//! longitudinal and lateral slip, a two-stage suspension per wheel, flexible-joint motors, and the
+//! reduced Euler–Lagrange equations on the null space of the nonholonomic constraints.
+//!
+//! ```
+//! use naxle_core::{Model, Data, Surface, forward_dynamics, equilibrium};
+//! let model = Model::preset("paper").unwrap();
+//! let surface = Surface::preset("loose_gravel").unwrap();
+//! let mut data = Data::new(&model);
+//! let q = equilibrium(&model, 0.0, 0.0, 0.0).unwrap();
+//! let v = vec![0.0; model.nv];
+//! let tau = vec![1.0; model.n_wheels];
+//! let vdot = forward_dynamics(&model, &mut data, &q, &v, &tau, &surface).unwrap();
+//! assert_eq!(vdot.len(), model.nv);
+//! ```
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod dense;
+pub mod dynamics;
+pub mod energy;
+pub mod equilibrium;
+pub mod error;
+pub mod integrate;
+pub mod kinematics;
+pub mod model;
+pub mod traction;
+
+pub use config::{RobotConfig, SurfaceConfig, SurfaceTable, SuspensionKind};
+pub use dynamics::{forward_dynamics, velocity, wheel_state, Data, WheelOutputs};
+pub use energy::{energy, power, Energy, Power};
+pub use equilibrium::equilibrium;
+pub use error::{NaxleError, Result};
+pub use model::Model;
+pub use traction::{Surface, TractionModel};
