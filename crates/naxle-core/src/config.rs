@@ -38,7 +38,9 @@ impl PerWheel {
             PerWheel::List(v) => Err(NaxleError::InvalidParameter {
                 name: name.into(),
                 value: format!("a list of {} values", v.len()),
-                reason: format!("a per-wheel list needs exactly W = 2n = {w} values (or give one number)"),
+                reason: format!(
+                    "a per-wheel list needs exactly W = 2n = {w} values (or give one number)"
+                ),
             }),
         }
     }
@@ -76,7 +78,10 @@ impl<'de> Deserialize<'de> for PerWheel {
             fn visit_u64<E: de::Error>(self, x: u64) -> std::result::Result<PerWheel, E> {
                 Ok(PerWheel::Scalar(x as f64))
             }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<PerWheel, A::Error> {
+            fn visit_seq<A: SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<PerWheel, A::Error> {
                 let mut v = Vec::new();
                 while let Some(x) = seq.next_element::<f64>()? {
                     v.push(x);
@@ -203,9 +208,18 @@ pub struct RobotConfig {
 
 /// Names and one-line descriptions of the robot presets.
 pub const ROBOT_PRESETS: &[(&str, &str)] = &[
-    ("paper", "the seed paper's four-wheel robot (Table 1), two-stage suspension of case 1"),
-    ("paper_rigid", "the paper's robot without suspension dynamics (Table 2, case 4)"),
-    ("six_wheel", "a three-axle, six-wheel variant of the paper's robot (axles at +0.3, 0, -0.3 m)"),
+    (
+        "paper",
+        "the seed paper's four-wheel robot (Table 1), two-stage suspension of case 1",
+    ),
+    (
+        "paper_rigid",
+        "the paper's robot without suspension dynamics (Table 2, case 4)",
+    ),
+    (
+        "six_wheel",
+        "a three-axle, six-wheel variant of the paper's robot (axles at +0.3, 0, -0.3 m)",
+    ),
 ];
 
 impl RobotConfig {
@@ -224,19 +238,37 @@ impl RobotConfig {
             mount_z: 0.0,
             gravity: 9.81,
             suspension: SuspensionKind::TwoStage,
-            body: BodyConfig { mass: 10.0, inertia: [0.0708, 0.3007, 0.3701] },
-            wheel: WheelConfig { mass: 0.5, inertia_spin: 0.0004, inertia_yaw: 0.0002 },
-            motor: MotorConfig { inertia: 1e-4, stiffness: 1000.0, damping: 0.0, backlash: 0.0 },
+            body: BodyConfig {
+                mass: 10.0,
+                inertia: [0.0708, 0.3007, 0.3701],
+            },
+            wheel: WheelConfig {
+                mass: 0.5,
+                inertia_spin: 0.0004,
+                inertia_yaw: 0.0002,
+            },
+            motor: MotorConfig {
+                inertia: 1e-4,
+                stiffness: 1000.0,
+                damping: 0.0,
+                backlash: 0.0,
+            },
             particle: Some(ParticleConfig { mass: 0.04.into() }),
             upper: Some(stage(180.0, 55.0)),
             lower: Some(stage(185.0, 60.0)),
         };
         match name {
             "paper" => Ok(paper),
-            "paper_rigid" => Ok(RobotConfig { suspension: SuspensionKind::Rigid, ..paper }),
+            "paper_rigid" => Ok(RobotConfig {
+                suspension: SuspensionKind::Rigid,
+                ..paper
+            }),
             "six_wheel" => Ok(RobotConfig {
                 axles: vec![0.3, 0.0, -0.3],
-                body: BodyConfig { mass: 15.0, inertia: [0.106, 0.55, 0.63] },
+                body: BodyConfig {
+                    mass: 15.0,
+                    inertia: [0.106, 0.55, 0.63],
+                },
                 upper: Some(stage(270.0, 55.0)),
                 lower: Some(stage(280.0, 60.0)),
                 ..paper
@@ -247,17 +279,26 @@ impl RobotConfig {
 
     /// Parses a TOML document.
     pub fn from_toml_str(text: &str) -> Result<RobotConfig> {
-        toml::from_str(text).map_err(|e| NaxleError::Parse { source_name: "TOML".into(), message: e.to_string() })
+        toml::from_str(text).map_err(|e| NaxleError::Parse {
+            source_name: "TOML".into(),
+            message: e.to_string(),
+        })
     }
 
     /// Parses a JSON document.
     pub fn from_json_str(text: &str) -> Result<RobotConfig> {
-        serde_json::from_str(text).map_err(|e| NaxleError::Parse { source_name: "JSON".into(), message: e.to_string() })
+        serde_json::from_str(text).map_err(|e| NaxleError::Parse {
+            source_name: "JSON".into(),
+            message: e.to_string(),
+        })
     }
 
     /// Parses a JSON value (e.g. converted from a Python dict).
     pub fn from_json_value(value: serde_json::Value) -> Result<RobotConfig> {
-        serde_json::from_value(value).map_err(|e| NaxleError::Parse { source_name: "robot configuration".into(), message: e.to_string() })
+        serde_json::from_value(value).map_err(|e| NaxleError::Parse {
+            source_name: "robot configuration".into(),
+            message: e.to_string(),
+        })
     }
 
     /// The configuration as a JSON value.
@@ -280,7 +321,7 @@ pub enum SurfaceConfig {
     /// One of [`SURFACE_PRESETS`].
     Preset(String),
     /// Explicit parameters.
-    Table(SurfaceTable),
+    Table(Box<SurfaceTable>),
 }
 
 /// The parameters of a surface table. Which ones apply depends on `model`
@@ -341,10 +382,22 @@ pub struct SurfaceTable {
 
 /// Names and one-line descriptions of the surface presets (MODEL.md §8.4).
 pub const SURFACE_PRESETS: &[(&str, &str)] = &[
-    ("loose_gravel", "the paper's loose gravel: table model, F_lon = 56 N, F_lat = 4 N, mu_r = 0.06"),
-    ("ice", "the paper's ice: table model, F_lon = 4.25 N, F_lat = 4 N, mu_r = 0.06"),
-    ("dry_asphalt", "Magic Formula B=10 C=1.9 D=1.0 E=0.97, mu_r = 0.015"),
-    ("wet_asphalt", "Magic Formula B=12 C=2.3 D=0.82 E=1.0, mu_r = 0.015"),
+    (
+        "loose_gravel",
+        "the paper's loose gravel: table model, F_lon = 56 N, F_lat = 4 N, mu_r = 0.06",
+    ),
+    (
+        "ice",
+        "the paper's ice: table model, F_lon = 4.25 N, F_lat = 4 N, mu_r = 0.06",
+    ),
+    (
+        "dry_asphalt",
+        "Magic Formula B=10 C=1.9 D=1.0 E=0.97, mu_r = 0.015",
+    ),
+    (
+        "wet_asphalt",
+        "Magic Formula B=12 C=2.3 D=0.82 E=1.0, mu_r = 0.015",
+    ),
     ("snow", "Magic Formula B=5 C=2.0 D=0.3 E=1.0, mu_r = 0.03"),
     ("ice_mf", "Magic Formula B=4 C=2.0 D=0.1 E=1.0, mu_r = 0.01"),
 ];
@@ -387,7 +440,10 @@ impl SurfaceTable {
 impl SurfaceConfig {
     /// Parses a JSON value: a string (preset name) or an object (table).
     pub fn from_json_value(value: serde_json::Value) -> Result<SurfaceConfig> {
-        serde_json::from_value(value).map_err(|e| NaxleError::Parse { source_name: "surface configuration".into(), message: e.to_string() })
+        serde_json::from_value(value).map_err(|e| NaxleError::Parse {
+            source_name: "surface configuration".into(),
+            message: e.to_string(),
+        })
     }
 
     /// The configuration as a JSON value.
@@ -416,8 +472,12 @@ impl<'de> Deserialize<'de> for SurfaceConfig {
             fn visit_str<E: de::Error>(self, s: &str) -> std::result::Result<SurfaceConfig, E> {
                 Ok(SurfaceConfig::Preset(s.to_owned()))
             }
-            fn visit_map<A: MapAccess<'de>>(self, map: A) -> std::result::Result<SurfaceConfig, A::Error> {
-                SurfaceTable::deserialize(de::value::MapAccessDeserializer::new(map)).map(SurfaceConfig::Table)
+            fn visit_map<A: MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> std::result::Result<SurfaceConfig, A::Error> {
+                SurfaceTable::deserialize(de::value::MapAccessDeserializer::new(map))
+                    .map(|t| SurfaceConfig::Table(Box::new(t)))
             }
         }
         d.deserialize_any(V)

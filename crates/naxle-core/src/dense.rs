@@ -174,7 +174,11 @@ pub fn coriolis(model: &Model, q: &[f64], v: &[f64]) -> Result<Vec<f64>> {
 
 /// Generalized forces of the potential, `g(q) = ∂U/∂q` (size `nq`), and of the dissipation,
 /// `∂D/∂q'` at `q' = S v` (size `nq`).
-pub fn potential_and_damping_forces(model: &Model, q: &[f64], v: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
+pub fn potential_and_damping_forces(
+    model: &Model,
+    q: &[f64],
+    v: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>)> {
     checked(model, q)?;
     check_vec("v", v, model.nv)?;
     let l = model.q_layout;
@@ -209,7 +213,13 @@ pub fn potential_and_damping_forces(model: &Model, q: &[f64], v: &[f64]) -> Resu
 }
 
 /// The applied generalized forces `Q` (size `nq`, MODEL.md §6): motor torques and traction.
-pub fn applied_forces(model: &Model, q: &[f64], v: &[f64], tau: &[f64], surface: &Surface) -> Result<Vec<f64>> {
+pub fn applied_forces(
+    model: &Model,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+) -> Result<Vec<f64>> {
     checked(model, q)?;
     check_vec("v", v, model.nv)?;
     check_vec("tau", tau, model.n_wheels)?;
@@ -221,7 +231,13 @@ pub fn applied_forces(model: &Model, q: &[f64], v: &[f64], tau: &[f64], surface:
         let mk = MountKinematics::new(q, &bk, &p.mount);
         let (h, h_dot) = particle(model, q, v, j);
         let load = normal_load(model, j, &spring_state(model, j, &mk, h, h_dot));
-        let c = surface.contact(mk.rho_dot, mk.eta_dot, v[vl.spin + j], model.wheel_radius, load);
+        let c = surface.contact(
+            mk.rho_dot,
+            mk.eta_dot,
+            v[vl.spin + j],
+            model.wheel_radius,
+            load,
+        );
         out[l.rho + j] = c.force_x;
         out[l.eta + j] = c.force_y;
         out[l.spin + j] = -model.wheel_radius * c.force_x + c.rolling_moment;
@@ -238,7 +254,13 @@ pub fn reduced_mass_matrix(model: &Model, q: &[f64]) -> Result<Mat<f64>> {
 }
 
 /// The reduced right-hand side `Sᵀ(Q − c − g − ∂D/∂q') − Sᵀ H S' v` (size `nv`).
-pub fn reduced_rhs(model: &Model, q: &[f64], v: &[f64], tau: &[f64], surface: &Surface) -> Result<Vec<f64>> {
+pub fn reduced_rhs(
+    model: &Model,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+) -> Result<Vec<f64>> {
     let (rhs, _, _) = full_terms(model, q, v, tau, surface)?;
     let s = null_space(model, q)?;
     let h = mass_matrix(model, q)?;
@@ -248,22 +270,40 @@ pub fn reduced_rhs(model: &Model, q: &[f64], v: &[f64], tau: &[f64], surface: &S
 }
 
 /// `Q − c − g − ∂D/∂q'` and the pieces `(A, S' v)` used by the solvers.
-fn full_terms(model: &Model, q: &[f64], v: &[f64], tau: &[f64], surface: &Surface) -> Result<(Vec<f64>, Mat<f64>, Vec<f64>)> {
+fn full_terms(
+    model: &Model,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+) -> Result<(Vec<f64>, Mat<f64>, Vec<f64>)> {
     let qf = applied_forces(model, q, v, tau, surface)?;
     let c = coriolis(model, q, v)?;
     let (g, d) = potential_and_damping_forces(model, q, v)?;
     let rhs = (0..model.nq).map(|i| qf[i] - c[i] - g[i] - d[i]).collect();
-    Ok((rhs, constraint_matrix(model, q)?, null_space_rate_times_v(model, q, v)?))
+    Ok((
+        rhs,
+        constraint_matrix(model, q)?,
+        null_space_rate_times_v(model, q, v)?,
+    ))
 }
 
 /// Forward dynamics by the dense projected system (faer Cholesky of `H̄`).
-pub fn forward_dynamics_dense(model: &Model, q: &[f64], v: &[f64], tau: &[f64], surface: &Surface) -> Result<Vec<f64>> {
+pub fn forward_dynamics_dense(
+    model: &Model,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+) -> Result<Vec<f64>> {
     let hbar = reduced_mass_matrix(model, q)?;
     let rhs = col(&reduced_rhs(model, q, v, tau, surface)?);
-    let llt = hbar.llt(faer::Side::Lower).map_err(|e| NaxleError::Numerical {
-        what: "Cholesky factorization of the reduced mass matrix".into(),
-        reason: format!("{e:?}"),
-    })?;
+    let llt = hbar
+        .llt(faer::Side::Lower)
+        .map_err(|e| NaxleError::Numerical {
+            what: "Cholesky factorization of the reduced mass matrix".into(),
+            reason: format!("{e:?}"),
+        })?;
     Ok(to_vec(&llt.solve(&rhs)))
 }
 
@@ -271,7 +311,13 @@ pub fn forward_dynamics_dense(model: &Model, q: &[f64], v: &[f64], tau: &[f64], 
 /// `[H −Aᵀ; A 0] [q''; λ] = [Q − c − g − ∂D/∂q'; A q''_target]` with `A q'' = −A' q'`
 /// (`−A' q'` = the `ρ, η` rows of `S' v`), then returns `v'` = the entries of `q''` that are in `v`.
 /// Also returns the multipliers `λ` (the constraint forces, size `2W`).
-pub fn forward_dynamics_multiplier(model: &Model, q: &[f64], v: &[f64], tau: &[f64], surface: &Surface) -> Result<(Vec<f64>, Vec<f64>)> {
+pub fn forward_dynamics_multiplier(
+    model: &Model,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+) -> Result<(Vec<f64>, Vec<f64>)> {
     let (rhs, a, sdv) = full_terms(model, q, v, tau, surface)?;
     let h = mass_matrix(model, q)?;
     let nq = model.nq;

@@ -10,6 +10,7 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
+use crate::energy::Power;
 use crate::error::{check_vec, NaxleError, Result};
 use crate::kinematics::{body_velocities, BodyKinematics, MountKinematics};
 use crate::model::Model;
@@ -79,6 +80,8 @@ pub struct Data {
     pub body_mass_matrix: Matrix6<f64>,
     /// The body part of the reduced right-hand side `Sᵀ(Q − c − g − ∂D/∂q') − Sᵀ H S' v`.
     pub body_rhs: Vector6<f64>,
+    /// The power terms of MODEL.md §10 of the last forward dynamics.
+    pub power: Power,
 }
 
 impl Data {
@@ -93,12 +96,17 @@ impl Data {
             qdot: vec![0.0; model.nq],
             body_mass_matrix: Matrix6::zeros(),
             body_rhs: Vector6::zeros(),
+            power: Power::default(),
         }
     }
 
     fn check(&self, model: &Model) -> Result<()> {
         if self.nq != model.nq || self.nv != model.nv || self.w != model.n_wheels {
-            return Err(NaxleError::DimensionMismatch { what: "Data (made for another model)".into(), expected: model.nq, found: self.nq });
+            return Err(NaxleError::DimensionMismatch {
+                what: "Data (made for another model)".into(),
+                expected: model.nq,
+                found: self.nq,
+            });
         }
         Ok(())
     }
@@ -117,7 +125,13 @@ pub(crate) struct SpringState {
 }
 
 #[inline]
-pub(crate) fn spring_state(model: &Model, j: usize, mount: &MountKinematics, h: f64, h_dot: f64) -> SpringState {
+pub(crate) fn spring_state(
+    model: &Model,
+    j: usize,
+    mount: &MountKinematics,
+    h: f64,
+    h_dot: f64,
+) -> SpringState {
     let p = &model.wheels[j];
     let upper_compression = p.upper_free_length - (mount.height - h);
     let upper_rate = -(mount.height_rate - h_dot);
@@ -155,7 +169,14 @@ pub(crate) fn particle(model: &Model, q: &[f64], v: &[f64], j: usize) -> (f64, f
 
 /// Evaluates kinematics, contact and (if `tau` is given) the accelerations. Inputs unchecked.
 /// Returns false if the body block could not be factorized (only for non-finite inputs).
-pub(crate) fn evaluate(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau: Option<&[f64]>, surface: Option<&Surface>) -> bool {
+pub(crate) fn evaluate(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: Option<&[f64]>,
+    surface: Option<&Surface>,
+) -> bool {
     let w = model.n_wheels;
     let ql = model.q_layout;
     let vl = model.v_layout;
@@ -175,8 +196,17 @@ pub(crate) fn evaluate(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau
     m[(5, 5)] += w as f64 * model.wheel_inertia_yaw;
     // Rotational velocity-product terms: Eᵀ (I Ė Θ' + ω × I ω).
     let iw = inertia * bk.omega_body;
-    let rot_bias: Vector3<f64> = bk.e.transpose() * (inertia * bk.edot_rates + bk.omega_body.cross(&iw));
-    let mut f = Vector6::new(0.0, 0.0, -model.body_mass * g, -rot_bias.x, -rot_bias.y, -rot_bias.z);
+    let rot_bias: Vector3<f64> =
+        bk.e.transpose() * (inertia * bk.edot_rates + bk.omega_body.cross(&iw));
+    let mut f = Vector6::new(
+        0.0,
+        0.0,
+        -model.body_mass * g,
+        -rot_bias.x,
+        -rot_bias.y,
+        -rot_bias.z,
+    );
+    let mut power = Power::default();
 
     for j in 0..w {
         let params = &model.wheels[j];
@@ -185,7 +215,9 @@ pub(crate) fn evaluate(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau
         let springs = spring_state(model, j, &mk, h, h_dot);
         let load = normal_load(model, j, &springs);
         let spin_rate = v[vl.spin + j];
-        let contact = surface.map_or_else(Contact::default, |s| s.contact(mk.rho_dot, mk.eta_dot, spin_rate, r, load));
+        let contact = surface.map_or_else(Contact::default, |s| {
+            s.contact(mk.rho_dot, mk.eta_dot, spin_rate, r, load)
+        });
 
         let out = &mut data.wheels;
         out.normal_load[j] = load;
@@ -225,7 +257,8 @@ pub(crate) fn evaluate(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau
         // horizontal masses, plus the wheel's ψ'(η' gρ − ρ' gη) from Sᵀ H S' v (MODEL.md §7).
         let gyro = model.wheel_mass * vb[5];
         for k in 0..6 {
-            f[k] += contact.force_x * g_rho[k] + contact.force_y * g_eta[k] - gyro * (mk.eta_dot * g_rho[k] - mk.rho_dot * g_eta[k]);
+            f[k] += contact.force_x * g_rho[k] + contact.force_y * g_eta[k]
+                - gyro * (mk.eta_dot * g_rho[k] - mk.rho_dot * g_eta[k]);
         }
         f[0] -= m_h * ax;
         f[1] -= m_h * ay;
@@ -240,24 +273,33 @@ pub(crate) fn evaluate(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau
         let e = q[ql.spin + j] - q[ql.motor + j];
         let e_dot = spin_rate - v[vl.motor + j];
         let joint = model.motor_stiffness * model.dead_zone(e) + model.motor_damping * e_dot;
-        data.vdot[vl.spin + j] = (-r * contact.force_x + contact.rolling_moment - joint) / model.wheel_inertia_spin;
+        power.input += tau[j] * v[vl.motor + j];
+        power.traction +=
+            contact.force_x * (mk.rho_dot - r * spin_rate) + contact.force_y * mk.eta_dot;
+        power.rolling += contact.rolling_moment * spin_rate;
+        power.damping += params.upper_damping * springs.upper_rate * springs.upper_rate
+            + params.lower_damping * springs.lower_rate * springs.lower_rate
+            + model.motor_damping * e_dot * e_dot;
+        data.vdot[vl.spin + j] =
+            (-r * contact.force_x + contact.rolling_moment - joint) / model.wheel_inertia_spin;
         data.vdot[vl.motor + j] = (tau[j] + joint) / model.motor_inertia;
         if let Some(off) = vl.height {
-            data.vdot[off + j] =
-                (-params.particle_mass * g - springs.upper_force + springs.lower_force) / params.particle_mass;
+            data.vdot[off + j] = (-params.particle_mass * g - springs.upper_force
+                + springs.lower_force)
+                / params.particle_mass;
         }
     }
 
     // q' = S v for the coordinates that are in v.
-    for k in 0..6 {
-        data.qdot[k] = vb[k];
-    }
+    data.qdot[..6].copy_from_slice(&vb);
     for j in 0..w {
         data.qdot[ql.spin + j] = v[vl.spin + j];
         data.qdot[ql.motor + j] = v[vl.motor + j];
         data.qdot[ql.height + j] = particle(model, q, v, j).1;
     }
     let Some(_) = tau else { return true };
+    power.total = power.input + power.traction + power.rolling - power.damping;
+    data.power = power;
 
     data.body_mass_matrix = m;
     data.body_rhs = f;
@@ -301,11 +343,21 @@ fn check_state(model: &Model, data: &Data, q: &[f64], v: &[f64]) -> Result<()> {
 ///
 /// `q`: size `nq`; `v`: size `nv`; `tau`: motor torques, size `W`. Also fills `data.qdot`
 /// (`q' = S v`, size `nq`) and `data.wheels`. Returns `v'` (size `nv`). Allocates nothing.
-pub fn forward_dynamics<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64], tau: &[f64], surface: &Surface) -> Result<&'a [f64]> {
+pub fn forward_dynamics<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+) -> Result<&'a [f64]> {
     check_state(model, data, q, v)?;
     check_vec("tau", tau, model.n_wheels)?;
     if !evaluate(model, data, q, v, Some(tau), Some(surface)) {
-        return Err(NaxleError::Numerical { what: "factorization of the reduced mass matrix".into(), reason: "not positive definite".into() });
+        return Err(NaxleError::Numerical {
+            what: "factorization of the reduced mass matrix".into(),
+            reason: "not positive definite".into(),
+        });
     }
     Ok(&data.vdot)
 }
@@ -318,7 +370,13 @@ pub fn velocity<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64]) -> 
 }
 
 /// Normal loads, slip and traction of every wheel for the state `(q, v)` (sizes `nq`, `nv`).
-pub fn wheel_state<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64], surface: &Surface) -> Result<&'a WheelOutputs> {
+pub fn wheel_state<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+    surface: &Surface,
+) -> Result<&'a WheelOutputs> {
     check_state(model, data, q, v)?;
     evaluate(model, data, q, v, None, Some(surface));
     Ok(&data.wheels)

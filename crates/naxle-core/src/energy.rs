@@ -34,7 +34,9 @@ pub fn kinetic_energy_full(model: &Model, q: &[f64], qdot: &[f64]) -> f64 {
     for (j, p) in model.wheels.iter().enumerate() {
         let mount_vel = r_dot + rot * omega.cross(&p.mount);
         let h_dot = qdot[l.height + j];
-        t += 0.5 * p.particle_mass * (mount_vel.x * mount_vel.x + mount_vel.y * mount_vel.y + h_dot * h_dot);
+        t += 0.5
+            * p.particle_mass
+            * (mount_vel.x * mount_vel.x + mount_vel.y * mount_vel.y + h_dot * h_dot);
         let (rho_dot, eta_dot) = (qdot[l.rho + j], qdot[l.eta + j]);
         t += 0.5 * model.wheel_mass * (rho_dot * rho_dot + eta_dot * eta_dot);
         t += 0.5 * model.wheel_inertia_spin * qdot[l.spin + j].powi(2);
@@ -77,7 +79,10 @@ pub fn dissipation_full(model: &Model, q: &[f64], qdot: &[f64]) -> f64 {
         let du = -(mount_z_rate - h_dot);
         let dl = -h_dot;
         let de = qdot[l.spin + j] - qdot[l.motor + j];
-        d += 0.5 * (p.upper_damping * du * du + p.lower_damping * dl * dl + model.motor_damping * de * de);
+        d += 0.5
+            * (p.upper_damping * du * du
+                + p.lower_damping * dl * dl
+                + model.motor_damping * de * de);
     }
     d
 }
@@ -119,19 +124,37 @@ pub fn energy(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<En
 }
 
 /// The power balance terms at `(q, v)` with torques `tau` (sizes `nq`, `nv`, `W`) on `surface`.
-pub fn power(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau: &[f64], surface: &Surface) -> Result<Power> {
+pub fn power(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+) -> Result<Power> {
     let e = energy(model, data, q, v)?;
     check_vec("tau", tau, model.n_wheels)?;
     Ok(power_terms(model, data, q, v, tau, surface, e.dissipation))
 }
 
 /// Power terms with the wheel outputs freshly evaluated (inputs unchecked).
-pub(crate) fn power_terms(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau: &[f64], surface: &Surface, dissipation: f64) -> Power {
+pub(crate) fn power_terms(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+    dissipation: f64,
+) -> Power {
     evaluate(model, data, q, v, None, Some(surface));
     let vl = model.v_layout;
     let r = model.wheel_radius;
     let wh = &data.wheels;
-    let mut p = Power { damping: 2.0 * dissipation, ..Default::default() };
+    let mut p = Power {
+        damping: 2.0 * dissipation,
+        ..Default::default()
+    };
     for j in 0..model.n_wheels {
         let spin = v[vl.spin + j];
         p.input += tau[j] * v[vl.motor + j];

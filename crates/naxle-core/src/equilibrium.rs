@@ -31,7 +31,11 @@ fn gradient_hessian(model: &Model, u: &[f64], grad: &mut DVector<f64>, hess: &mu
         grad[2] -= ku * du * d_theta;
         grad[3 + j] = p.particle_mass * g + ku * du - kl * dl;
         let dp = [1.0, d_phi, d_theta];
-        let second = [[0.0, 0.0, 0.0], [0.0, d_phiphi, d_phith], [0.0, d_phith, d_thth]];
+        let second = [
+            [0.0, 0.0, 0.0],
+            [0.0, d_phiphi, d_phith],
+            [0.0, d_phith, d_thth],
+        ];
         for r in 0..3 {
             for c in 0..3 {
                 hess[(r, c)] += ku * (dp[r] * dp[c] - du * second[r][c]);
@@ -68,10 +72,14 @@ pub(crate) fn static_geometry(model: &Model) -> Result<([f64; 3], Vec<f64>)> {
         if grad.amax() <= 1e-13 * scale {
             return Ok(([u[0], u[1], u[2]], u[3..].to_vec()));
         }
-        let step = hess.clone().lu().solve(&grad).ok_or_else(|| NaxleError::Numerical {
-            what: "static equilibrium".into(),
-            reason: "singular stiffness matrix".into(),
-        })?;
+        let step = hess
+            .clone()
+            .lu()
+            .solve(&grad)
+            .ok_or_else(|| NaxleError::Numerical {
+                what: "static equilibrium".into(),
+                reason: "singular stiffness matrix".into(),
+            })?;
         let mut largest: f64 = 0.0;
         for k in 0..n {
             u[k] -= step[k];

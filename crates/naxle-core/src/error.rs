@@ -62,6 +62,14 @@ pub enum NaxleError {
         /// Why.
         reason: String,
     },
+    /// A user controller failed.
+    #[error("controller failed at t = {t}: {message}")]
+    Controller {
+        /// Simulated time of the control tick.
+        t: f64,
+        /// The controller's message.
+        message: String,
+    },
     /// The time integration failed.
     #[error(transparent)]
     Solver(#[from] SolverError),
@@ -70,14 +78,26 @@ pub enum NaxleError {
 /// Result alias of naxle-core.
 pub type Result<T, E = NaxleError> = std::result::Result<T, E>;
 
-pub(crate) fn invalid(name: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> NaxleError {
-    NaxleError::InvalidParameter { name: name.into(), value: value.to_string(), reason: reason.into() }
+pub(crate) fn invalid(
+    name: impl Into<String>,
+    value: impl ToString,
+    reason: impl Into<String>,
+) -> NaxleError {
+    NaxleError::InvalidParameter {
+        name: name.into(),
+        value: value.to_string(),
+        reason: reason.into(),
+    }
 }
 
 /// Checks that `x` has length `expected`.
 pub(crate) fn check_len(what: &str, x: &[f64], expected: usize) -> Result<()> {
     if x.len() != expected {
-        return Err(NaxleError::DimensionMismatch { what: what.into(), expected, found: x.len() });
+        return Err(NaxleError::DimensionMismatch {
+            what: what.into(),
+            expected,
+            found: x.len(),
+        });
     }
     Ok(())
 }
@@ -86,7 +106,11 @@ pub(crate) fn check_len(what: &str, x: &[f64], expected: usize) -> Result<()> {
 pub(crate) fn check_vec(what: &str, x: &[f64], expected: usize) -> Result<()> {
     check_len(what, x, expected)?;
     if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(NaxleError::NonFiniteInput { what: what.into(), index, value });
+        return Err(NaxleError::NonFiniteInput {
+            what: what.into(),
+            index,
+            value,
+        });
     }
     Ok(())
 }

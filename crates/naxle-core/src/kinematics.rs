@@ -132,7 +132,10 @@ impl MountKinematics {
     /// Horizontal world velocity of the mount.
     #[inline]
     pub fn horizontal_velocity(&self, bk: &BodyKinematics) -> [f64; 2] {
-        [bk.cos_yaw * self.rho_dot - bk.sin_yaw * self.eta_dot, bk.sin_yaw * self.rho_dot + bk.cos_yaw * self.eta_dot]
+        [
+            bk.cos_yaw * self.rho_dot - bk.sin_yaw * self.eta_dot,
+            bk.sin_yaw * self.rho_dot + bk.cos_yaw * self.eta_dot,
+        ]
     }
 
     /// Constraint rows `(gρ, gη)`: `ρ' = gρ · vb`, `η' = gη · vb` over the 6 body velocities.
@@ -140,8 +143,22 @@ impl MountKinematics {
     pub fn constraint_rows(&self, bk: &BodyKinematics) -> ([f64; 6], [f64; 6]) {
         let (c, s) = (bk.cos_yaw, bk.sin_yaw);
         let j = &self.jac_angular;
-        let g_rho = [c, s, 0.0, c * j[0][0] + s * j[1][0], c * j[0][1] + s * j[1][1], c * j[0][2] + s * j[1][2]];
-        let g_eta = [-s, c, 0.0, -s * j[0][0] + c * j[1][0], -s * j[0][1] + c * j[1][1], -s * j[0][2] + c * j[1][2]];
+        let g_rho = [
+            c,
+            s,
+            0.0,
+            c * j[0][0] + s * j[1][0],
+            c * j[0][1] + s * j[1][1],
+            c * j[0][2] + s * j[1][2],
+        ];
+        let g_eta = [
+            -s,
+            c,
+            0.0,
+            -s * j[0][0] + c * j[1][0],
+            -s * j[0][1] + c * j[1][1],
+            -s * j[0][2] + c * j[1][2],
+        ];
         (g_rho, g_eta)
     }
 
@@ -152,7 +169,10 @@ impl MountKinematics {
         let (c, s) = (bk.cos_yaw, bk.sin_yaw);
         let [ax, ay] = self.accel_vp;
         let yaw_rate = bk.vb[5];
-        (c * ax + s * ay + yaw_rate * self.eta_dot, -s * ax + c * ay - yaw_rate * self.rho_dot)
+        (
+            c * ax + s * ay + yaw_rate * self.eta_dot,
+            -s * ax + c * ay - yaw_rate * self.rho_dot,
+        )
     }
 }
 

@@ -26,6 +26,8 @@ pub mod error;
 pub mod integrate;
 pub mod kinematics;
 pub mod model;
+pub mod scenario;
+pub mod simulate;
 pub mod traction;
 
 pub use config::{RobotConfig, SurfaceConfig, SurfaceTable, SuspensionKind};
@@ -34,4 +36,9 @@ pub use energy::{energy, power, Energy, Power};
 pub use equilibrium::equilibrium;
 pub use error::{NaxleError, Result};
 pub use model::Model;
+pub use scenario::{RobotSpec, Scenario, ScenarioConfig, SCENARIO_PRESETS};
+pub use simulate::{
+    run, simulate, Controller, Method, RunSummary, Sample, SampleObserver, SimOptions, SimOutput,
+    SolverSettings, TorqueConfig, TorqueInput, TorqueSchedule, Trajectory,
+};
 pub use traction::{Surface, TractionModel};

@@ -163,11 +163,22 @@ struct Stage {
 }
 
 fn stage(name: &str, s: &StageConfig, w: usize) -> Result<Stage> {
-    let stiffness = per_wheel(&format!("{name}.stiffness"), &s.stiffness, w, Rule::Positive)?;
+    let stiffness = per_wheel(
+        &format!("{name}.stiffness"),
+        &s.stiffness,
+        w,
+        Rule::Positive,
+    )?;
     let damping = per_wheel(&format!("{name}.damping"), &s.damping, w, Rule::NonNegative)?;
     let (length, installed) = match (&s.installed_length, &s.free_length) {
-        (Some(l), None) => (per_wheel(&format!("{name}.installed_length"), l, w, Rule::Positive)?, true),
-        (None, Some(l)) => (per_wheel(&format!("{name}.free_length"), l, w, Rule::Positive)?, false),
+        (Some(l), None) => (
+            per_wheel(&format!("{name}.installed_length"), l, w, Rule::Positive)?,
+            true,
+        ),
+        (None, Some(l)) => (
+            per_wheel(&format!("{name}.free_length"), l, w, Rule::Positive)?,
+            false,
+        ),
         (Some(_), Some(_)) => {
             return Err(invalid(
                 format!("{name}.installed_length"),
@@ -183,7 +194,12 @@ fn stage(name: &str, s: &StageConfig, w: usize) -> Result<Stage> {
             ))
         }
     };
-    Ok(Stage { stiffness, damping, length, installed })
+    Ok(Stage {
+        stiffness,
+        damping,
+        length,
+        installed,
+    })
 }
 
 /// Static upper spring forces `F_u,j = a + b_x x_i + b_y y_j` of the level robot (MODEL.md §9):
@@ -222,11 +238,23 @@ impl Model {
         let body_mass = check("body.mass", config.body.mass, Rule::Positive)?;
         let mut body_inertia = Vector3::zeros();
         for k in 0..3 {
-            body_inertia[k] = check(&format!("body.inertia[{k}]"), config.body.inertia[k], Rule::Positive)?;
+            body_inertia[k] = check(
+                &format!("body.inertia[{k}]"),
+                config.body.inertia[k],
+                Rule::Positive,
+            )?;
         }
         let wheel_mass = check("wheel.mass", config.wheel.mass, Rule::Positive)?;
-        let wheel_inertia_spin = check("wheel.inertia_spin", config.wheel.inertia_spin, Rule::Positive)?;
-        let wheel_inertia_yaw = check("wheel.inertia_yaw", config.wheel.inertia_yaw, Rule::NonNegative)?;
+        let wheel_inertia_spin = check(
+            "wheel.inertia_spin",
+            config.wheel.inertia_spin,
+            Rule::Positive,
+        )?;
+        let wheel_inertia_yaw = check(
+            "wheel.inertia_yaw",
+            config.wheel.inertia_yaw,
+            Rule::NonNegative,
+        )?;
         let motor_inertia = check("motor.inertia", config.motor.inertia, Rule::Positive)?;
         let motor_stiffness = check("motor.stiffness", config.motor.stiffness, Rule::Positive)?;
         let motor_damping = check("motor.damping", config.motor.damping, Rule::NonNegative)?;
@@ -236,13 +264,27 @@ impl Model {
         let particle_mass = match &config.particle {
             Some(p) => per_wheel("particle.mass", &p.mass, w, Rule::Positive)?,
             None if rigid => vec![0.0; w],
-            None => return Err(invalid("particle", "(missing)", "a two_stage suspension needs [particle] with `mass`")),
+            None => {
+                return Err(invalid(
+                    "particle",
+                    "(missing)",
+                    "a two_stage suspension needs [particle] with `mass`",
+                ))
+            }
         };
         let springs = match (&config.upper, &config.lower) {
             (Some(u), Some(l)) => Some((stage("upper", u, w)?, stage("lower", l, w)?)),
             (None, None) if rigid => None,
-            (None, _) => return Err(invalid("upper", "(missing)", "a two_stage suspension needs [upper]; a rigid one gives both stages or neither")),
-            (_, None) => return Err(invalid("lower", "(missing)", "a two_stage suspension needs [lower]; a rigid one gives both stages or neither")),
+            (None, _) => return Err(invalid(
+                "upper",
+                "(missing)",
+                "a two_stage suspension needs [upper]; a rigid one gives both stages or neither",
+            )),
+            (_, None) => return Err(invalid(
+                "lower",
+                "(missing)",
+                "a two_stage suspension needs [lower]; a rigid one gives both stages or neither",
+            )),
         };
         let distinct = config.axles.iter().any(|&x| x != config.axles[0]);
         if springs.is_some() && !distinct {
@@ -262,10 +304,25 @@ impl Model {
             let f_u = static_upper[j];
             let (ku, cu, lu, kl, cl, ll) = match &springs {
                 Some((u, l)) => {
-                    let lu = if u.installed { u.length[j] + f_u / u.stiffness[j] } else { u.length[j] };
+                    let lu = if u.installed {
+                        u.length[j] + f_u / u.stiffness[j]
+                    } else {
+                        u.length[j]
+                    };
                     let f_l = f_u + m_l * gravity;
-                    let ll = if l.installed { l.length[j] + f_l / l.stiffness[j] } else { l.length[j] };
-                    (u.stiffness[j], u.damping[j], lu, l.stiffness[j], l.damping[j], ll)
+                    let ll = if l.installed {
+                        l.length[j] + f_l / l.stiffness[j]
+                    } else {
+                        l.length[j]
+                    };
+                    (
+                        u.stiffness[j],
+                        u.damping[j],
+                        lu,
+                        l.stiffness[j],
+                        l.damping[j],
+                        ll,
+                    )
                 }
                 None => (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
             };
@@ -281,13 +338,30 @@ impl Model {
                 static_upper_force: f_u,
             });
         }
-        let static_normal_load =
-            (0..w).map(|j| static_upper[j] + (particle_mass[j] + wheel_mass) * gravity).collect();
-        let q_layout = QLayout { eta: 6, rho: 6 + w, spin: 6 + 2 * w, motor: 6 + 3 * w, height: 6 + 4 * w };
+        let static_normal_load = (0..w)
+            .map(|j| static_upper[j] + (particle_mass[j] + wheel_mass) * gravity)
+            .collect();
+        let q_layout = QLayout {
+            eta: 6,
+            rho: 6 + w,
+            spin: 6 + 2 * w,
+            motor: 6 + 3 * w,
+            height: 6 + 4 * w,
+        };
         let v_layout = if rigid {
-            VLayout { body: 3, spin: 3, motor: 3 + w, height: None }
+            VLayout {
+                body: 3,
+                spin: 3,
+                motor: 3 + w,
+                height: None,
+            }
         } else {
-            VLayout { body: 6, spin: 6, motor: 6 + w, height: Some(6 + 2 * w) }
+            VLayout {
+                body: 6,
+                spin: 6,
+                motor: 6 + w,
+                height: Some(6 + 2 * w),
+            }
         };
         let mut model = Model {
             config: config.clone(),
@@ -337,7 +411,10 @@ impl Model {
 
     /// Names of the entries of `q`.
     pub fn q_names(&self) -> Vec<String> {
-        let mut names: Vec<String> = ["x", "y", "z", "roll", "pitch", "yaw"].iter().map(|s| s.to_string()).collect();
+        let mut names: Vec<String> = ["x", "y", "z", "roll", "pitch", "yaw"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         for group in ["eta", "rho", "theta_w", "theta_m", "h"] {
             names.extend((0..self.n_wheels).map(|j| format!("{group}_{j}")));
         }
@@ -349,10 +426,21 @@ impl Model {
         let body: &[&str] = if self.rigid {
             &["x_dot", "y_dot", "yaw_dot"]
         } else {
-            &["x_dot", "y_dot", "z_dot", "roll_dot", "pitch_dot", "yaw_dot"]
+            &[
+                "x_dot",
+                "y_dot",
+                "z_dot",
+                "roll_dot",
+                "pitch_dot",
+                "yaw_dot",
+            ]
         };
         let mut names: Vec<String> = body.iter().map(|s| s.to_string()).collect();
-        let groups: &[&str] = if self.rigid { &["theta_w_dot", "theta_m_dot"] } else { &["theta_w_dot", "theta_m_dot", "h_dot"] };
+        let groups: &[&str] = if self.rigid {
+            &["theta_w_dot", "theta_m_dot"]
+        } else {
+            &["theta_w_dot", "theta_m_dot", "h_dot"]
+        };
         for group in groups {
             names.extend((0..self.n_wheels).map(|j| format!("{group}_{j}")));
         }

@@ -79,7 +79,13 @@ const MODELS: &str = "table, magic_formula, dugoff, linear";
 
 fn param_names(model: &str) -> &'static [&'static str] {
     match model {
-        "table" => &["lon_peak", "lon_peak_slip", "lat_peak", "lat_peak_angle_deg", "reference_load"],
+        "table" => &[
+            "lon_peak",
+            "lon_peak_slip",
+            "lat_peak",
+            "lat_peak_angle_deg",
+            "reference_load",
+        ],
         "magic_formula" => &["B", "C", "D", "E"],
         "dugoff" => &["mu", "Cx", "Cy"],
         _ => &["Cx", "Cy"],
@@ -94,10 +100,18 @@ impl Surface {
             SurfaceConfig::Table(t) => merge_preset(t)?,
         };
         let model_name = table.model.clone().ok_or_else(|| {
-            invalid("surface.model", "(missing)", format!("give `model` (one of {MODELS}) or `preset`"))
+            invalid(
+                "surface.model",
+                "(missing)",
+                format!("give `model` (one of {MODELS}) or `preset`"),
+            )
         })?;
         if !["table", "magic_formula", "dugoff", "linear"].contains(&model_name.as_str()) {
-            return Err(NaxleError::UnknownName { kind: "traction model".into(), name: model_name, allowed: MODELS.into() });
+            return Err(NaxleError::UnknownName {
+                kind: "traction model".into(),
+                name: model_name,
+                allowed: MODELS.into(),
+            });
         }
         let given: [(&str, Option<f64>); 12] = [
             ("lon_peak", table.lon_peak),
@@ -120,7 +134,10 @@ impl Surface {
                     return Err(invalid(
                         format!("surface.{name}"),
                         v,
-                        format!("not a parameter of model `{model_name}` (its parameters: {})", allowed.join(", ")),
+                        format!(
+                            "not a parameter of model `{model_name}` (its parameters: {})",
+                            allowed.join(", ")
+                        ),
                     ));
                 }
                 if !v.is_finite() {
@@ -129,7 +146,13 @@ impl Surface {
             }
         }
         let req = |name: &str, v: Option<f64>| {
-            v.ok_or_else(|| invalid(format!("surface.{name}"), "(missing)", format!("required by model `{model_name}`")))
+            v.ok_or_else(|| {
+                invalid(
+                    format!("surface.{name}"),
+                    "(missing)",
+                    format!("required by model `{model_name}`"),
+                )
+            })
         };
         let positive = |name: &str, v: f64| {
             if v > 0.0 {
@@ -147,7 +170,10 @@ impl Surface {
         };
         let model = match model_name.as_str() {
             "table" => {
-                let deg = positive("lat_peak_angle_deg", table.lat_peak_angle_deg.unwrap_or(10.0))?;
+                let deg = positive(
+                    "lat_peak_angle_deg",
+                    table.lat_peak_angle_deg.unwrap_or(10.0),
+                )?;
                 if deg >= 90.0 {
                     return Err(invalid("surface.lat_peak_angle_deg", deg, "must be < 90"));
                 }
@@ -156,7 +182,10 @@ impl Surface {
                     lon_peak_slip: positive("lon_peak_slip", table.lon_peak_slip.unwrap_or(0.4))?,
                     lat_peak: non_negative("lat_peak", req("lat_peak", table.lat_peak)?)?,
                     lat_peak_angle: deg.to_radians(),
-                    reference_load: table.reference_load.map(|n| positive("reference_load", n)).transpose()?,
+                    reference_load: table
+                        .reference_load
+                        .map(|n| positive("reference_load", n))
+                        .transpose()?,
                 }
             }
             "magic_formula" => TractionModel::MagicFormula {
@@ -177,13 +206,22 @@ impl Surface {
         };
         let rolling_resistance = table.rolling_resistance.unwrap_or(0.0);
         if !(rolling_resistance.is_finite() && rolling_resistance >= 0.0) {
-            return Err(invalid("surface.rolling_resistance", rolling_resistance, "must be finite and >= 0"));
+            return Err(invalid(
+                "surface.rolling_resistance",
+                rolling_resistance,
+                "must be finite and >= 0",
+            ));
         }
         let v_eps = table.v_eps.unwrap_or(0.1);
         if !(v_eps.is_finite() && v_eps > 0.0) {
             return Err(invalid("surface.v_eps", v_eps, "must be finite and > 0"));
         }
-        Ok(Surface { model, rolling_resistance, v_eps, config: config.clone() })
+        Ok(Surface {
+            model,
+            rolling_resistance,
+            v_eps,
+            config: config.clone(),
+        })
     }
 
     /// A surface preset by name (MODEL.md §8.4).
@@ -205,21 +243,41 @@ impl Surface {
     /// from its travel speed `ρ'`, lateral speed `η'`, spin rate `θw'` [rad/s], radius `r` and
     /// normal load `N`.
     #[inline]
-    pub fn contact(&self, rho_dot: f64, eta_dot: f64, spin_rate: f64, radius: f64, normal_load: f64) -> Contact {
+    pub fn contact(
+        &self,
+        rho_dot: f64,
+        eta_dot: f64,
+        spin_rate: f64,
+        radius: f64,
+        normal_load: f64,
+    ) -> Contact {
         let rolling = radius * spin_rate;
         let slip_velocity = rolling - rho_dot;
         let slip_ratio = slip_velocity / rolling.abs().max(rho_dot.abs()).max(self.v_eps);
         let slip_angle = eta_dot.atan2(rho_dot.abs().max(self.v_eps));
         let (force_x, force_y) = self.forces(slip_ratio, slip_angle, normal_load);
-        let rolling_moment = -self.rolling_resistance * normal_load * radius * (rolling / self.v_eps).tanh();
-        Contact { slip_ratio, slip_angle, force_x, force_y, rolling_moment }
+        let rolling_moment =
+            -self.rolling_resistance * normal_load * radius * (rolling / self.v_eps).tanh();
+        Contact {
+            slip_ratio,
+            slip_angle,
+            force_x,
+            force_y,
+            rolling_moment,
+        }
     }
 
     /// Traction forces `(F_x, F_y)` from slip ratio `κ`, slip angle `α` and normal load `N`.
     #[inline]
     pub fn forces(&self, kappa: f64, alpha: f64, load: f64) -> (f64, f64) {
         match self.model {
-            TractionModel::Table { lon_peak, lon_peak_slip, lat_peak, lat_peak_angle, reference_load } => {
+            TractionModel::Table {
+                lon_peak,
+                lon_peak_slip,
+                lat_peak,
+                lat_peak_angle,
+                reference_load,
+            } => {
                 let scale = reference_load.map_or(1.0, |n_ref| load / n_ref);
                 let fx = lon_peak * (kappa / lon_peak_slip).clamp(-1.0, 1.0);
                 let fy = -lat_peak * (alpha / lat_peak_angle).clamp(-1.0, 1.0);
@@ -256,7 +314,9 @@ impl Surface {
 }
 
 fn merge_preset(t: &SurfaceTable) -> Result<SurfaceTable> {
-    let Some(name) = &t.preset else { return Ok(t.clone()) };
+    let Some(name) = &t.preset else {
+        return Ok(t.clone());
+    };
     let base = SurfaceTable::preset(name)?;
     if let (Some(m), Some(bm)) = (&t.model, &base.model) {
         if m != bm {

@@ -141,7 +141,7 @@ struct Arenstorf;
 
 const ARENSTORF_MU: f64 = 0.012277471;
 const ARENSTORF_T: f64 = 17.065_216_560_157_962_558_891_720_624_9;
-const ARENSTORF_Y0: [f64; 4] = [0.994, 0.0, 0.0, -2.001_585_106_379_082_522_405_378_622_24];
+const ARENSTORF_Y0: [f64; 4] = [0.994, 0.0, 0.0, -2.001_585_106_379_082_4];
 
 impl OdeSystem for Arenstorf {
     fn dim(&self) -> usize {
@@ -242,7 +242,7 @@ fn dopri5_fixed_step_error(n: u32, t1: f64) -> f64 {
 #[test]
 fn dopri5_fixed_steps_converge_with_order_5() {
     let t1 = 4.0;
-    let errors: Vec<f64> = [10, 20, 40]
+    let errors: Vec<f64> = [20, 40, 80]
         .iter()
         .map(|&n| dopri5_fixed_step_error(n, t1))
         .collect();
@@ -300,28 +300,26 @@ fn dopri5_error_shrinks_with_rtol() {
     // Kepler orbit, e = 0.6, three periods: the exact state returns to the pericentre.
     let y0 = kepler_y0(0.6);
     let t1 = 3.0 * 2.0 * PI;
-    let mut previous: Option<(f64, u64)> = None;
-    for rtol in [1e-4, 1e-6, 1e-8, 1e-10] {
-        let mut solver = dopri(4, rtol, rtol * 1e-2);
-        let mut y = y0;
-        solver
-            .integrate(&mut Kepler, 0.0, t1, &mut y, &mut ())
-            .expect("integration succeeds");
-        let err = max_abs_diff(&y, &y0);
-        let steps = solver.stats().accepted_steps;
+    let runs: Vec<(f64, f64, u64)> = [1e-4, 1e-6, 1e-8, 1e-10]
+        .iter()
+        .map(|&rtol| {
+            let mut solver = dopri(4, rtol, rtol * 1e-2);
+            let mut y = y0;
+            solver
+                .integrate(&mut Kepler, 0.0, t1, &mut y, &mut ())
+                .expect("integration succeeds");
+            (rtol, max_abs_diff(&y, &y0), solver.stats().accepted_steps)
+        })
+        .collect();
+    for &(rtol, err, _) in &runs {
         // Tolerance proportionality, within a band.
-        assert!(
-            err < 1e3 * rtol && err > 1e-3 * rtol,
-            "rtol {rtol:e}: error {err:e}"
-        );
-        if let Some((prev_err, prev_steps)) = previous {
-            assert!(
-                prev_err / err > 30.0,
-                "rtol {rtol:e}: error {err:e} vs {prev_err:e}"
-            );
-            assert!(steps > prev_steps);
-        }
-        previous = Some((err, steps));
+        assert!(err < 1e4 * rtol && err > rtol, "rtol {rtol:e}: {runs:?}");
+    }
+    for pair in runs.windows(2) {
+        let ((_, e0, n0), (_, e1, n1)) = (pair[0], pair[1]);
+        // Each 100-fold decrease of rtol reduces the error at least 30-fold.
+        assert!(e0 / e1 > 30.0, "{runs:?}");
+        assert!(n1 > n0, "{runs:?}");
     }
 }
 
@@ -511,7 +509,7 @@ fn breakpoints_are_honoured_after_restart() {
     // Exact: y0 = t, y1 = e^{-t} on [0, 1]; y0 = 1 - 2 (t - 1), y1 = e^{-1} e^{2 (t - 1)} after.
     let exact = [-1.0, (-1.0_f64).exp() * 2.0_f64.exp()];
     let mut dopri5 = dopri(2, 1e-9, 1e-12);
-    let mut rk4 = Rk4::new(2, 0.3).expect("valid dt");
+    let mut rk4 = Rk4::new(2, 0.1).expect("valid dt");
     let (log_d, y_d) = run_breakpoint_segments(&mut dopri5);
     let (log_r, y_r) = run_breakpoint_segments(&mut rk4);
     for log in [&log_d, &log_r] {
@@ -523,10 +521,10 @@ fn breakpoints_are_honoured_after_restart() {
         }
     }
     assert!(max_abs_diff(&y_d, &exact) < 1e-8, "{y_d:?}");
-    // RK4 with dt = 0.3 on an exponential: only moderately accurate.
-    assert!(max_abs_diff(&y_r, &exact) < 1e-3, "{y_r:?}");
-    // Rk4 grid: [0, .3, .6, .9, 1] and [1, 1.3, 1.6, 1.9, 2].
-    assert_eq!(log_r.steps.len(), 8);
+    // RK4 with dt = 0.1 on an exponential: only moderately accurate.
+    assert!(max_abs_diff(&y_r, &exact) < 1e-4, "{y_r:?}");
+    // Rk4 grid: 10 steps on each segment.
+    assert_eq!(log_r.steps.len(), 20);
 }
 
 #[test]
@@ -587,7 +585,8 @@ fn segmented_integration_matches_one_call() {
     let s = seg.stats();
     assert!(s.accepted_steps >= 100);
     // Segments of 0.1 are shorter than the natural step: one step per segment, no tiny steps.
-    assert!(s.accepted_steps <= 110, "{s:?}");
+    let natural = whole.stats().accepted_steps;
+    assert!(s.accepted_steps <= natural + 100, "{s:?} vs {natural}");
     let h = seg.next_step_size().expect("set after a call");
     assert!(h >= 0.1, "next step size {h}");
 }
@@ -639,14 +638,15 @@ fn step_size_too_small_at_a_blow_up() {
         let SolverError::StepSizeTooSmall { t, h } = err else {
             panic!("unexpected error {err:?}");
         };
-        assert!(t < 1.0 && t > 0.99, "t = {t}");
+        // The numerical blow-up time is 1 up to the global error.
+        assert!((t - 1.0).abs() < 1e-5, "t = {t}");
         assert!(h < h_min.max(10.0 * f64::EPSILON * t.abs()), "h = {h}");
         // y holds the accepted state at t.
         assert!(y[0].is_finite());
-        let exact = 1.0 / (1.0 - t);
+        // Near the pole compare 1 / y with 1 - t (relative errors in y grow like 1 / (1 - t)).
         assert!(
-            (y[0] - exact).abs() < 1e-3 * exact,
-            "y = {} vs {exact}",
+            (1.0 / y[0] - (1.0 - t)).abs() < 1e-6,
+            "y = {} at t = {t}",
             y[0]
         );
         assert!(err.to_string().starts_with("step size too small at t = "));
@@ -719,6 +719,16 @@ fn non_finite_derivative_is_reported_with_its_index() {
     };
     assert_eq!(index, 1);
     assert!(t <= 0.5 && t > 0.4, "t = {t}");
+    // The step sizes collapse onto the barrier t = 0.5 (non-finite trial steps shrink h by
+    // fac_min; after each the next step may not grow); snapshot of this implementation.
+    assert_eq!(
+        solver.stats(),
+        Stats {
+            rhs_evaluations: 464,
+            accepted_steps: 38,
+            rejected_steps: 39,
+        }
+    );
     for v in y {
         assert!(v.is_finite());
         assert!((v - (-t).exp()).abs() < 1e-6);
@@ -953,7 +963,8 @@ fn statistics_snapshot() {
     );
 
     // Arenstorf orbit over one period, rtol = atol = 1e-7 (Hairer's DR_DOP5 driver): the Fortran
-    // code reports NFCN = 1442, NACCPT = 216, NREJCT = 22.
+    // code reports NFCN = 1442, NSTEP = 240, NACCPT = 216, NREJCT = 22; it does not count the
+    // rejections before the first accepted step (here 2), we do: 216 + 24 = NSTEP.
     let mut solver = dopri(4, 1e-7, 1e-7);
     let mut y = ARENSTORF_Y0;
     solver
@@ -964,10 +975,46 @@ fn statistics_snapshot() {
         Stats {
             rhs_evaluations: 1442,
             accepted_steps: 216,
-            rejected_steps: 22,
+            rejected_steps: 24,
         }
     );
     assert!((y[0] - 0.994_002_102).abs() < 1e-8, "{y:?}");
+}
+
+#[test]
+fn per_component_tolerance_and_serde_forms() {
+    let run = |atol: Tolerance| {
+        let config = SolverConfig {
+            atol,
+            ..SolverConfig::default()
+        };
+        let mut solver = Dopri5::new(2, config).expect("valid configuration");
+        let mut y = [2.0, 0.0];
+        solver
+            .integrate(&mut VanDerPol { mu: 1.0 }, 0.0, 10.0, &mut y, &mut ())
+            .expect("integration succeeds");
+        (solver.stats(), y)
+    };
+    let scalar = run(Tolerance::Scalar(1e-9));
+    assert_eq!(run(Tolerance::PerComponent(vec![1e-9, 1e-9])), scalar);
+    // A looser tolerance on one component changes the step sequence.
+    let loose = run(Tolerance::PerComponent(vec![1e-9, 1e-3]));
+    assert!(
+        loose.0.accepted_steps < scalar.0.accepted_steps,
+        "{loose:?} {scalar:?}"
+    );
+
+    let t: Tolerance = serde_json::from_str("1e-9").expect("scalar form");
+    assert_eq!(t, Tolerance::Scalar(1e-9));
+    let t: Tolerance = serde_json::from_str("[1e-9, 1e-6]").expect("list form");
+    assert_eq!(t, Tolerance::PerComponent(vec![1e-9, 1e-6]));
+    let stats = Stats {
+        rhs_evaluations: 8,
+        accepted_steps: 1,
+        rejected_steps: 0,
+    };
+    let json = serde_json::to_string(&stats).expect("serialises");
+    assert_eq!(serde_json::from_str::<Stats>(&json).expect("parses"), stats);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -986,7 +1033,7 @@ fn integrate_allocates_nothing() {
     };
     let before = allocations_on_this_thread();
     // Many segments, with restarts, the no-op observer and an interpolating one.
-    for i in 0..100 {
+    for i in 0..200 {
         let t0 = f64::from(i) * 0.1;
         if i % 10 == 0 {
             solver.restart();

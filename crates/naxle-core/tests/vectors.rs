@@ -2,12 +2,16 @@
 
 mod common_vectors;
 use common_vectors::*;
-use naxle_core::{dense, energy, forward_dynamics, power, wheel_state, Data, Model, RobotConfig, Surface, SurfaceConfig};
+use naxle_core::{
+    dense, energy, forward_dynamics, power, wheel_state, Data, Model, RobotConfig, Surface,
+    SurfaceConfig,
+};
 
 fn setup(rec: &serde_json::Value) -> (Model, Surface) {
     let config = RobotConfig::from_json_value(rec["robot"].clone()).expect("robot config");
     let model = Model::new(&config).expect("model");
-    let surface = Surface::new(&SurfaceConfig::from_json_value(rec["surface"].clone()).unwrap()).unwrap();
+    let surface =
+        Surface::new(&SurfaceConfig::from_json_value(rec["surface"].clone()).unwrap()).unwrap();
     (model, surface)
 }
 
@@ -19,29 +23,82 @@ fn all_records_reproduced() {
         let (model, surface) = setup(rec);
         let (q, v, tau) = (floats(&rec["q"]), floats(&rec["v"]), floats(&rec["tau"]));
         let mut data = Data::new(&model);
-        let vdot = forward_dynamics(&model, &mut data, &q, &v, &tau, &surface).unwrap().to_vec();
+        let vdot = forward_dynamics(&model, &mut data, &q, &v, &tau, &surface)
+            .unwrap()
+            .to_vec();
         assert_close(&format!("record {i} vdot"), &vdot, &floats(&rec["vdot"]));
-        assert_close(&format!("record {i} qdot"), &data.qdot, &floats(&rec["qdot"]));
+        assert_close(
+            &format!("record {i} qdot"),
+            &data.qdot,
+            &floats(&rec["qdot"]),
+        );
         let e = energy(&model, &mut data, &q, &v).unwrap();
-        assert_close(&format!("record {i} kinetic"), &[e.kinetic], &[rec["kinetic"].as_f64().unwrap()]);
-        assert_close(&format!("record {i} potential"), &[e.potential], &[rec["potential"].as_f64().unwrap()]);
-        assert_close(&format!("record {i} dissipation"), &[e.dissipation], &[rec["dissipation"].as_f64().unwrap()]);
+        assert_close(
+            &format!("record {i} kinetic"),
+            &[e.kinetic],
+            &[rec["kinetic"].as_f64().unwrap()],
+        );
+        assert_close(
+            &format!("record {i} potential"),
+            &[e.potential],
+            &[rec["potential"].as_f64().unwrap()],
+        );
+        assert_close(
+            &format!("record {i} dissipation"),
+            &[e.dissipation],
+            &[rec["dissipation"].as_f64().unwrap()],
+        );
         let p = power(&model, &mut data, &q, &v, &tau, &surface).unwrap();
-        assert_close(&format!("record {i} power"), &[p.total], &[rec["power"].as_f64().unwrap()]);
+        assert_close(
+            &format!("record {i} power"),
+            &[p.total],
+            &[rec["power"].as_f64().unwrap()],
+        );
         let hbar = dense::reduced_mass_matrix(&model, &q).unwrap();
-        let want: Vec<Vec<f64>> = rec["reduced_mass_matrix"].as_array().unwrap().iter().map(floats).collect();
+        let want: Vec<Vec<f64>> = rec["reduced_mass_matrix"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(floats)
+            .collect();
         assert_eq!(want.len(), model.nv);
         for (r, row) in want.iter().enumerate() {
             let got: Vec<f64> = (0..model.nv).map(|c| hbar[(r, c)]).collect();
             assert_close(&format!("record {i} H̄ row {r}"), &got, row);
         }
-        let wh = wheel_state(&model, &mut data, &q, &v, &surface).unwrap().clone();
+        let wh = wheel_state(&model, &mut data, &q, &v, &surface)
+            .unwrap()
+            .clone();
         let w = &rec["wheels"];
-        assert_close(&format!("record {i} slip_ratio"), &wh.slip_ratio, &floats(&w["slip_ratio"]));
-        assert_close(&format!("record {i} slip_angle"), &wh.slip_angle, &floats(&w["slip_angle"]));
-        assert_close(&format!("record {i} normal_load"), &wh.normal_load, &floats(&w["normal_load"]));
-        assert_close(&format!("record {i} force_x"), &wh.force_x, &floats(&w["force_x"]));
-        assert_close(&format!("record {i} force_y"), &wh.force_y, &floats(&w["force_y"]));
-        assert_close(&format!("record {i} rolling_moment"), &wh.rolling_moment, &floats(&w["rolling_moment"]));
+        assert_close(
+            &format!("record {i} slip_ratio"),
+            &wh.slip_ratio,
+            &floats(&w["slip_ratio"]),
+        );
+        assert_close(
+            &format!("record {i} slip_angle"),
+            &wh.slip_angle,
+            &floats(&w["slip_angle"]),
+        );
+        assert_close(
+            &format!("record {i} normal_load"),
+            &wh.normal_load,
+            &floats(&w["normal_load"]),
+        );
+        assert_close(
+            &format!("record {i} force_x"),
+            &wh.force_x,
+            &floats(&w["force_x"]),
+        );
+        assert_close(
+            &format!("record {i} force_y"),
+            &wh.force_y,
+            &floats(&w["force_y"]),
+        );
+        assert_close(
+            &format!("record {i} rolling_moment"),
+            &wh.rolling_moment,
+            &floats(&w["rolling_moment"]),
+        );
     }
 }

@@ -166,7 +166,7 @@ impl SolverConfig {
                 return Err(invalid("h_init", h, "must be finite and > 0"));
             }
         }
-        if !(self.h_max > 0.0) {
+        if self.h_max.is_nan() || self.h_max <= 0.0 {
             return Err(invalid("h_max", self.h_max, "must be > 0"));
         }
         if !(self.h_min.is_finite() && self.h_min >= 0.0) {
@@ -202,6 +202,8 @@ pub struct Stats {
     /// Number of accepted steps.
     pub accepted_steps: u64,
     /// Number of rejected steps (error too large, or a non-finite value in the trial step).
+    /// Unlike `NREJCT` of `DOPRI5`, rejections before the first accepted step are counted too, so
+    /// `accepted_steps + rejected_steps` is the number of attempted steps (`NSTEP`).
     pub rejected_steps: u64,
 }
 
@@ -399,7 +401,7 @@ pub(crate) fn check_call(dim: usize, t0: f64, t1: f64, y: &[f64]) -> Result<(), 
     if !t1.is_finite() {
         return Err(invalid("t1", t1, "must be finite"));
     }
-    if !(t1 > t0) {
+    if t1 <= t0 {
         return Err(invalid(
             "t1",
             t1,

@@ -193,7 +193,7 @@ impl Integrator for Rk4 {
                 t_new = t1;
             }
             let h = t_new - t;
-            if !(h > 0.0) {
+            if h.is_nan() || h <= 0.0 {
                 break Err(SolverError::StepSizeTooSmall { t, h });
             }
             if let Err(index) = self.step(sys, t, h, t_new, y) {

@@ -425,7 +425,7 @@ impl Integrator for Dopri5 {
             if steps >= max_steps {
                 break Err(SolverError::TooManySteps { t, steps });
             }
-            if !(h > 0.0) || h < h_min.max(10.0 * f64::EPSILON * t.abs()) {
+            if h.is_nan() || h <= 0.0 || h < h_min.max(10.0 * f64::EPSILON * t.abs()) {
                 break Err(match pending_non_finite {
                     Some(index) => SolverError::NonFinite { t, index },
                     None => SolverError::StepSizeTooSmall { t, h },
@@ -487,7 +487,7 @@ impl Integrator for Dopri5 {
                     break Ok(());
                 }
             } else {
-                h = h / facc1.min(fac11 / safety);
+                h /= facc1.min(fac11 / safety);
                 self.reject = true;
                 self.stats.rejected_steps += 1;
             }
