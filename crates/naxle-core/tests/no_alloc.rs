@@ -1,0 +1,132 @@
+//! After `Data::new`, the evaluations allocate nothing: a counting global allocator (per thread,
+//! so that tests running in parallel do not disturb each other) sees no allocation in 1000 calls
+//! of `forward_dynamics` for the paper robot and 8-axle robots, two-stage and rigid, on every
+//! traction model.
+// The counting global allocator needs `unsafe impl GlobalAlloc`.
+#![allow(unsafe_code)]
+
+mod common_robots;
+use common_robots::*;
+use naxle_core::{energy, forward_dynamics, power, velocity, wheel_state, Data, Model, RobotConfig};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::hint::black_box;
+
+struct Counting;
+
+thread_local! {
+    static ACTIVE: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+fn note() {
+    // `try_with`: the thread-locals may be gone while a thread shuts down.
+    let _ = ACTIVE.try_with(|a| {
+        if a.get() {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        }
+    });
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// Number of allocations of this thread while `f` runs.
+fn allocations<R>(f: impl FnOnce() -> R) -> (u64, R) {
+    COUNT.with(|c| c.set(0));
+    ACTIVE.with(|a| a.set(true));
+    let r = f();
+    ACTIVE.with(|a| a.set(false));
+    (COUNT.with(|c| c.get()), r)
+}
+
+#[test]
+fn the_counter_counts() {
+    let (n, v) = allocations(|| black_box(vec![1.0f64; 16]));
+    assert!(n >= 1, "an allocation was not counted");
+    drop(v);
+    let (n, _) = allocations(|| black_box(3.0f64).sqrt());
+    assert_eq!(n, 0);
+}
+
+fn robots() -> Vec<(String, Model)> {
+    let mut rng = Rng::new(99);
+    let mut out: Vec<(String, Model)> =
+        ["paper", "paper_rigid"].iter().map(|n| (n.to_string(), Model::preset(n).unwrap())).collect();
+    let two = random_robot(&mut rng, 8, false, true, Lengths::Free);
+    out.push(("8 axles two_stage".into(), Model::new(&two).unwrap()));
+    let rigid = random_robot(&mut rng, 8, true, true, Lengths::Installed);
+    out.push(("8 axles rigid with springs".into(), Model::new(&rigid).unwrap()));
+    let bare: RobotConfig = random_robot(&mut rng, 8, true, false, Lengths::Installed);
+    out.push(("8 axles rigid without springs".into(), Model::new(&bare).unwrap()));
+    out
+}
+
+#[test]
+fn forward_dynamics_allocates_nothing() {
+    let mut rng = Rng::new(7);
+    for (name, model) in robots() {
+        let states: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = (0..10)
+            .map(|_| {
+                let (q, v) = random_state(&mut rng, &model);
+                (q, v, random_tau(&mut rng, &model))
+            })
+            .collect();
+        for (sname, surface) in test_surfaces() {
+            let mut data = Data::new(&model);
+            let (count, sum) = allocations(|| {
+                let mut sum = 0.0;
+                for i in 0..1000 {
+                    let (q, v, tau) = &states[i % states.len()];
+                    let vdot = forward_dynamics(&model, &mut data, q, v, tau, &surface).unwrap();
+                    sum += black_box(vdot)[0];
+                }
+                sum
+            });
+            assert!(sum.is_finite());
+            assert_eq!(count, 0, "{name} on {sname}: {count} allocations in 1000 forward_dynamics calls");
+        }
+    }
+}
+
+#[test]
+fn other_evaluations_allocate_nothing() {
+    let mut rng = Rng::new(8);
+    for (name, model) in robots() {
+        let (q, v) = random_state(&mut rng, &model);
+        let tau = random_tau(&mut rng, &model);
+        for (sname, surface) in test_surfaces() {
+            let mut data = Data::new(&model);
+            let (count, sum) = allocations(|| {
+                let mut sum = 0.0;
+                for _ in 0..100 {
+                    sum += black_box(velocity(&model, &mut data, &q, &v).unwrap())[0];
+                    sum += black_box(wheel_state(&model, &mut data, &q, &v, &surface).unwrap()).normal_load[0];
+                    sum += black_box(energy(&model, &mut data, &q, &v).unwrap()).kinetic;
+                    sum += black_box(power(&model, &mut data, &q, &v, &tau, &surface).unwrap()).total;
+                }
+                sum
+            });
+            assert!(sum.is_finite());
+            assert_eq!(count, 0, "{name} on {sname}: {count} allocations in velocity/wheel_state/energy/power");
+        }
+    }
+}
