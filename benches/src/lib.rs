@@ -1,1 +1,150 @@
-//! Benchmarks of naxle (see benches/benches).
+//! Shared fixtures of the naxle benchmarks (see `benches/benches/*.rs` and
+//! `docs/performance.md`).
+//!
+//! Quick mode: with `NAXLE_BENCH_QUICK=1` in the environment every benchmark group uses few
+//! samples and short warm-up and measurement times, so that the whole suite runs in well under two
+//! minutes (CI uses it so that the benchmarks cannot rot).
+
+use std::time::Duration;
+
+use criterion::Criterion;
+use naxle_core::integrate::OdeSystem;
+use naxle_core::{
+    equilibrium, forward_dynamics, Data, Model, RobotConfig, Surface, SuspensionKind,
+};
+
+/// The axle counts of the scaling benchmarks.
+pub const AXLE_COUNTS: [usize; 7] = [1, 2, 4, 8, 16, 32, 64];
+
+/// Whether `NAXLE_BENCH_QUICK` is set to something other than `0` or the empty string.
+pub fn quick() -> bool {
+    std::env::var("NAXLE_BENCH_QUICK").is_ok_and(|v| !v.is_empty() && v != "0")
+}
+
+/// The criterion configuration of every benchmark: the defaults, or few short samples in quick
+/// mode. Command-line options (`--quick`, `--sample-size`, filters, …) still apply on top.
+pub fn criterion() -> Criterion {
+    let c = Criterion::default();
+    let c = if quick() {
+        c.sample_size(10)
+            .warm_up_time(Duration::from_millis(100))
+            .measurement_time(Duration::from_millis(300))
+            .without_plots()
+    } else {
+        c
+    };
+    c.configure_from_args()
+}
+
+/// The paper's robot with `n` evenly spaced axles over the paper's wheelbase (`±0.24 m`; one axle
+/// sits at `x = 0`). `rigid` selects the rigid suspension; the two-stage suspension needs `n ≥ 2`.
+/// The body mass and inertia are the paper's, so the loads per wheel shrink as `n` grows.
+pub fn robot_config(n: usize, rigid: bool) -> RobotConfig {
+    let mut c = RobotConfig::preset("paper").expect("the paper preset exists");
+    c.axles = if n == 1 {
+        vec![0.0]
+    } else {
+        (0..n)
+            .map(|i| 0.24 - 0.48 * i as f64 / (n - 1) as f64)
+            .collect()
+    };
+    if rigid {
+        c.suspension = SuspensionKind::Rigid;
+        if n == 1 {
+            // Springs need two distinct axle positions (they carry pitch); a one-axle rigid robot
+            // has none, and its held pose comes from the hold alone.
+            c.upper = None;
+            c.lower = None;
+        }
+    }
+    c
+}
+
+/// The model of [`robot_config`].
+pub fn robot(n: usize, rigid: bool) -> Model {
+    Model::new(&robot_config(n, rigid)).expect("a valid benchmark robot")
+}
+
+/// A moving state `(q, v, τ)` with slip on every wheel: the equilibrium pose shifted and tilted,
+/// the body translating, turning, heaving and rocking, each wheel spinning at a rate that differs
+/// from its rolling speed, the motor joints wound up and the particles moving.
+pub fn moving_state(model: &Model) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let w = model.n_wheels;
+    let ql = model.q_layout;
+    let vl = model.v_layout;
+    let mut q = equilibrium(model, 0.3, -0.2, 0.4).expect("an equilibrium");
+    if !model.rigid {
+        q[2] += 0.002;
+        q[3] += 0.01;
+        q[4] -= 0.015;
+    }
+    let mut v = vec![0.0; model.nv];
+    if model.rigid {
+        v[..3].copy_from_slice(&[0.4, 0.1, 0.5]);
+    } else {
+        v[..6].copy_from_slice(&[0.4, 0.1, -0.01, 0.05, -0.03, 0.5]);
+    }
+    let r = model.wheel_radius;
+    let mut tau = vec![0.0; w];
+    for j in 0..w {
+        let side = if j % 2 == 0 { 1.0 } else { -1.0 };
+        // Rolling speed 0.4 m/s ± yaw; spin 20-60 % faster (or slower) than rolling.
+        let spin = (0.4 + side * 0.07) / r * (1.3 + 0.1 * (j % 3) as f64);
+        v[vl.spin + j] = spin;
+        v[vl.motor + j] = spin * 1.01;
+        q[ql.spin + j] = 0.1 * j as f64;
+        q[ql.motor + j] = 0.1 * j as f64 - 1e-3;
+        if let Some(off) = vl.height {
+            v[off + j] = 0.01 * side;
+        }
+        tau[j] = 1.0 + 0.5 * side;
+    }
+    (q, v, tau)
+}
+
+/// The robot's ODE `y = (q, v, W_in, W_diss)` of `naxle_core::simulate` (the driver's own is
+/// private), built on the public [`forward_dynamics`]: the benchmark system of one RK45 step.
+pub struct RobotSystem<'a> {
+    /// The robot.
+    pub model: &'a Model,
+    /// The ground.
+    pub surface: &'a Surface,
+    /// Work space.
+    pub data: Data,
+    /// Held torques (size `W`).
+    pub tau: Vec<f64>,
+}
+
+impl OdeSystem for RobotSystem<'_> {
+    fn dim(&self) -> usize {
+        self.model.nq + self.model.nv + 2
+    }
+
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let (nq, nv) = (self.model.nq, self.model.nv);
+        let (q, v) = (&y[..nq], &y[nq..nq + nv]);
+        match forward_dynamics(self.model, &mut self.data, q, v, &self.tau, self.surface) {
+            Ok(vdot) => dy[nq..nq + nv].copy_from_slice(vdot),
+            Err(_) => dy.fill(f64::NAN),
+        }
+        dy[..nq].copy_from_slice(&self.data.qdot);
+        let p = &self.data.power;
+        dy[nq + nv] = p.input;
+        dy[nq + nv + 1] = p.damping - p.traction - p.rolling;
+    }
+}
+
+/// The trivial system `y' = −y` of a given size: the integrator's own overhead.
+pub struct Decay(pub usize);
+
+impl OdeSystem for Decay {
+    fn dim(&self) -> usize {
+        self.0
+    }
+
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        for (d, x) in dy.iter_mut().zip(y) {
+            *d = -x;
+        }
+    }
+}

@@ -292,10 +292,12 @@ pub(crate) fn evaluate(
 
     // q' = S v for the coordinates that are in v.
     data.qdot[..6].copy_from_slice(&vb);
-    for j in 0..w {
-        data.qdot[ql.spin + j] = v[vl.spin + j];
-        data.qdot[ql.motor + j] = v[vl.motor + j];
-        data.qdot[ql.height + j] = particle(model, q, v, j).1;
+    data.qdot[ql.spin..ql.spin + w].copy_from_slice(&v[vl.spin..vl.spin + w]);
+    data.qdot[ql.motor..ql.motor + w].copy_from_slice(&v[vl.motor..vl.motor + w]);
+    let heights = &mut data.qdot[ql.height..ql.height + w];
+    match vl.height {
+        Some(off) => heights.copy_from_slice(&v[off..off + w]),
+        None => heights.fill(0.0),
     }
     let Some(_) = tau else { return true };
     power.total = power.input + power.traction + power.rolling - power.damping;
@@ -303,34 +305,65 @@ pub(crate) fn evaluate(
 
     data.body_mass_matrix = m;
     data.body_rhs = f;
-    if model.rigid {
+    let solved = if model.rigid {
         let idx = [0usize, 1, 5];
-        let m3 = Matrix3::from_fn(|a, b| m[(idx[a], idx[b])]);
-        let f3 = Vector3::new(f[0], f[1], f[5]);
-        match m3.cholesky() {
-            Some(ch) => {
-                let a = ch.solve(&f3);
-                data.vdot[..3].copy_from_slice(a.as_slice());
-                true
-            }
-            None => {
-                data.vdot[..3].fill(f64::NAN);
-                false
-            }
-        }
+        let m3 = std::array::from_fn(|a| std::array::from_fn(|b| m[(idx[a], idx[b])]));
+        cholesky_solve::<3>(&m3, &[f[0], f[1], f[5]]).map(|a| data.vdot[..3].copy_from_slice(&a))
     } else {
-        match m.cholesky() {
-            Some(ch) => {
-                let a = ch.solve(&f);
-                data.vdot[..6].copy_from_slice(a.as_slice());
-                true
+        let m6 = std::array::from_fn(|a| std::array::from_fn(|b| m[(a, b)]));
+        cholesky_solve::<6>(&m6, &f.into()).map(|a| data.vdot[..6].copy_from_slice(&a))
+    };
+    if solved.is_none() {
+        data.vdot[..vl.body].fill(f64::NAN);
+    }
+    solved.is_some()
+}
+
+/// Solves `M x = f` for a small symmetric positive-definite `M` (the body block of `H̄`) by the
+/// square-root-free Cholesky factorization `M = L D Lᵀ` (unit lower `L`), reading the lower
+/// triangle. `None` if a pivot is not positive (only for non-finite inputs here). Fixed-size,
+/// without the square roots whose latency dominated nalgebra's `cholesky().solve()` in the hot
+/// path; the results agree with it to round-off.
+#[inline]
+fn cholesky_solve<const N: usize>(m: &[[f64; N]; N], f: &[f64; N]) -> Option<[f64; N]> {
+    // l[i][k] for k < i holds L; ld[i][k] = l[i][k] d[k].
+    let mut l = [[0.0; N]; N];
+    let mut ld = [[0.0; N]; N];
+    let mut inv_d = [0.0; N];
+    for j in 0..N {
+        let mut d = m[j][j];
+        for k in 0..j {
+            d -= ld[j][k] * l[j][k];
+        }
+        if !(d > 0.0) {
+            return None;
+        }
+        inv_d[j] = 1.0 / d;
+        for i in j + 1..N {
+            let mut s = m[i][j];
+            for k in 0..j {
+                s -= ld[i][k] * l[j][k];
             }
-            None => {
-                data.vdot[..6].fill(f64::NAN);
-                false
-            }
+            ld[i][j] = s;
+            l[i][j] = s * inv_d[j];
         }
     }
+    // L z = f, D y = z, Lᵀ x = y.
+    let mut x = *f;
+    for i in 0..N {
+        for k in 0..i {
+            x[i] -= l[i][k] * x[k];
+        }
+    }
+    for i in 0..N {
+        x[i] *= inv_d[i];
+    }
+    for i in (0..N).rev() {
+        for k in i + 1..N {
+            x[i] -= l[k][i] * x[k];
+        }
+    }
+    Some(x)
 }
 
 fn check_state(model: &Model, data: &Data, q: &[f64], v: &[f64]) -> Result<()> {

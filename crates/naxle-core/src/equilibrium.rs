@@ -47,6 +47,23 @@ fn gradient_hessian(model: &Model, u: &[f64], grad: &mut DVector<f64>, hess: &mu
     }
 }
 
+/// A stationary point is a rest state only if it is a minimum of `U` (positive definite Hessian)
+/// with the body upright (|roll|, |pitch| < π/2); Newton's method also finds saddles and
+/// upside-down states of robots that cannot stand.
+fn accept(u: &[f64], hess: &DMatrix<f64>) -> Result<([f64; 3], Vec<f64>)> {
+    let upright = u[1].abs() < std::f64::consts::FRAC_PI_2 && u[2].abs() < std::f64::consts::FRAC_PI_2;
+    if !upright || hess.clone().cholesky().is_none() {
+        return Err(NaxleError::Numerical {
+            what: "static equilibrium".into(),
+            reason: format!(
+                "no stable upright rest state (found roll = {:.4} rad, pitch = {:.4} rad); are the springs able to carry the robot?",
+                u[1], u[2]
+            ),
+        });
+    }
+    Ok(([u[0], u[1], u[2]], u[3..].to_vec()))
+}
+
 /// Solves for the rest geometry `([z, φ, θ], h)` of a robot with springs.
 pub(crate) fn static_geometry(model: &Model) -> Result<([f64; 3], Vec<f64>)> {
     let w = model.n_wheels;
@@ -70,7 +87,7 @@ pub(crate) fn static_geometry(model: &Model) -> Result<([f64; 3], Vec<f64>)> {
     for _ in 0..100 {
         gradient_hessian(model, &u, &mut grad, &mut hess);
         if grad.amax() <= 1e-13 * scale {
-            return Ok(([u[0], u[1], u[2]], u[3..].to_vec()));
+            return accept(&u, &hess);
         }
         let step = hess
             .clone()
@@ -89,7 +106,8 @@ pub(crate) fn static_geometry(model: &Model) -> Result<([f64; 3], Vec<f64>)> {
             break;
         }
         if largest < 1e-15 {
-            return Ok(([u[0], u[1], u[2]], u[3..].to_vec()));
+            gradient_hessian(model, &u, &mut grad, &mut hess);
+            return accept(&u, &hess);
         }
     }
     Err(NaxleError::Numerical {

@@ -72,7 +72,9 @@ pub fn level_upper_forces(axles: &[f64], weight: f64) -> Vec<f64> {
     let s2: f64 = axles.iter().map(|x| 2.0 * x * x).sum();
     let det = s0 * s2 - s1 * s1;
     let (a, bx) = (weight * s2 / det, -weight * s1 / det);
-    (0..2 * axles.len()).map(|j| a + bx * axles[j / 2]).collect()
+    (0..2 * axles.len())
+        .map(|j| a + bx * axles[j / 2])
+        .collect()
 }
 
 /// A random robot with `n` axles. `springs = false` only for a rigid robot (then `particle`,
@@ -130,9 +132,12 @@ pub fn random_robot(
                 let (kuv, klv, mlv) = (values(&ku, w), values(&kl, w), values(&particle_mass, w));
                 let f_u = level_upper_forces(&axles, body_mass * gravity);
                 let (iu, il) = (rng.range(0.02, 0.05), rng.range(0.02, 0.05));
-                let u: Vec<f64> = (0..w).map(|j| iu + f_u[j] / kuv[j] + rng.range(-0.004, 0.004)).collect();
-                let l: Vec<f64> =
-                    (0..w).map(|j| il + (f_u[j] + mlv[j] * gravity) / klv[j] + rng.range(-0.004, 0.004)).collect();
+                let u: Vec<f64> = (0..w)
+                    .map(|j| iu + f_u[j] / kuv[j] + rng.range(-0.004, 0.004))
+                    .collect();
+                let l: Vec<f64> = (0..w)
+                    .map(|j| il + (f_u[j] + mlv[j] * gravity) / klv[j] + rng.range(-0.004, 0.004))
+                    .collect();
                 (PerWheel::List(u), PerWheel::List(l), false)
             }
         };

@@ -7,7 +7,9 @@
 
 mod common_robots;
 use common_robots::*;
-use naxle_core::{energy, forward_dynamics, power, velocity, wheel_state, Data, Model, RobotConfig};
+use naxle_core::{
+    energy, forward_dynamics, power, velocity, wheel_state, Data, Model, RobotConfig,
+};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::hint::black_box;
@@ -69,14 +71,22 @@ fn the_counter_counts() {
 
 fn robots() -> Vec<(String, Model)> {
     let mut rng = Rng::new(99);
-    let mut out: Vec<(String, Model)> =
-        ["paper", "paper_rigid"].iter().map(|n| (n.to_string(), Model::preset(n).unwrap())).collect();
+    let mut out: Vec<(String, Model)> = ["paper", "paper_rigid"]
+        .iter()
+        .map(|n| (n.to_string(), Model::preset(n).unwrap()))
+        .collect();
     let two = random_robot(&mut rng, 8, false, true, Lengths::Free);
     out.push(("8 axles two_stage".into(), Model::new(&two).unwrap()));
     let rigid = random_robot(&mut rng, 8, true, true, Lengths::Installed);
-    out.push(("8 axles rigid with springs".into(), Model::new(&rigid).unwrap()));
+    out.push((
+        "8 axles rigid with springs".into(),
+        Model::new(&rigid).unwrap(),
+    ));
     let bare: RobotConfig = random_robot(&mut rng, 8, true, false, Lengths::Installed);
-    out.push(("8 axles rigid without springs".into(), Model::new(&bare).unwrap()));
+    out.push((
+        "8 axles rigid without springs".into(),
+        Model::new(&bare).unwrap(),
+    ));
     out
 }
 
@@ -102,7 +112,10 @@ fn forward_dynamics_allocates_nothing() {
                 sum
             });
             assert!(sum.is_finite());
-            assert_eq!(count, 0, "{name} on {sname}: {count} allocations in 1000 forward_dynamics calls");
+            assert_eq!(
+                count, 0,
+                "{name} on {sname}: {count} allocations in 1000 forward_dynamics calls"
+            );
         }
     }
 }
@@ -119,14 +132,19 @@ fn other_evaluations_allocate_nothing() {
                 let mut sum = 0.0;
                 for _ in 0..100 {
                     sum += black_box(velocity(&model, &mut data, &q, &v).unwrap())[0];
-                    sum += black_box(wheel_state(&model, &mut data, &q, &v, &surface).unwrap()).normal_load[0];
+                    sum += black_box(wheel_state(&model, &mut data, &q, &v, &surface).unwrap())
+                        .normal_load[0];
                     sum += black_box(energy(&model, &mut data, &q, &v).unwrap()).kinetic;
-                    sum += black_box(power(&model, &mut data, &q, &v, &tau, &surface).unwrap()).total;
+                    sum +=
+                        black_box(power(&model, &mut data, &q, &v, &tau, &surface).unwrap()).total;
                 }
                 sum
             });
             assert!(sum.is_finite());
-            assert_eq!(count, 0, "{name} on {sname}: {count} allocations in velocity/wheel_state/energy/power");
+            assert_eq!(
+                count, 0,
+                "{name} on {sname}: {count} allocations in velocity/wheel_state/energy/power"
+            );
         }
     }
 }

@@ -290,6 +290,7 @@ fn conserved_run(name: &str, cfg: RobotConfig, seed: u64, dt: f64) {
         (t_end - t0).abs() > 1e-3 * t0,
         "{name}: nothing happened (T {t0} -> {t_end})"
     );
+    eprintln!("{name}: max |E - E(0)| / T(0) = {:e}", worst / t0);
     assert!(
         worst / t0 < 1e-6,
         "{name}: energy drift {:e} relative to T(0) = {t0}",
@@ -303,7 +304,7 @@ fn energy_is_conserved_without_damping_traction_and_torque() {
     // A softer motor joint keeps the fixed step reasonable.
     paper.motor.stiffness = 50.0;
     paper.motor.inertia = 1e-3;
-    conserved_run("paper (soft joint)", paper, 1, 1e-5);
+    conserved_run("paper (soft joint)", paper, 1, 5e-5);
     let mut rng = Rng::new(2);
     for (n, lengths) in [
         (2, Lengths::Free),
@@ -318,12 +319,12 @@ fn energy_is_conserved_without_damping_traction_and_torque() {
             &format!("random n={n} {lengths:?}"),
             cfg,
             3 + n as u64,
-            1e-5,
+            5e-5,
         );
     }
     // The paper's own stiff motor joint with a smaller step.
     let cfg = undamped(RobotConfig::preset("paper").unwrap());
-    conserved_run("paper (stiff joint)", cfg, 7, 2e-6);
+    conserved_run("paper (stiff joint)", cfg, 7, 5e-6);
 }
 
 fn power_balance_run(
@@ -415,6 +416,10 @@ fn power_balance_run(
         (e1 - e0).abs() > 1e-3 * abs_terms,
         "{sname}: energy should change"
     );
+    eprintln!(
+        "{sname}: |E(t) - E(0) - ∫P dt| / ∫|terms| dt = {:e}",
+        ((e1 - e0) - integral).abs() / abs_terms
+    );
     assert!(
         ((e1 - e0) - integral).abs() <= 1e-6 * abs_terms,
         "{sname}: E(t) - E(0) = {:e}, ∫ P dt = {integral:e}, diff {:e}, ∫|terms| = {abs_terms:e}",
@@ -428,7 +433,7 @@ fn power_balance_holds_along_driven_runs() {
     let cfg = RobotConfig::preset("paper").unwrap();
     let tau = [0.6, 1.2, 0.8, 1.5];
     for (sname, surface) in test_surfaces() {
-        power_balance_run(sname, &surface, &cfg, &tau, 2e-6, 0.3);
+        power_balance_run(sname, &surface, &cfg, &tau, 1e-5, 0.3);
     }
     // A random six-axle robot with per-wheel lists and backlash.
     let mut rng = Rng::new(21);
@@ -436,7 +441,7 @@ fn power_balance_holds_along_driven_runs() {
     cfg.motor.backlash = 0.01;
     let tau: Vec<f64> = (0..12).map(|_| rng.range(0.2, 1.5)).collect();
     let surface = Surface::preset("loose_gravel").unwrap();
-    power_balance_run("six axles on loose_gravel", &surface, &cfg, &tau, 2e-6, 0.3);
+    power_balance_run("six axles on loose_gravel", &surface, &cfg, &tau, 1e-5, 0.3);
 }
 
 // ------------------------------------------------------------------------------------------
@@ -458,8 +463,8 @@ fn equal_torques_keep_a_level_robot_straight() {
             .collect();
         let mut data = Data::new(&model);
         let mut wdata = Data::new(&model);
-        let dt = 1e-5;
-        for step in 0..50_000 {
+        let dt = 2e-5;
+        for step in 0..25_000 {
             {
                 let mut f = dynamics_rhs(&model, &mut data, &tau, &surface, false);
                 rk4_step(&mut f, &mut y, dt);
@@ -504,4 +509,21 @@ fn equal_torques_keep_a_level_robot_straight() {
         );
         assert!(y[nq] > 1e-2, "{sname}: forward speed {}", y[nq]);
     }
+}
+
+/// A robot whose springs cannot hold it level (the centre of mass far ahead of both axles, soft
+/// free-length springs) has no upright rest state: building it is an error, not a tipped robot.
+#[test]
+fn a_robot_that_cannot_stand_is_rejected() {
+    use naxle_core::config::PerWheel;
+    let mut c = naxle_core::RobotConfig::preset("paper").unwrap();
+    c.axles = vec![-0.05, -0.4];
+    for stage in [&mut c.upper, &mut c.lower] {
+        let s = stage.as_mut().unwrap();
+        s.installed_length = None;
+        s.free_length = Some(PerWheel::Scalar(0.05));
+        s.stiffness = PerWheel::Scalar(20.0);
+    }
+    let err = naxle_core::Model::new(&c).unwrap_err().to_string();
+    assert!(err.contains("static equilibrium"), "{err}");
 }

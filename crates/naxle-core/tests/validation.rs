@@ -3,8 +3,8 @@
 
 use naxle_core::config::{ParticleConfig, PerWheel, SURFACE_PRESETS};
 use naxle_core::{
-    energy, forward_dynamics, power, velocity, wheel_state, Data, Model, NaxleError, RobotConfig, Surface,
-    SurfaceConfig, SuspensionKind, TractionModel,
+    energy, forward_dynamics, power, velocity, wheel_state, Data, Model, NaxleError, RobotConfig,
+    Surface, SurfaceConfig, SuspensionKind, TractionModel,
 };
 
 fn paper() -> RobotConfig {
@@ -20,7 +20,11 @@ fn assert_invalid(cfg: &RobotConfig, name: &str, value: &str, rule: &str) {
 
 fn check_invalid(err: &NaxleError, name: &str, value: &str, rule: &str) {
     match err {
-        NaxleError::InvalidParameter { name: n, value: v, reason } => {
+        NaxleError::InvalidParameter {
+            name: n,
+            value: v,
+            reason,
+        } => {
             assert_eq!(n, name, "field name in {err:?}");
             assert_eq!(v, value, "value in {err:?}");
             assert!(reason.contains(rule), "rule `{rule}` not in {err:?}");
@@ -40,7 +44,13 @@ fn check_positive(name: &str, set: fn(&mut RobotConfig, f64)) {
     // The paper robot is valid; each bad value is rejected with the field's name.
     let mut cfg = paper();
     Model::new(&cfg).unwrap();
-    for (bad, text) in [(0.0, "0"), (-1.5, "-1.5"), (f64::NAN, "NaN"), (f64::INFINITY, "inf"), (f64::NEG_INFINITY, "-inf")] {
+    for (bad, text) in [
+        (0.0, "0"),
+        (-1.5, "-1.5"),
+        (f64::NAN, "NaN"),
+        (f64::INFINITY, "inf"),
+        (f64::NEG_INFINITY, "-inf"),
+    ] {
         set(&mut cfg, bad);
         assert_invalid(&cfg, name, text, POSITIVE);
     }
@@ -62,16 +72,49 @@ macro_rules! positive_rule {
     };
 }
 
-positive_rule!(body_mass_must_be_positive, "body.mass", |c, v| c.body.mass = v);
-positive_rule!(body_inertia_0_must_be_positive, "body.inertia[0]", |c, v| c.body.inertia[0] = v);
-positive_rule!(body_inertia_1_must_be_positive, "body.inertia[1]", |c, v| c.body.inertia[1] = v);
-positive_rule!(body_inertia_2_must_be_positive, "body.inertia[2]", |c, v| c.body.inertia[2] = v);
-positive_rule!(wheel_mass_must_be_positive, "wheel.mass", |c, v| c.wheel.mass = v);
-positive_rule!(wheel_inertia_spin_must_be_positive, "wheel.inertia_spin", |c, v| c.wheel.inertia_spin = v);
-positive_rule!(motor_inertia_must_be_positive, "motor.inertia", |c, v| c.motor.inertia = v);
-positive_rule!(motor_stiffness_must_be_positive, "motor.stiffness", |c, v| c.motor.stiffness = v);
-positive_rule!(half_width_must_be_positive, "half_width", |c, v| c.half_width = v);
-positive_rule!(wheel_radius_must_be_positive, "wheel_radius", |c, v| c.wheel_radius = v);
+positive_rule!(body_mass_must_be_positive, "body.mass", |c, v| c
+    .body
+    .mass =
+    v);
+positive_rule!(
+    body_inertia_0_must_be_positive,
+    "body.inertia[0]",
+    |c, v| c.body.inertia[0] = v
+);
+positive_rule!(
+    body_inertia_1_must_be_positive,
+    "body.inertia[1]",
+    |c, v| c.body.inertia[1] = v
+);
+positive_rule!(
+    body_inertia_2_must_be_positive,
+    "body.inertia[2]",
+    |c, v| c.body.inertia[2] = v
+);
+positive_rule!(wheel_mass_must_be_positive, "wheel.mass", |c, v| c
+    .wheel
+    .mass =
+    v);
+positive_rule!(
+    wheel_inertia_spin_must_be_positive,
+    "wheel.inertia_spin",
+    |c, v| c.wheel.inertia_spin = v
+);
+positive_rule!(motor_inertia_must_be_positive, "motor.inertia", |c, v| c
+    .motor
+    .inertia =
+    v);
+positive_rule!(
+    motor_stiffness_must_be_positive,
+    "motor.stiffness",
+    |c, v| c.motor.stiffness = v
+);
+positive_rule!(half_width_must_be_positive, "half_width", |c, v| c
+    .half_width =
+    v);
+positive_rule!(wheel_radius_must_be_positive, "wheel_radius", |c, v| c
+    .wheel_radius =
+    v);
 
 #[test]
 fn negative_motor_damping_rejected() {
@@ -122,7 +165,9 @@ fn nan_values_rejected() {
 #[test]
 fn per_wheel_list_of_wrong_length_names_w() {
     let mut cfg = paper();
-    cfg.particle = Some(ParticleConfig { mass: PerWheel::List(vec![0.04; 3]) });
+    cfg.particle = Some(ParticleConfig {
+        mass: PerWheel::List(vec![0.04; 3]),
+    });
     assert_invalid(&cfg, "particle.mass", "a list of 3 values", "W = 2n = 4");
     let mut cfg = RobotConfig::preset("six_wheel").unwrap();
     cfg.upper.as_mut().unwrap().stiffness = PerWheel::List(vec![270.0; 4]);
@@ -133,27 +178,52 @@ fn per_wheel_list_of_wrong_length_names_w() {
 fn installed_and_free_length_together_rejected() {
     let mut cfg = paper();
     cfg.upper.as_mut().unwrap().free_length = Some(PerWheel::Scalar(0.1));
-    assert_invalid(&cfg, "upper.installed_length", "given together with free_length", "give exactly one of installed_length and free_length");
+    assert_invalid(
+        &cfg,
+        "upper.installed_length",
+        "given together with free_length",
+        "give exactly one of installed_length and free_length",
+    );
 }
 
 #[test]
 fn neither_installed_nor_free_length_rejected() {
     let mut cfg = paper();
     cfg.lower.as_mut().unwrap().installed_length = None;
-    assert_invalid(&cfg, "lower.installed_length", "(missing)", "give exactly one of installed_length and free_length");
+    assert_invalid(
+        &cfg,
+        "lower.installed_length",
+        "(missing)",
+        "give exactly one of installed_length and free_length",
+    );
 }
 
 #[test]
 fn two_stage_needs_particle_upper_and_lower() {
     let mut cfg = paper();
     cfg.particle = None;
-    assert_invalid(&cfg, "particle", "(missing)", "a two_stage suspension needs [particle]");
+    assert_invalid(
+        &cfg,
+        "particle",
+        "(missing)",
+        "a two_stage suspension needs [particle]",
+    );
     let mut cfg = paper();
     cfg.upper = None;
-    assert_invalid(&cfg, "upper", "(missing)", "a two_stage suspension needs [upper]");
+    assert_invalid(
+        &cfg,
+        "upper",
+        "(missing)",
+        "a two_stage suspension needs [upper]",
+    );
     let mut cfg = paper();
     cfg.lower = None;
-    assert_invalid(&cfg, "lower", "(missing)", "a two_stage suspension needs [lower]");
+    assert_invalid(
+        &cfg,
+        "lower",
+        "(missing)",
+        "a two_stage suspension needs [lower]",
+    );
     // A rigid robot may omit all three, but not just one stage.
     let mut cfg = RobotConfig::preset("paper_rigid").unwrap();
     cfg.particle = None;
@@ -170,12 +240,22 @@ fn two_stage_needs_particle_upper_and_lower() {
 fn identical_axle_positions_rejected_for_suspended_robot() {
     let mut cfg = paper();
     cfg.axles = vec![0.1, 0.1];
-    assert_invalid(&cfg, "axles", "[0.1, 0.1]", "two or more distinct axle positions");
+    assert_invalid(
+        &cfg,
+        "axles",
+        "[0.1, 0.1]",
+        "two or more distinct axle positions",
+    );
     // Also a single axle with springs, even for the rigid variant (the springs define its
     // geometry through a pitch balance).
     let mut cfg = RobotConfig::preset("paper_rigid").unwrap();
     cfg.axles = vec![0.0];
-    assert_invalid(&cfg, "axles", "[0.0]", "two or more distinct axle positions");
+    assert_invalid(
+        &cfg,
+        "axles",
+        "[0.0]",
+        "two or more distinct axle positions",
+    );
     // A rigid robot without springs works on one axle.
     cfg.particle = None;
     cfg.upper = None;
@@ -197,7 +277,10 @@ fn empty_axles_rejected() {
 fn parse_message(err: NaxleError, source: &str) -> String {
     let msg = err.to_string();
     match err {
-        NaxleError::Parse { source_name, message } => {
+        NaxleError::Parse {
+            source_name,
+            message,
+        } => {
             assert_eq!(source_name, source);
             assert!(msg.contains(&message));
             message
@@ -211,7 +294,10 @@ fn unknown_key_in_toml_rejected() {
     let text = toml::to_string(&paper()).unwrap();
     RobotConfig::from_toml_str(&text).unwrap();
     let bad = text.replace("[body]\nmass = 10.0", "[body]\nmas = 10.0");
-    assert_ne!(bad, text, "the TOML text should have a [body] table with mass");
+    assert_ne!(
+        bad, text,
+        "the TOML text should have a [body] table with mass"
+    );
     let msg = parse_message(RobotConfig::from_toml_str(&bad).unwrap_err(), "TOML");
     assert!(msg.contains("unknown field `mas`"), "{msg}");
     assert!(msg.contains("line"), "{msg}");
@@ -227,9 +313,15 @@ fn unknown_key_in_json_rejected() {
     let body = value["body"].as_object_mut().unwrap();
     let mass = body.remove("mass").unwrap();
     body.insert("mas".into(), mass);
-    let msg = parse_message(RobotConfig::from_json_str(&value.to_string()).unwrap_err(), "JSON");
+    let msg = parse_message(
+        RobotConfig::from_json_str(&value.to_string()).unwrap_err(),
+        "JSON",
+    );
     assert!(msg.contains("unknown field `mas`"), "{msg}");
-    let msg = parse_message(RobotConfig::from_json_value(value).unwrap_err(), "robot configuration");
+    let msg = parse_message(
+        RobotConfig::from_json_value(value).unwrap_err(),
+        "robot configuration",
+    );
     assert!(msg.contains("unknown field `mas`"), "{msg}");
 }
 
@@ -237,41 +329,80 @@ fn unknown_key_in_json_rejected() {
 fn toml_syntax_error_has_a_line_number() {
     let text = toml::to_string(&paper()).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    let k = lines.iter().position(|l| l.starts_with("half_width")).unwrap();
+    let k = lines
+        .iter()
+        .position(|l| l.starts_with("half_width"))
+        .unwrap();
     let mut broken: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
     broken[k] = "half_width = = 0.145".into();
-    let msg = parse_message(RobotConfig::from_toml_str(&broken.join("\n")).unwrap_err(), "TOML");
-    assert!(msg.contains(&format!("line {}", k + 1)), "no `line {}` in {msg}", k + 1);
+    let msg = parse_message(
+        RobotConfig::from_toml_str(&broken.join("\n")).unwrap_err(),
+        "TOML",
+    );
+    assert!(
+        msg.contains(&format!("line {}", k + 1)),
+        "no `line {}` in {msg}",
+        k + 1
+    );
 }
 
 #[test]
 fn toml_and_json_round_trip() {
     let mut lists = paper();
-    lists.particle = Some(ParticleConfig { mass: PerWheel::List(vec![0.04, 0.05, 0.06, 0.07]) });
+    lists.particle = Some(ParticleConfig {
+        mass: PerWheel::List(vec![0.04, 0.05, 0.06, 0.07]),
+    });
     lists.upper.as_mut().unwrap().stiffness = PerWheel::List(vec![180.0, 181.5, 182.25, 183.125]);
     lists.lower.as_mut().unwrap().installed_length = None;
-    lists.lower.as_mut().unwrap().free_length = Some(PerWheel::List(vec![0.17, 0.171, 0.172, 0.173]));
+    lists.lower.as_mut().unwrap().free_length =
+        Some(PerWheel::List(vec![0.17, 0.171, 0.172, 0.173]));
     lists.motor.backlash = 0.01;
     lists.mount_z = -0.0125;
-    let mut configs: Vec<RobotConfig> = ["paper", "paper_rigid", "six_wheel"].iter().map(|n| RobotConfig::preset(n).unwrap()).collect();
+    let mut configs: Vec<RobotConfig> = ["paper", "paper_rigid", "six_wheel"]
+        .iter()
+        .map(|n| RobotConfig::preset(n).unwrap())
+        .collect();
     configs.push(lists);
     for cfg in configs {
         let t = toml::to_string(&cfg).unwrap();
-        assert_eq!(RobotConfig::from_toml_str(&t).unwrap(), cfg, "TOML round trip of\n{t}");
+        assert_eq!(
+            RobotConfig::from_toml_str(&t).unwrap(),
+            cfg,
+            "TOML round trip of\n{t}"
+        );
         let j = serde_json::to_string(&cfg).unwrap();
-        assert_eq!(RobotConfig::from_json_str(&j).unwrap(), cfg, "JSON round trip of {j}");
-        assert_eq!(RobotConfig::from_json_value(cfg.to_json_value()).unwrap(), cfg);
+        assert_eq!(
+            RobotConfig::from_json_str(&j).unwrap(),
+            cfg,
+            "JSON round trip of {j}"
+        );
+        assert_eq!(
+            RobotConfig::from_json_value(cfg.to_json_value()).unwrap(),
+            cfg
+        );
         // And the rebuilt model is the same model.
-        assert_eq!(Model::new(&RobotConfig::from_toml_str(&t).unwrap()).unwrap(), Model::new(&cfg).unwrap());
+        assert_eq!(
+            Model::new(&RobotConfig::from_toml_str(&t).unwrap()).unwrap(),
+            Model::new(&cfg).unwrap()
+        );
     }
-    let rigid = RobotConfig::from_toml_str(&toml::to_string(&RobotConfig::preset("paper_rigid").unwrap()).unwrap()).unwrap();
+    let rigid = RobotConfig::from_toml_str(
+        &toml::to_string(&RobotConfig::preset("paper_rigid").unwrap()).unwrap(),
+    )
+    .unwrap();
     assert_eq!(rigid.suspension, SuspensionKind::Rigid);
     // Surfaces too.
     for sc in [
         SurfaceConfig::Preset("ice".into()),
-        SurfaceConfig::from_json_value(serde_json::json!({"model": "dugoff", "mu": 0.7, "Cx": 100.0, "Cy": 90.0})).unwrap(),
+        SurfaceConfig::from_json_value(
+            serde_json::json!({"model": "dugoff", "mu": 0.7, "Cx": 100.0, "Cy": 90.0}),
+        )
+        .unwrap(),
     ] {
-        assert_eq!(SurfaceConfig::from_json_value(sc.to_json_value()).unwrap(), sc);
+        assert_eq!(
+            SurfaceConfig::from_json_value(sc.to_json_value()).unwrap(),
+            sc
+        );
     }
 }
 
@@ -284,7 +415,10 @@ fn surface(value: serde_json::Value) -> naxle_core::Result<Surface> {
 
 #[test]
 fn unknown_surface_preset_lists_the_presets() {
-    for err in [Surface::preset("gravel").unwrap_err(), surface(serde_json::json!({"preset": "gravel"})).unwrap_err()] {
+    for err in [
+        Surface::preset("gravel").unwrap_err(),
+        surface(serde_json::json!({"preset": "gravel"})).unwrap_err(),
+    ] {
         match &err {
             NaxleError::UnknownName { kind, name, .. } => {
                 assert_eq!(kind, "surface preset");
@@ -306,7 +440,10 @@ fn unknown_surface_preset_lists_the_presets() {
 #[test]
 fn unknown_traction_model_rejected() {
     let err = surface(serde_json::json!({"model": "brush", "Cx": 1.0})).unwrap_err();
-    assert!(matches!(&err, NaxleError::UnknownName { kind, name, .. } if kind == "traction model" && name == "brush"), "{err:?}");
+    assert!(
+        matches!(&err, NaxleError::UnknownName { kind, name, .. } if kind == "traction model" && name == "brush"),
+        "{err:?}"
+    );
     let msg = err.to_string();
     for m in ["brush", "table", "magic_formula", "dugoff", "linear"] {
         assert!(msg.contains(m), "{msg} lacks {m}");
@@ -317,10 +454,16 @@ fn unknown_traction_model_rejected() {
 
 #[test]
 fn parameter_of_another_model_rejected() {
-    let err = surface(serde_json::json!({"model": "linear", "Cx": 100.0, "Cy": 80.0, "B": 10.0})).unwrap_err();
+    let err = surface(serde_json::json!({"model": "linear", "Cx": 100.0, "Cy": 80.0, "B": 10.0}))
+        .unwrap_err();
     check_invalid(&err, "surface.B", "10", "not a parameter of model `linear`");
     let err = surface(serde_json::json!({"model": "magic_formula", "B": 10.0, "C": 1.9, "D": 1.0, "E": 0.97, "mu": 0.5})).unwrap_err();
-    check_invalid(&err, "surface.mu", "0.5", "not a parameter of model `magic_formula`");
+    check_invalid(
+        &err,
+        "surface.mu",
+        "0.5",
+        "not a parameter of model `magic_formula`",
+    );
     let err = surface(serde_json::json!({"preset": "ice", "B": 4.0})).unwrap_err();
     check_invalid(&err, "surface.B", "4", "not a parameter of model `table`");
 }
@@ -328,33 +471,59 @@ fn parameter_of_another_model_rejected() {
 #[test]
 fn missing_required_parameter_rejected() {
     let err = surface(serde_json::json!({"model": "dugoff", "mu": 0.8, "Cx": 100.0})).unwrap_err();
-    check_invalid(&err, "surface.Cy", "(missing)", "required by model `dugoff`");
+    check_invalid(
+        &err,
+        "surface.Cy",
+        "(missing)",
+        "required by model `dugoff`",
+    );
     let err = surface(serde_json::json!({"model": "table", "lat_peak": 4.0})).unwrap_err();
-    check_invalid(&err, "surface.lon_peak", "(missing)", "required by model `table`");
-    let err = surface(serde_json::json!({"model": "magic_formula", "B": 10.0, "C": 1.9, "D": 1.0})).unwrap_err();
-    check_invalid(&err, "surface.E", "(missing)", "required by model `magic_formula`");
+    check_invalid(
+        &err,
+        "surface.lon_peak",
+        "(missing)",
+        "required by model `table`",
+    );
+    let err = surface(serde_json::json!({"model": "magic_formula", "B": 10.0, "C": 1.9, "D": 1.0}))
+        .unwrap_err();
+    check_invalid(
+        &err,
+        "surface.E",
+        "(missing)",
+        "required by model `magic_formula`",
+    );
 }
 
 #[test]
 fn non_positive_v_eps_rejected() {
     for (v, text) in [(0.0, "0"), (-0.1, "-0.1")] {
-        let err = surface(serde_json::json!({"model": "linear", "Cx": 1.0, "Cy": 1.0, "v_eps": v})).unwrap_err();
+        let err = surface(serde_json::json!({"model": "linear", "Cx": 1.0, "Cy": 1.0, "v_eps": v}))
+            .unwrap_err();
         check_invalid(&err, "surface.v_eps", text, "must be finite and > 0");
     }
-    let s = surface(serde_json::json!({"model": "linear", "Cx": 1.0, "Cy": 1.0, "v_eps": 0.05})).unwrap();
+    let s = surface(serde_json::json!({"model": "linear", "Cx": 1.0, "Cy": 1.0, "v_eps": 0.05}))
+        .unwrap();
     assert_eq!(s.v_eps, 0.05);
 }
 
 #[test]
 fn negative_rolling_resistance_rejected() {
-    let err = surface(serde_json::json!({"preset": "loose_gravel", "rolling_resistance": -0.01})).unwrap_err();
-    check_invalid(&err, "surface.rolling_resistance", "-0.01", "must be finite and >= 0");
+    let err = surface(serde_json::json!({"preset": "loose_gravel", "rolling_resistance": -0.01}))
+        .unwrap_err();
+    check_invalid(
+        &err,
+        "surface.rolling_resistance",
+        "-0.01",
+        "must be finite and >= 0",
+    );
 }
 
 #[test]
 fn preset_with_override_changes_only_that_parameter() {
     let from_toml: SurfaceConfig = toml::from_str("preset = \"ice\"\nlon_peak = 5").unwrap();
-    let from_json = SurfaceConfig::from_json_value(serde_json::json!({"preset": "ice", "lon_peak": 5})).unwrap();
+    let from_json =
+        SurfaceConfig::from_json_value(serde_json::json!({"preset": "ice", "lon_peak": 5}))
+            .unwrap();
     let ice = Surface::preset("ice").unwrap();
     for sc in [from_toml, from_json] {
         let s = Surface::new(&sc).unwrap();
@@ -362,19 +531,39 @@ fn preset_with_override_changes_only_that_parameter() {
         assert_eq!(s.v_eps, ice.v_eps);
         match (&s.model, &ice.model) {
             (
-                TractionModel::Table { lon_peak, lon_peak_slip, lat_peak, lat_peak_angle, reference_load },
-                TractionModel::Table { lon_peak: l0, lon_peak_slip: s0, lat_peak: p0, lat_peak_angle: a0, reference_load: r0 },
+                TractionModel::Table {
+                    lon_peak,
+                    lon_peak_slip,
+                    lat_peak,
+                    lat_peak_angle,
+                    reference_load,
+                },
+                TractionModel::Table {
+                    lon_peak: l0,
+                    lon_peak_slip: s0,
+                    lat_peak: p0,
+                    lat_peak_angle: a0,
+                    reference_load: r0,
+                },
             ) => {
                 assert_eq!(*lon_peak, 5.0);
                 assert_ne!(*l0, 5.0);
-                assert_eq!((lon_peak_slip, lat_peak, lat_peak_angle, reference_load), (s0, p0, a0, r0));
+                assert_eq!(
+                    (lon_peak_slip, lat_peak, lat_peak_angle, reference_load),
+                    (s0, p0, a0, r0)
+                );
             }
             other => panic!("expected table models, got {other:?}"),
         }
     }
     // A preset with another model is refused.
     let err = surface(serde_json::json!({"preset": "ice", "model": "linear"})).unwrap_err();
-    check_invalid(&err, "surface.model", "linear", "preset `ice` uses model `table`");
+    check_invalid(
+        &err,
+        "surface.model",
+        "linear",
+        "preset `ice` uses model `table`",
+    );
 }
 
 // ------------------------------------------------------------------------------------------
@@ -390,23 +579,88 @@ fn wrong_sizes_rejected_with_expected_and_found() {
     let v = vec![0.0; nv];
     let tau = vec![0.0; w];
     let check = |err: NaxleError, what: &str, expected: usize, found: usize| {
-        assert_eq!(err, NaxleError::DimensionMismatch { what: what.into(), expected, found });
+        assert_eq!(
+            err,
+            NaxleError::DimensionMismatch {
+                what: what.into(),
+                expected,
+                found
+            }
+        );
         let msg = err.to_string();
-        assert!(msg.contains(&format!("`{what}`")) && msg.contains(&format!("expected {expected}, got {found}")), "{msg}");
+        assert!(
+            msg.contains(&format!("`{what}`"))
+                && msg.contains(&format!("expected {expected}, got {found}")),
+            "{msg}"
+        );
     };
-    check(forward_dynamics(&model, &mut data, &q[1..], &v, &tau, &s).unwrap_err(), "q", nq, nq - 1);
-    check(forward_dynamics(&model, &mut data, &q, &[v.clone(), vec![0.0]].concat(), &tau, &s).unwrap_err(), "v", nv, nv + 1);
-    check(forward_dynamics(&model, &mut data, &q, &v, &tau[..3], &s).unwrap_err(), "tau", w, 3);
-    check(velocity(&model, &mut data, &q, &v[1..]).unwrap_err(), "v", nv, nv - 1);
-    check(wheel_state(&model, &mut data, &q[..5], &v, &s).unwrap_err(), "q", nq, 5);
+    check(
+        forward_dynamics(&model, &mut data, &q[1..], &v, &tau, &s).unwrap_err(),
+        "q",
+        nq,
+        nq - 1,
+    );
+    check(
+        forward_dynamics(
+            &model,
+            &mut data,
+            &q,
+            &[v.clone(), vec![0.0]].concat(),
+            &tau,
+            &s,
+        )
+        .unwrap_err(),
+        "v",
+        nv,
+        nv + 1,
+    );
+    check(
+        forward_dynamics(&model, &mut data, &q, &v, &tau[..3], &s).unwrap_err(),
+        "tau",
+        w,
+        3,
+    );
+    check(
+        velocity(&model, &mut data, &q, &v[1..]).unwrap_err(),
+        "v",
+        nv,
+        nv - 1,
+    );
+    check(
+        wheel_state(&model, &mut data, &q[..5], &v, &s).unwrap_err(),
+        "q",
+        nq,
+        5,
+    );
     check(energy(&model, &mut data, &[], &v).unwrap_err(), "q", nq, 0);
-    check(power(&model, &mut data, &q, &v, &[1.0], &s).unwrap_err(), "tau", w, 1);
+    check(
+        power(&model, &mut data, &q, &v, &[1.0], &s).unwrap_err(),
+        "tau",
+        w,
+        1,
+    );
     // A workspace made for another model.
     let other = Model::preset("six_wheel").unwrap();
-    let err = forward_dynamics(&other, &mut data, &vec![0.0; other.nq], &vec![0.0; other.nv], &[0.0; 6], &s).unwrap_err();
-    assert!(matches!(err, NaxleError::DimensionMismatch { .. }), "{err:?}");
+    let err = forward_dynamics(
+        &other,
+        &mut data,
+        &vec![0.0; other.nq],
+        &vec![0.0; other.nv],
+        &[0.0; 6],
+        &s,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, NaxleError::DimensionMismatch { .. }),
+        "{err:?}"
+    );
     // The correct sizes work.
-    assert_eq!(forward_dynamics(&model, &mut data, &q, &v, &tau, &s).unwrap().len(), nv);
+    assert_eq!(
+        forward_dynamics(&model, &mut data, &q, &v, &tau, &s)
+            .unwrap()
+            .len(),
+        nv
+    );
 }
 
 #[test]
@@ -431,13 +685,30 @@ fn non_finite_inputs_rejected() {
     let mut bad_v = v.clone();
     bad_v[7] = f64::INFINITY;
     let err = forward_dynamics(&model, &mut data, &q, &bad_v, &tau, &s).unwrap_err();
-    assert_eq!(err, NaxleError::NonFiniteInput { what: "v".into(), index: 7, value: f64::INFINITY });
+    assert_eq!(
+        err,
+        NaxleError::NonFiniteInput {
+            what: "v".into(),
+            index: 7,
+            value: f64::INFINITY
+        }
+    );
     assert!(err.to_string().contains("`v` at index 7: inf"), "{err}");
     let mut bad_tau = tau.clone();
     bad_tau[2] = f64::NEG_INFINITY;
     let err = forward_dynamics(&model, &mut data, &q, &v, &bad_tau, &s).unwrap_err();
-    assert_eq!(err, NaxleError::NonFiniteInput { what: "tau".into(), index: 2, value: f64::NEG_INFINITY });
+    assert_eq!(
+        err,
+        NaxleError::NonFiniteInput {
+            what: "tau".into(),
+            index: 2,
+            value: f64::NEG_INFINITY
+        }
+    );
     assert!(err.to_string().contains("`tau` at index 2: -inf"), "{err}");
     let err = naxle_core::equilibrium(&model, f64::NAN, 0.0, 0.0).unwrap_err();
-    assert!(matches!(err, NaxleError::NonFiniteInput { index: 0, .. }), "{err:?}");
+    assert!(
+        matches!(err, NaxleError::NonFiniteInput { index: 0, .. }),
+        "{err:?}"
+    );
 }

@@ -261,54 +261,84 @@ impl Dopri5 {
         t_new: f64,
         y: &[f64],
     ) {
-        for s in 1..7 {
-            let (done, rest) = self.k.split_at_mut(s);
-            let a = &A[s];
-            let arg = if s == 6 {
-                &mut self.y_new
-            } else {
-                &mut self.y_stage
-            };
-            for (i, (ys, &yi)) in arg.iter_mut().zip(y).enumerate() {
-                let mut acc = a[0] * done[0][i];
-                for (aj, kj) in a.iter().zip(done.iter()).skip(1) {
-                    acc += aj * kj[i];
-                }
-                *ys = yi + h * acc;
-            }
-            let ts = if C[s] == 1.0 {
-                t_new
-            } else {
-                (t + C[s] * h).min(t_new)
-            };
-            if let Some(ks) = rest.first_mut() {
-                sys.rhs(ts, arg, ks);
-            }
-        }
-        for (i, e) in self.err.iter_mut().enumerate() {
+        // One call per stage, with the stage index a constant: the sums unroll and the
+        // coefficients fold, and the loops run over pre-sliced stages without bounds checks.
+        self.stage::<1, S>(sys, t, h, t_new, y);
+        self.stage::<2, S>(sys, t, h, t_new, y);
+        self.stage::<3, S>(sys, t, h, t_new, y);
+        self.stage::<4, S>(sys, t, h, t_new, y);
+        self.stage::<5, S>(sys, t, h, t_new, y);
+        self.stage::<6, S>(sys, t, h, t_new, y);
+        let n = self.dim;
+        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j][..n]);
+        for (i, e) in self.err[..n].iter_mut().enumerate() {
+            // Summed in the order j = 0..7 from 0.0, as the step-count snapshots were taken.
             let mut acc = 0.0;
-            for (ej, kj) in E.iter().zip(self.k.iter()) {
-                acc += ej * kj[i];
+            for j in 0..7 {
+                acc += E[j] * k[j][i];
             }
             *e = acc * h;
         }
     }
 
+    /// Stage `J` (1..=6): its argument `y + h Σ_{j<J} a_Jj k_j` (in `y_stage`, or `y_new` for
+    /// `J = 6`), then `k[J] = f(t + c_J h, ·)`. The sum runs in the order `j = 0, 1, …, J−1`,
+    /// zero coefficients included, so that the result is bit-for-bit that of a plain loop.
+    #[inline(always)]
+    fn stage<const J: usize, S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        t_new: f64,
+        y: &[f64],
+    ) {
+        let n = self.dim;
+        let (done, rest) = self.k.split_at_mut(J);
+        let a = &A[J];
+        let arg = if J == 6 {
+            &mut self.y_new[..n]
+        } else {
+            &mut self.y_stage[..n]
+        };
+        let y = &y[..n];
+        let k: [&[f64]; J] = std::array::from_fn(|j| &done[j][..n]);
+        for i in 0..n {
+            let mut acc = a[0] * k[0][i];
+            for j in 1..J {
+                acc += a[j] * k[j][i];
+            }
+            arg[i] = y[i] + h * acc;
+        }
+        let ts = if C[J] == 1.0 {
+            t_new
+        } else {
+            (t + C[J] * h).min(t_new)
+        };
+        sys.rhs(ts, arg, &mut rest[0]);
+    }
+
     /// Scaled RMS norm of `err` with `sc_i = atol_i + rtol * max(|y_i|, |y_new_i|)`, or the first
     /// component where `y_new` or `err` is not finite.
     fn error_norm(&self, y: &[f64]) -> Result<f64, usize> {
-        if let Some(i) = first_non_finite(&self.y_new) {
-            return Err(i);
-        }
-        if let Some(i) = first_non_finite(&self.err) {
-            return Err(i);
-        }
+        let n = self.dim;
         let rtol = self.config.rtol;
+        let (err, atol, y, y_new) = (&self.err[..n], &self.atol[..n], &y[..n], &self.y_new[..n]);
+        // One pass: the sum, and whether anything was not finite (then the first offending
+        // component is looked up, `y_new` before `err`, as before).
         let mut sum = 0.0;
-        for (((e, a), yi), yn) in self.err.iter().zip(&self.atol).zip(y).zip(&self.y_new) {
-            let sk = a + rtol * yi.abs().max(yn.abs());
-            let r = scaled(*e, sk);
+        let mut finite = true;
+        for i in 0..n {
+            let (e, yn) = (err[i], y_new[i]);
+            finite &= e.is_finite() & yn.is_finite();
+            let sk = atol[i] + rtol * y[i].abs().max(yn.abs());
+            let r = scaled(e, sk);
             sum += r * r;
+        }
+        if !finite {
+            return Err(first_non_finite(y_new)
+                .or_else(|| first_non_finite(err))
+                .unwrap_or(0));
         }
         Ok((sum / self.dim as f64).sqrt())
     }
@@ -320,22 +350,30 @@ impl Dopri5 {
         let (r1, rest) = rest.split_at_mut(n);
         let (r2, rest) = rest.split_at_mut(n);
         let (r3, r4) = rest.split_at_mut(n);
-        let k = &self.k;
+        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j][..n]);
+        let (r0, r1, r2, r3, r4) = (
+            &mut r0[..n],
+            &mut r1[..n],
+            &mut r2[..n],
+            &mut r3[..n],
+            &mut r4[..n],
+        );
+        let (y_new, y) = (&self.y_new[..n], &mut y[..n]);
         for i in 0..n {
             let mut acc = 0.0;
-            for (dj, kj) in D.iter().zip(k.iter()) {
-                acc += dj * kj[i];
+            for j in 0..7 {
+                acc += D[j] * k[j][i];
             }
             r4[i] = h * acc;
             let y0 = y[i];
-            let ydiff = self.y_new[i] - y0;
+            let ydiff = y_new[i] - y0;
             let bspl = h * k[0][i] - ydiff;
             r0[i] = y0;
             r1[i] = ydiff;
             r2[i] = bspl;
             r3[i] = -h * k[6][i] + ydiff - bspl;
         }
-        y.copy_from_slice(&self.y_new);
+        y.copy_from_slice(y_new);
         self.k.swap(0, 6);
     }
 

@@ -1,0 +1,90 @@
+//! The paper's case 1 end to end: 4 s from rest at `rtol = 1e-6`, `atol = 1e-9`, without
+//! recording (a no-op observer), with an in-memory trajectory every 1 ms, and with MCAP recording
+//! every 1 ms (`naxle_mcap::McapRecorder`, zstd chunks, into a file under the system temp
+//! directory, finished and removed each iteration).
+
+use std::hint::black_box;
+use std::ops::ControlFlow;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use naxle_core::{run, simulate, Sample, SampleObserver, ScenarioConfig, TorqueInput};
+use naxle_mcap::{McapRecorder, RunInfo};
+
+/// Discards every sample.
+struct NoOp;
+
+impl SampleObserver for NoOp {
+    fn on_sample(&mut self, sample: &Sample<'_>) -> ControlFlow<()> {
+        black_box(sample.t);
+        ControlFlow::Continue(())
+    }
+}
+
+fn case1(c: &mut Criterion) {
+    let config = ScenarioConfig::preset("paper-case1").expect("the paper-case1 preset");
+    let sc = config.build().expect("a valid scenario");
+    assert_eq!(sc.options.solver.dt_out, 1e-3);
+    let mut group = c.benchmark_group("paper_case1");
+    if !naxle_benches::quick() {
+        group
+            .sample_size(20)
+            .measurement_time(Duration::from_secs(8));
+    }
+    group.bench_function("no_recording", |b| {
+        b.iter(|| {
+            let summary = run(
+                &sc.model,
+                &sc.surface,
+                TorqueInput::Schedule(&sc.torque),
+                &sc.options,
+                &mut NoOp,
+            )
+            .expect("a run");
+            assert!(summary.error.is_none());
+            black_box(summary.stats)
+        })
+    });
+    group.bench_function("trajectory_1ms", |b| {
+        b.iter(|| {
+            let out = simulate(
+                &sc.model,
+                &sc.surface,
+                TorqueInput::Schedule(&sc.torque),
+                &sc.options,
+            )
+            .expect("a run");
+            assert!(out.summary.error.is_none());
+            black_box(out.trajectory.len())
+        })
+    });
+    let dir = std::env::temp_dir().join(format!("naxle-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary directory");
+    let path = dir.join("case1.mcap");
+    group.bench_function("mcap_1ms", |b| {
+        b.iter(|| {
+            let info = RunInfo::from_scenario("paper-case1", &config).expect("run info");
+            let mut rec = McapRecorder::create(&path, &sc.model, info).expect("an MCAP file");
+            let summary = run(
+                &sc.model,
+                &sc.surface,
+                TorqueInput::Schedule(&sc.torque),
+                &sc.options,
+                &mut rec,
+            )
+            .expect("a run");
+            assert!(summary.error.is_none());
+            let written = rec.finish(&summary).expect("a finished MCAP file");
+            black_box(&written);
+        })
+    });
+    group.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group! {
+    name = benches;
+    config = naxle_benches::criterion();
+    targets = case1
+}
+criterion_main!(benches);

@@ -1,0 +1,199 @@
+//! `naxle export`: one CSV file per topic.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+
+use anyhow::{anyhow, Context, Result};
+use clap::Args;
+use naxle_mcap::{visit_messages, McapError};
+use serde_json::Value;
+
+use crate::Outcome;
+
+/// Arguments of `naxle export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The MCAP recording.
+    pub file: PathBuf,
+    /// Directory for the CSV files (created if missing): `naxle_state.csv`, `tf.csv`, …
+    #[arg(long, value_name = "DIR")]
+    pub csv: PathBuf,
+}
+
+struct Table {
+    path: PathBuf,
+    out: BufWriter<File>,
+    columns: Vec<String>,
+    rows: u64,
+}
+
+/// `naxle export`.
+pub fn run(args: ExportArgs) -> Result<Outcome> {
+    // Read the file once before creating anything, so a bad file leaves no directory behind.
+    naxle_mcap::read_recording(&args.file)?;
+    std::fs::create_dir_all(&args.csv)
+        .with_context(|| format!("cannot create directory {}", args.csv.display()))?;
+    let mut tables: BTreeMap<String, Table> = BTreeMap::new();
+    let dir = args.csv.clone();
+    visit_messages(&args.file, |topic, log_time, data| {
+        let io = |e: std::io::Error| McapError::Io {
+            path: dir.join(csv_name(topic)).display().to_string(),
+            source: e,
+        };
+        let value: Value = serde_json::from_slice(data).map_err(|e| McapError::Format {
+            path: topic.into(),
+            reason: format!("message at {log_time} ns is not JSON: {e}"),
+        })?;
+        let mut cells = Vec::new();
+        flatten("", &value, &mut cells);
+        if !tables.contains_key(topic) {
+            let path = dir.join(csv_name(topic));
+            let file = File::create(&path).map_err(io)?;
+            let columns: Vec<String> = cells.iter().map(|(k, _)| k.clone()).collect();
+            let mut out = BufWriter::new(file);
+            let header: Vec<String> = std::iter::once("log_time_ns".to_string())
+                .chain(columns.iter().map(|c| csv_field(c)))
+                .collect();
+            writeln!(out, "{}", header.join(",")).map_err(io)?;
+            tables.insert(
+                topic.to_string(),
+                Table {
+                    path,
+                    out,
+                    columns,
+                    rows: 0,
+                },
+            );
+        }
+        let table = tables.get_mut(topic).expect("inserted above");
+        let row = csv_row(log_time, &table.columns, cells);
+        writeln!(table.out, "{row}").map_err(io)?;
+        table.rows += 1;
+        Ok(())
+    })?;
+    let mut report = String::new();
+    for (topic, mut t) in tables {
+        t.out
+            .flush()
+            .with_context(|| format!("cannot write {}", t.path.display()))?;
+        report.push_str(&format!(
+            "{topic:<16} {:>8} rows → {}\n",
+            t.rows,
+            t.path.display()
+        ));
+    }
+    if report.is_empty() {
+        return Err(anyhow!(
+            "{}: the recording has no messages",
+            args.file.display()
+        ));
+    }
+    crate::output::print(&report)?;
+    Ok(Outcome::Success)
+}
+
+/// `/naxle/state` → `naxle_state.csv`.
+pub fn csv_name(topic: &str) -> String {
+    let stem: String = topic
+        .trim_start_matches('/')
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{}.csv", if stem.is_empty() { "topic" } else { &stem })
+}
+
+/// Flattens a JSON value into `(column, text)` cells: objects as `a.b`, arrays as `q_0, q_1…`,
+/// `null` (NaN) as an empty cell.
+pub fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
+    match v {
+        Value::Object(map) => {
+            for (k, x) in map {
+                let name = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flatten(&name, x, out);
+            }
+        }
+        Value::Array(items) => {
+            for (i, x) in items.iter().enumerate() {
+                flatten(&format!("{prefix}_{i}"), x, out);
+            }
+        }
+        Value::Null => out.push((prefix.into(), String::new())),
+        Value::String(s) => out.push((prefix.into(), s.clone())),
+        other => out.push((prefix.into(), other.to_string())),
+    }
+}
+
+/// Quotes a CSV field when it needs it.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn csv_row(log_time: u64, columns: &[String], cells: Vec<(String, String)>) -> String {
+    let mut by_name: BTreeMap<String, String> = cells.into_iter().collect();
+    std::iter::once(log_time.to_string())
+        .chain(
+            columns
+                .iter()
+                .map(|c| csv_field(&by_name.remove(c).unwrap_or_default())),
+        )
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn flattens_objects_and_arrays() {
+        let mut cells = Vec::new();
+        flatten(
+            "",
+            &json!({"t": 0.5, "q": [1.0, 2.0], "timestamp": {"sec": 0, "nsec": 5}, "x": null,
+                    "wheels": [{"side": "right"}]}),
+            &mut cells,
+        );
+        let names: Vec<&str> = cells.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "q_0",
+                "q_1",
+                "t",
+                "timestamp.nsec",
+                "timestamp.sec",
+                "wheels_0.side",
+                "x"
+            ]
+        );
+        assert_eq!(cells[0].1, "1.0");
+        assert_eq!(cells[6].1, "");
+    }
+
+    #[test]
+    fn names_and_quoting() {
+        assert_eq!(csv_name("/naxle/state"), "naxle_state.csv");
+        assert_eq!(csv_name("/tf"), "tf.csv");
+        assert_eq!(csv_field("a,b"), "\"a,b\"");
+        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+        let row = csv_row(7, &["a".into(), "b".into()], vec![("b".into(), "2".into())]);
+        assert_eq!(row, "7,,2");
+    }
+}

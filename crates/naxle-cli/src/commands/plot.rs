@@ -1,0 +1,337 @@
+//! `naxle plot`: PNG figures of a recording, the ones a reader of the paper expects.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use anyhow::{anyhow, Context, Result};
+use clap::Args;
+use naxle_mcap::{read_recording, Recording};
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+
+use crate::Outcome;
+
+/// Arguments of `naxle plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The MCAP recording.
+    pub file: PathBuf,
+    /// Directory for the PNG files (created if missing).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+}
+
+/// One curve: a label and its points.
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// `(x, y)` points.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One figure.
+pub struct Figure {
+    /// File name (`wheel_angles.png`).
+    pub file: &'static str,
+    /// Caption.
+    pub title: String,
+    /// Axis labels.
+    pub x_label: &'static str,
+    /// Axis labels.
+    pub y_label: &'static str,
+    /// The curves.
+    pub series: Vec<Series>,
+}
+
+fn register_fonts() -> Result<()> {
+    static ONCE: Once = Once::new();
+    let mut ok = true;
+    ONCE.call_once(|| {
+        // Embedded DejaVu: no system fonts or fontconfig needed.
+        ok = register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular()).is_ok()
+            && register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold()).is_ok();
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(anyhow!("cannot load the embedded font"))
+    }
+}
+
+/// `naxle plot`.
+pub fn run(args: PlotArgs) -> Result<Outcome> {
+    let rec = read_recording(&args.file)?;
+    if rec.is_empty() {
+        return Err(anyhow!(
+            "{}: the recording has no samples",
+            args.file.display()
+        ));
+    }
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("cannot create directory {}", args.output.display()))?;
+    register_fonts()?;
+    let mut report = String::new();
+    for fig in figures(&rec) {
+        let path = args.output.join(fig.file);
+        draw(&path, &fig).map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
+        report.push_str(&format!("{}\n", path.display()));
+    }
+    crate::output::print(&report)?;
+    Ok(Outcome::Success)
+}
+
+fn wheel_label(j: usize) -> String {
+    format!("wheel {j} ({})", if j % 2 == 0 { "right" } else { "left" })
+}
+
+/// Per-wheel series of `value(k, j)` against time.
+fn per_wheel(rec: &Recording, value: impl Fn(usize, usize) -> f64) -> Vec<Series> {
+    (0..rec.n_wheels)
+        .map(|j| Series {
+            label: wheel_label(j),
+            points: rec
+                .t
+                .iter()
+                .enumerate()
+                .map(|(k, &t)| (t, value(k, j)))
+                .collect(),
+        })
+        .collect()
+}
+
+fn index(rec: &Recording, name: &str) -> Option<usize> {
+    rec.q_names.iter().position(|n| n == name)
+}
+
+fn v_index(rec: &Recording, name: &str) -> Option<usize> {
+    rec.v_names.iter().position(|n| n == name)
+}
+
+/// The figures of a recording: the paper's Figs. 5–12, normal loads and the energy balance.
+pub fn figures(rec: &Recording) -> Vec<Figure> {
+    let w = rec.n_wheels;
+    let q = |k: usize, i: Option<usize>| i.map(|i| rec.q_at(k)[i]).unwrap_or(f64::NAN);
+    let v = |k: usize, i: Option<usize>| i.map(|i| rec.v_at(k)[i]).unwrap_or(f64::NAN);
+    let radius = rec.metadata["robot"]["wheel_radius"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    let qi = |group: &str, j: usize| index(rec, &format!("{group}_{j}"));
+    let vi = |group: &str, j: usize| v_index(rec, &format!("{group}_{j}"));
+    let wheel = |field: &Vec<f64>| {
+        per_wheel(rec, |k, j| {
+            field.get(k * w + j).copied().unwrap_or(f64::NAN)
+        })
+    };
+    let fig = |file, title: &str, y_label, series| Figure {
+        file,
+        title: title.to_string(),
+        x_label: "time [s]",
+        y_label,
+        series,
+    };
+    let time_series = |label: &str, f: &dyn Fn(usize) -> f64| Series {
+        label: label.into(),
+        points: rec.t.iter().enumerate().map(|(k, &t)| (t, f(k))).collect(),
+    };
+    vec![
+        fig(
+            "wheel_angles.png",
+            "Wheel angles θw (paper Fig. 5)",
+            "angle [rad]",
+            per_wheel(rec, |k, j| q(k, qi("theta_w", j))),
+        ),
+        fig(
+            "motor_angles.png",
+            "Motor angles θm (paper Fig. 6)",
+            "angle [rad]",
+            per_wheel(rec, |k, j| q(k, qi("theta_m", j))),
+        ),
+        fig(
+            "wheel_rates.png",
+            "Wheel rates θw' (paper Fig. 8)",
+            "rate [rad/s]",
+            per_wheel(rec, |k, j| v(k, vi("theta_w_dot", j))),
+        ),
+        fig(
+            "motor_rates.png",
+            "Motor rates θm' (paper Fig. 8)",
+            "rate [rad/s]",
+            per_wheel(rec, |k, j| v(k, vi("theta_m_dot", j))),
+        ),
+        Figure {
+            file: "path_xy.png",
+            title: "Path of the centre of mass (paper Fig. 7)".into(),
+            x_label: "x [m]",
+            y_label: "y [m]",
+            series: vec![Series {
+                label: "centre of mass".into(),
+                points: (0..rec.len())
+                    .map(|k| (rec.q_at(k)[0], rec.q_at(k)[1]))
+                    .collect(),
+            }],
+        },
+        fig(
+            "height_z.png",
+            "Height of the centre of mass z (paper Fig. 12)",
+            "z [m]",
+            vec![time_series("z", &|k| rec.q_at(k)[2])],
+        ),
+        fig(
+            "lateral_slip.png",
+            "Lateral slip η (paper Fig. 9)",
+            "η [m]",
+            per_wheel(rec, |k, j| q(k, qi("eta", j))),
+        ),
+        fig(
+            "longitudinal_slip.png",
+            "Longitudinal slip r θw − ρ (paper Fig. 10)",
+            "slip [m]",
+            per_wheel(rec, |k, j| {
+                radius * q(k, qi("theta_w", j)) - q(k, qi("rho", j))
+            }),
+        ),
+        fig(
+            "slip_velocity.png",
+            "Slip velocity r θw' − ρ' (paper Fig. 11)",
+            "slip velocity [m/s]",
+            wheel(&rec.wheels.slip_velocity),
+        ),
+        fig(
+            "normal_loads.png",
+            "Normal loads",
+            "N [N]",
+            wheel(&rec.wheels.normal_load),
+        ),
+        fig(
+            "energy.png",
+            "Energy balance",
+            "energy [J]",
+            vec![
+                time_series("kinetic T", &|k| rec.kinetic[k]),
+                time_series("potential U − U(0)", &|k| {
+                    rec.potential[k] - rec.potential[0]
+                }),
+                time_series("input work", &|k| rec.input_work[k]),
+                time_series("dissipated", &|k| rec.dissipated[k]),
+            ],
+        ),
+        fig(
+            "energy_residual.png",
+            "Energy balance residual E − E(0) − (W_in − W_diss)",
+            "residual [J]",
+            vec![time_series("residual", &|k| rec.balance_residual[k])],
+        ),
+    ]
+}
+
+fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        });
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 1e-12 * hi.abs().max(lo.abs()).max(1e-300) {
+        0.05 * span
+    } else {
+        0.5 * lo.abs().max(1e-9)
+    };
+    (lo - pad, hi + pad)
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn draw(path: &Path, fig: &Figure) -> Result<(), Box<dyn std::error::Error>> {
+    let (x0, x1) = bounds(fig.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let (y0, y1) = bounds(fig.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&fig.title, ("sans-serif", 24).into_font())
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc(fig.x_label)
+        .y_desc(fig.y_label)
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    for (i, s) in fig.series.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let style = color.stroke_width(2);
+        chart
+            .draw_series(LineSeries::new(
+                s.points
+                    .iter()
+                    .copied()
+                    .filter(|p| p.0.is_finite() && p.1.is_finite()),
+                style,
+            ))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounds_pad_and_handle_flat_and_empty_data() {
+        let (lo, hi) = bounds([0.0, 10.0].into_iter());
+        assert!((lo + 0.5).abs() < 1e-12 && (hi - 10.5).abs() < 1e-12);
+        let (lo, hi) = bounds([2.0, 2.0].into_iter());
+        assert!(lo < 2.0 && hi > 2.0);
+        assert_eq!(bounds([f64::NAN].into_iter()), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn every_figure_has_one_series_per_wheel_or_its_curves() {
+        let rec = Recording {
+            n_wheels: 2,
+            nq: 2,
+            nv: 0,
+            q_names: vec!["x".into(), "y".into()],
+            t: vec![0.0, 1.0],
+            q: vec![0.0; 4],
+            kinetic: vec![0.0; 2],
+            potential: vec![0.0; 2],
+            input_work: vec![0.0; 2],
+            dissipated: vec![0.0; 2],
+            balance_residual: vec![0.0; 2],
+            ..Default::default()
+        };
+        let _ = rec.q_at(1);
+        // Only the shapes are checked here; a real recording is plotted by the e2e tests.
+        let rec = Recording {
+            nq: 6,
+            q: vec![0.0; 12],
+            ..rec
+        };
+        let figs = figures(&rec);
+        assert_eq!(figs.len(), 12);
+        assert_eq!(figs[0].series.len(), 2);
+        assert_eq!(figs[0].series[0].label, "wheel 0 (right)");
+    }
+}

@@ -1,0 +1,403 @@
+//! `naxle run`: simulate a scenario and record it to MCAP.
+
+use std::io::IsTerminal;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use naxle_core::integrate::{SolverError, Stats};
+use naxle_core::simulate::Tee;
+use naxle_core::{Method, NaxleError, Sample, SampleObserver, TorqueInput};
+use naxle_mcap::{Figures, McapRecorder, RunInfo, ScenarioFile};
+
+use crate::scenario::{self, Overrides, Source};
+use crate::Outcome;
+
+/// Arguments of `naxle run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML, or JSON with a .json extension).
+    pub scenario: Option<PathBuf>,
+    /// Run a scenario preset instead of a file (see `naxle presets`).
+    #[arg(long, value_name = "NAME")]
+    pub preset: Option<String>,
+    /// Output MCAP file [default: <scenario name>.mcap in the current directory].
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Surface preset, replacing the scenario's surface.
+    #[arg(long, value_name = "PRESET")]
+    pub surface: Option<String>,
+    /// End time [s].
+    #[arg(long, value_name = "SECONDS", value_parser = scenario::positive_f64)]
+    pub t_end: Option<f64>,
+    /// Relative tolerance of RK45.
+    #[arg(long, value_parser = scenario::positive_f64)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance of RK45.
+    #[arg(long, value_parser = scenario::non_negative_f64)]
+    pub atol: Option<f64>,
+    /// Output period [s].
+    #[arg(long, value_name = "SECONDS", value_parser = scenario::positive_f64)]
+    pub dt_out: Option<f64>,
+    /// Step of RK4 [s].
+    #[arg(long, value_name = "SECONDS", value_parser = scenario::positive_f64)]
+    pub dt: Option<f64>,
+    /// Integration method: rk45 (adaptive) or rk4 (fixed step).
+    #[arg(long, value_parser = scenario::parse_method)]
+    pub method: Option<Method>,
+    /// Largest number of integrator steps.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_steps: Option<u64>,
+    /// No progress bar and no summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+impl RunArgs {
+    fn overrides(&self) -> Overrides {
+        Overrides {
+            surface: self.surface.clone(),
+            t_end: self.t_end,
+            rtol: self.rtol,
+            atol: self.atol,
+            dt_out: self.dt_out,
+            dt: self.dt,
+            method: self.method,
+            max_steps: self.max_steps,
+        }
+    }
+}
+
+/// Shows simulated time and the real-time factor; stops the run on Ctrl-C.
+struct Progress {
+    bar: ProgressBar,
+    start: Instant,
+    stop: Arc<AtomicBool>,
+    last_draw: Instant,
+}
+
+impl SampleObserver for Progress {
+    fn on_sample(&mut self, s: &Sample<'_>) -> ControlFlow<()> {
+        let now = Instant::now();
+        if now.duration_since(self.last_draw) > Duration::from_millis(50) {
+            self.last_draw = now;
+            self.bar.set_position((s.t * 1e3) as u64);
+            let wall = now.duration_since(self.start).as_secs_f64();
+            if wall > 0.0 {
+                self.bar
+                    .set_message(format!("t = {:.3} s, {:.1}× real time", s.t, s.t / wall));
+            }
+        }
+        self.check_stop()
+    }
+
+    fn on_step(&mut self, _t_old: f64, _t: f64) -> ControlFlow<()> {
+        self.check_stop()
+    }
+}
+
+impl Progress {
+    fn check_stop(&self) -> ControlFlow<()> {
+        if self.stop.load(Ordering::Relaxed) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+/// `naxle run`.
+pub fn run(args: RunArgs) -> Result<Outcome> {
+    let source = Source::new(args.scenario.clone(), args.preset.clone())?;
+    let mut loaded = scenario::load(source)?;
+    args.overrides().apply(&mut loaded.config);
+    let sc = loaded.build()?;
+    let name = loaded.source.name();
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("{name}.mcap")));
+    check_output_dir(&output)?;
+
+    let mut info = RunInfo::from_scenario(&name, &loaded.config)
+        .map_err(|e| anyhow!("{}: {e}", loaded.source.label()))?;
+    if let (Source::File(path), Some(text)) = (&loaded.source, &loaded.text) {
+        info = info.with_scenario_file(ScenarioFile {
+            name: path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scenario.toml".into()),
+            media_type: if path.extension().is_some_and(|e| e == "json") {
+                "application/json".into()
+            } else {
+                "application/toml".into()
+            },
+            data: text.clone().into_bytes(),
+        });
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second handler cannot be installed in one process; that only matters in tests.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    let t_end = sc.options.t_end;
+    let bar = if args.quiet || !std::io::stderr().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let bar = ProgressBar::with_draw_target(
+            Some((t_end * 1e3).ceil() as u64),
+            ProgressDrawTarget::stderr(),
+        );
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} {percent:>3}% {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar
+    };
+    let mut recorder = McapRecorder::create(&output, &sc.model, info)
+        .with_context(|| format!("cannot create {}", output.display()))?;
+    let start = Instant::now();
+    let mut progress = Progress {
+        bar: bar.clone(),
+        start,
+        stop: stop.clone(),
+        last_draw: start,
+    };
+    let summary = naxle_core::run(
+        &sc.model,
+        &sc.surface,
+        TorqueInput::Schedule(&sc.torque),
+        &sc.options,
+        &mut Tee(&mut recorder, &mut progress),
+    )
+    .map_err(|e| anyhow!("{}: {e}", loaded.source.label()))?;
+    let wall = start.elapsed();
+    bar.finish_and_clear();
+    let figures = recorder.figures().clone();
+    let path = recorder
+        .finish(&summary)
+        .with_context(|| format!("cannot write {}", output.display()))?;
+
+    let interrupted = matches!(
+        summary.error,
+        Some(NaxleError::Solver(SolverError::Interrupted { .. }))
+    ) && stop.load(Ordering::Relaxed);
+    let report = Report {
+        interrupted,
+        path: &path,
+        t_end,
+        figures: &figures,
+        stats: summary.stats,
+        t_final: summary.t_final,
+        wall,
+        error: summary.error.as_ref().map(|e| e.to_string()),
+    };
+    if !args.quiet {
+        eprint!("{}", render_summary(&report));
+    }
+    Ok(match (&summary.error, interrupted) {
+        (None, _) => Outcome::Success,
+        (Some(_), true) => {
+            if args.quiet {
+                eprintln!(
+                    "interrupted at t = {}; wrote {}",
+                    summary.t_final,
+                    path.display()
+                );
+            }
+            Outcome::Interrupted
+        }
+        (Some(e), false) => {
+            if args.quiet {
+                eprintln!(
+                    "error: run failed: {e}; the recording up to t = {} is in {}",
+                    summary.t_final,
+                    path.display()
+                );
+            }
+            Outcome::RunFailed
+        }
+    })
+}
+
+fn check_output_dir(output: &Path) -> Result<()> {
+    let dir = match output.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(anyhow!(
+            "output {}: directory {} does not exist",
+            output.display(),
+            dir.display()
+        ));
+    }
+    if output.is_dir() {
+        return Err(anyhow!("output {} is a directory", output.display()));
+    }
+    Ok(())
+}
+
+/// What the end-of-run summary shows.
+pub struct Report<'a> {
+    /// Whether Ctrl-C stopped the run.
+    pub interrupted: bool,
+    /// The recording.
+    pub path: &'a Path,
+    /// Requested end time [s].
+    pub t_end: f64,
+    /// Figures of the samples.
+    pub figures: &'a Figures,
+    /// Solver statistics.
+    pub stats: Stats,
+    /// Time reached [s].
+    pub t_final: f64,
+    /// Wall-clock time of the run.
+    pub wall: Duration,
+    /// The error that ended the run, if any.
+    pub error: Option<String>,
+}
+
+/// The end-of-run summary, as text.
+pub fn render_summary(r: &Report<'_>) -> String {
+    let f = r.figures;
+    let p = f.final_pose;
+    let wall = r.wall.as_secs_f64();
+    let rtf = if wall > 0.0 {
+        r.t_final / wall
+    } else {
+        f64::INFINITY
+    };
+    let mut s = String::new();
+    match &r.error {
+        Some(_) if r.interrupted => s.push_str(&format!(
+            "run stopped by Ctrl-C at t = {} s of {} s; the recording ({} samples) is in {}\n",
+            r.t_final,
+            r.t_end,
+            f.samples,
+            r.path.display()
+        )),
+        None => s.push_str(&format!(
+            "simulated {:.3} s ({} samples) → {}\n",
+            r.t_final,
+            f.samples,
+            r.path.display()
+        )),
+        Some(e) => s.push_str(&format!(
+            "run FAILED at t = {} s of {} s: {e}\n  the recording up to the failure ({} samples) is in {}\n",
+            r.t_final,
+            r.t_end,
+            f.samples,
+            r.path.display()
+        )),
+    }
+    s.push_str(&format!(
+        "  final pose      x = {:.4} m, y = {:.4} m, z = {:.4} m, roll = {:.4}°, pitch = {:.4}°, yaw = {:.3}°\n",
+        p[0],
+        p[1],
+        p[2],
+        p[3].to_degrees(),
+        p[4].to_degrees(),
+        p[5].to_degrees()
+    ));
+    s.push_str(&format!("  distance        {:.4} m\n", f.distance));
+    s.push_str(&format!(
+        "  heading change  {:.3}°\n",
+        f.heading_change.to_degrees()
+    ));
+    s.push_str(&format!("  max |slip ratio| {:.4}\n", f.max_abs_slip_ratio));
+    s.push_str(&format!(
+        "  energy balance  residual {:.3e} J at the end, max |residual| {:.3e} J\n",
+        f.final_balance_residual, f.max_abs_balance_residual
+    ));
+    s.push_str(&format!(
+        "  solver          {} accepted, {} rejected steps, {} RHS evaluations\n",
+        r.stats.accepted_steps, r.stats.rejected_steps, r.stats.rhs_evaluations
+    ));
+    s.push_str(&format!(
+        "  wall time       {:.3} s ({:.1}× real time)\n",
+        wall, rtf
+    ));
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn figures() -> Figures {
+        Figures {
+            samples: 4001,
+            t_final: 4.0,
+            final_pose: [1.5, 0.25, 0.1, 0.0, 0.0, 0.5],
+            distance: 1.6,
+            heading_change: 0.5,
+            max_abs_slip_ratio: 0.3,
+            max_abs_balance_residual: 2e-7,
+            final_balance_residual: -1e-7,
+            initial_energy: 10.0,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn summary_of_a_successful_run() {
+        let f = figures();
+        let text = render_summary(&Report {
+            interrupted: false,
+            path: Path::new("run.mcap"),
+            t_end: 4.0,
+            figures: &f,
+            stats: Stats {
+                rhs_evaluations: 700,
+                accepted_steps: 100,
+                rejected_steps: 3,
+            },
+            t_final: 4.0,
+            wall: Duration::from_millis(200),
+            error: None,
+        });
+        assert!(
+            text.starts_with("simulated 4.000 s (4001 samples) → run.mcap\n"),
+            "{text}"
+        );
+        assert!(text.contains("x = 1.5000 m, y = 0.2500 m"), "{text}");
+        assert!(text.contains("yaw = 28.648°"), "{text}");
+        assert!(text.contains("distance        1.6000 m"), "{text}");
+        assert!(text.contains("heading change  28.648°"), "{text}");
+        assert!(text.contains("max |slip ratio| 0.3000"), "{text}");
+        assert!(text.contains("residual -1.000e-7 J"), "{text}");
+        assert!(
+            text.contains("100 accepted, 3 rejected steps, 700 RHS evaluations"),
+            "{text}"
+        );
+        assert!(text.contains("0.200 s (20.0× real time)"), "{text}");
+    }
+
+    #[test]
+    fn summary_of_a_failed_run_says_so() {
+        let f = figures();
+        let text = render_summary(&Report {
+            interrupted: false,
+            path: Path::new("bad.mcap"),
+            t_end: 4.0,
+            figures: &f,
+            stats: Stats::default(),
+            t_final: 0.5,
+            wall: Duration::from_millis(10),
+            error: Some("too many steps".into()),
+        });
+        assert!(
+            text.starts_with("run FAILED at t = 0.5 s of 4 s: too many steps"),
+            "{text}"
+        );
+        assert!(text.contains("is in bad.mcap"), "{text}");
+    }
+}

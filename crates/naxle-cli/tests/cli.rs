@@ -1,0 +1,402 @@
+//! End-to-end tests of the real `naxle` binary: exit codes, messages and the files it writes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn naxle(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_naxle"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the naxle binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn examples() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
+}
+
+/// Asserts exit code 2 with a single `error: ` message containing every `needle`, no panic, and
+/// no file left in `dir` other than the scenario files the test wrote.
+fn assert_usage_error(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(err.starts_with("error: "), "{err}");
+    assert_eq!(err.matches("error: ").count(), 1, "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace"),
+        "{err}"
+    );
+    for n in needles {
+        assert!(err.contains(n), "expected {n:?} in: {err}");
+    }
+}
+
+fn mcap_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".mcap"))
+        .collect()
+}
+
+#[test]
+fn run_preset_writes_a_recording_and_a_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case1",
+            "--t-end",
+            "0.2",
+            "--dt-out",
+            "0.01",
+        ],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    // Default output name: <scenario>.mcap in the working directory.
+    assert!(dir.path().join("paper-case1.mcap").is_file());
+    assert_eq!(mcap_files(dir.path()), ["paper-case1.mcap"]);
+    for needle in [
+        "final pose",
+        "distance",
+        "heading change",
+        "max |slip ratio|",
+        "energy balance",
+        "accepted",
+        "wall time",
+        "real time",
+    ] {
+        assert!(err.contains(needle), "{needle:?} missing from: {err}");
+    }
+    let rec = naxle_mcap::read_recording(dir.path().join("paper-case1.mcap")).unwrap();
+    assert_eq!(rec.len(), 21);
+    assert_eq!(rec.metadata["status"], "ok");
+    assert_eq!(rec.metadata["scenario"], "paper-case1");
+    assert!(rec.attachments.is_empty());
+    for topic in naxle_mcap::TOPICS {
+        let per_sample = if *topic == "/tf" {
+            1 + rec.n_wheels as u64
+        } else {
+            1
+        };
+        assert_eq!(rec.count(topic), 21 * per_sample, "{topic}");
+    }
+}
+
+#[test]
+fn run_file_with_overrides_attaches_the_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = examples().join("paper_case1.toml");
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            "out.mcap",
+            "--surface",
+            "ice",
+            "--t-end",
+            "0.1",
+            "--rtol",
+            "1e-5",
+            "--atol",
+            "1e-8",
+            "--dt-out",
+            "0.02",
+            "--method",
+            "rk45",
+            "--quiet",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).is_empty(),
+        "--quiet prints nothing: {}",
+        stderr(&o)
+    );
+    let rec = naxle_mcap::read_recording(dir.path().join("out.mcap")).unwrap();
+    assert_eq!(rec.t, [0.0, 0.02, 0.04, 0.06, 0.08, 0.1]);
+    assert_eq!(rec.metadata["surface"]["preset"], "ice");
+    assert_eq!(rec.metadata["solver"]["rtol"], 1e-5);
+    assert_eq!(rec.metadata["t_end"], 0.1);
+    assert_eq!(rec.attachments.len(), 1);
+    assert_eq!(rec.attachments[0].name, "paper_case1.toml");
+    assert_eq!(
+        rec.attachments[0].data,
+        std::fs::read(&scenario).unwrap(),
+        "the attachment is the scenario file"
+    );
+}
+
+#[test]
+fn every_example_checks_and_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut seen = 0;
+    for entry in std::fs::read_dir(examples()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        seen += 1;
+        let p = path.to_str().unwrap();
+        let o = naxle(dir.path(), &["check", p]);
+        assert_eq!(o.status.code(), Some(0), "check {p}: {}", stderr(&o));
+        assert!(
+            stdout(&o).contains("[robot"),
+            "check prints the resolved robot"
+        );
+        let o = naxle(
+            dir.path(),
+            &["run", p, "--t-end", "0.05", "-q", "-o", "e.mcap"],
+        );
+        assert_eq!(o.status.code(), Some(0), "run {p}: {}", stderr(&o));
+        let rec = naxle_mcap::read_recording(dir.path().join("e.mcap")).unwrap();
+        assert_eq!(*rec.t.last().unwrap(), 0.05, "{p}");
+    }
+    assert!(seen >= 3, "examples/ has scenario files");
+}
+
+#[test]
+fn check_prints_a_resolved_configuration_that_parses_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = naxle(dir.path(), &["check", "--preset", "paper-case4"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("valid"), "{text}");
+    assert!(text.contains("suspension = \"rigid\""), "{text}");
+    std::fs::write(dir.path().join("resolved.toml"), &text).unwrap();
+    let o = naxle(dir.path(), &["check", "resolved.toml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn presets_lists_every_kind() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = naxle(dir.path(), &["presets"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = stdout(&o);
+    for needle in [
+        "robot presets",
+        "surface presets",
+        "scenario presets",
+        "torque presets",
+        "paper-case1",
+        "loose_gravel",
+        "six_wheel",
+    ] {
+        assert!(text.contains(needle), "{needle:?} missing: {text}");
+    }
+}
+
+#[test]
+fn info_export_and_plot_read_a_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case1",
+            "--t-end",
+            "0.2",
+            "-q",
+            "-o",
+            "r.mcap",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+
+    let o = naxle(dir.path(), &["info", "r.mcap"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = stdout(&o);
+    for needle in [
+        "paper-case1",
+        "201 samples",
+        "/naxle/state",
+        "/tf",
+        "/scene",
+        "accepted",
+        "distance",
+    ] {
+        assert!(text.contains(needle), "{needle:?} missing: {text}");
+    }
+
+    let o = naxle(dir.path(), &["export", "r.mcap", "--csv", "csv"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let state = std::fs::read_to_string(dir.path().join("csv/naxle_state.csv")).unwrap();
+    let mut lines = state.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "log_time_ns");
+    assert!(header.contains(&"q_0") && header.contains(&"q_25") && header.contains(&"v_17"));
+    assert!(header.contains(&"tau_3") && header.contains(&"t"));
+    assert_eq!(lines.count(), 201);
+    for name in ["naxle_body", "naxle_wheels", "naxle_energy", "tf", "scene"] {
+        let text = std::fs::read_to_string(dir.path().join(format!("csv/{name}.csv"))).unwrap();
+        assert!(text.lines().count() > 200, "{name}");
+    }
+    let wheels = std::fs::read_to_string(dir.path().join("csv/naxle_wheels.csv")).unwrap();
+    assert!(wheels
+        .lines()
+        .next()
+        .unwrap()
+        .contains("wheels_3.slip_ratio"));
+
+    let o = naxle(dir.path(), &["plot", "r.mcap", "-o", "plots"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let names = [
+        "wheel_angles",
+        "motor_angles",
+        "wheel_rates",
+        "motor_rates",
+        "path_xy",
+        "height_z",
+        "lateral_slip",
+        "longitudinal_slip",
+        "slip_velocity",
+        "normal_loads",
+        "energy",
+        "energy_residual",
+    ];
+    for name in names {
+        let bytes = std::fs::read(dir.path().join(format!("plots/{name}.png"))).unwrap();
+        assert!(bytes.len() > 5_000, "{name}.png is {} bytes", bytes.len());
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{name}.png signature");
+        // IHDR: width and height, big-endian, at bytes 16..24.
+        let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+        let height = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+        assert_eq!((width, height), (900, 560), "{name}.png size");
+    }
+}
+
+#[test]
+fn a_failed_run_exits_1_and_leaves_a_readable_partial_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case1",
+            "--t-end",
+            "1",
+            "--max-steps",
+            "100",
+            "-o",
+            "f.mcap",
+        ],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("FAILED") && err.contains("too many steps"),
+        "{err}"
+    );
+    assert_eq!(mcap_files(dir.path()), ["f.mcap"], "no temporary file left");
+    let rec = naxle_mcap::read_recording(dir.path().join("f.mcap")).unwrap();
+    assert_eq!(rec.metadata["status"], "failed");
+    let error = rec.error.clone().expect("an error record");
+    assert_eq!(error["kind"], "too_many_steps");
+    assert!(error["message"].contains("too many steps"));
+    assert!(!rec.is_empty() && *rec.t.last().unwrap() < 1.0);
+    // The last sample is the last accepted state, at the failure time.
+    let t_fail: f64 = error["t"].parse().unwrap();
+    assert_eq!(*rec.t.last().unwrap(), t_fail);
+    assert_eq!(rec.count("/naxle/state"), rec.len() as u64);
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    std::fs::write(dir.join(name), text).unwrap();
+    name.to_string()
+}
+
+fn custom_robot_with(from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(examples().join("custom_robot.toml")).unwrap();
+    assert!(text.contains(from), "{from}");
+    text.replacen(from, to, 1)
+}
+
+#[test]
+fn invalid_inputs_exit_2_with_one_clear_message_and_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cases: Vec<(String, Vec<&str>)> =
+        vec![
+        ("missing.toml".to_string(), vec!["missing.toml", "No such file"]),
+        (
+            write(d, "syntax.toml", "robot = \"paper\"\nsurface = \nt_end = 1\n"),
+            vec!["syntax.toml", "line 2"],
+        ),
+        (
+            write(
+                d,
+                "unknown_key.toml",
+                "robot = \"paper\"\nsurface = \"ice\"\ntorque = \"paper\"\nt_end = 1\ncolour = 3\n",
+            ),
+            vec!["unknown_key.toml", "unknown field `colour`", "line 5"],
+        ),
+        (
+            write(d, "negative_mass.toml", &custom_robot_with("mass = 12.0", "mass = -12.0")),
+            vec!["negative_mass.toml", "body.mass", "-12", "> 0"],
+        ),
+        (
+            write(
+                d,
+                "unknown_preset.toml",
+                "robot = \"paper\"\nsurface = \"glass\"\ntorque = \"paper\"\nt_end = 1\n",
+            ),
+            vec!["unknown_preset.toml", "unknown surface preset `glass`", "loose_gravel"],
+        ),
+        (
+            write(
+                d,
+                "short_list.toml",
+                &custom_robot_with("[200.0, 200.0, 180.0, 180.0]", "[200.0, 180.0, 180.0]"),
+            ),
+            vec!["short_list.toml", "upper.stiffness", "3 values", "W = 2n = 4"],
+        ),
+    ];
+    for (file, needles) in &cases {
+        for sub in ["run", "check"] {
+            let mut args = vec![sub, file.as_str()];
+            if sub == "run" {
+                args.extend(["-o", "never.mcap"]);
+            }
+            let o = naxle(d, &args);
+            assert_usage_error(&o, needles);
+        }
+    }
+    let o = naxle(d, &["run", "--preset", "paper-case9"]);
+    assert_usage_error(
+        &o,
+        &["unknown scenario preset `paper-case9`", "paper-case1"],
+    );
+    let o = naxle(d, &["run", "--preset", "paper-case1", "--surface", "glass"]);
+    assert_usage_error(&o, &["unknown surface preset `glass`"]);
+    let o = naxle(
+        d,
+        &["run", "--preset", "paper-case1", "-o", "no/such/dir/x.mcap"],
+    );
+    assert_usage_error(&o, &["does not exist"]);
+    let o = naxle(d, &["info", "missing.mcap"]);
+    assert_usage_error(&o, &["missing.mcap"]);
+    // clap's own usage errors also exit 2.
+    let o = naxle(d, &["run", "--t-end", "abc", "--preset", "paper-case1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        mcap_files(d).is_empty(),
+        "nothing written: {:?}",
+        mcap_files(d)
+    );
+}

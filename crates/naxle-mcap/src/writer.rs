@@ -1,0 +1,449 @@
+//! The MCAP writer: a [`SampleObserver`] that records every sample.
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, WriteOptions};
+use naxle_core::{
+    Energy, Model, Power, RunSummary, Sample, SampleObserver, Trajectory, WheelOutputs,
+};
+use serde_json::{json, Value};
+
+use crate::figures::Figures;
+use crate::info::RunInfo;
+use crate::messages::{self, Geometry};
+use crate::{time_ns, McapError, ERROR_METADATA_NAME, METADATA_NAME};
+
+const SCHEMAS: &[(&str, &str, &str)] = &[
+    (
+        "/naxle/state",
+        "naxle.State",
+        include_str!("schemas/State.json"),
+    ),
+    (
+        "/naxle/body",
+        "naxle.Body",
+        include_str!("schemas/Body.json"),
+    ),
+    (
+        "/naxle/wheels",
+        "naxle.Wheels",
+        include_str!("schemas/Wheels.json"),
+    ),
+    (
+        "/naxle/energy",
+        "naxle.Energy",
+        include_str!("schemas/Energy.json"),
+    ),
+    (
+        "/tf",
+        "foxglove.FrameTransform",
+        include_str!("schemas/FrameTransform.json"),
+    ),
+    (
+        "/scene",
+        "foxglove.SceneUpdate",
+        include_str!("schemas/SceneUpdate.json"),
+    ),
+];
+
+/// Writes a run to an MCAP file as it goes (see the crate docs for the layout).
+///
+/// The file is written under a temporary name in the same directory and renamed to its final
+/// name by [`McapRecorder::finish`]; a recorder dropped without `finish` removes it, so an
+/// aborted run never leaves a half-written file under the final name.
+pub struct McapRecorder {
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    tmp_path: PathBuf,
+    path: PathBuf,
+    geometry: Geometry,
+    q_names: Vec<String>,
+    v_names: Vec<String>,
+    channels: [u16; 6],
+    sequence: u32,
+    figures: Figures,
+    last_ns: u64,
+    failure: Option<McapError>,
+    info: RunInfo,
+}
+
+fn tmp_path_for(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run.mcap".into());
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+impl McapRecorder {
+    /// Creates the (temporary) file and writes the schemas and channels.
+    pub fn create(
+        path: impl AsRef<Path>,
+        model: &Model,
+        info: RunInfo,
+    ) -> Result<McapRecorder, McapError> {
+        let path = path.as_ref().to_path_buf();
+        let tmp_path = tmp_path_for(&path);
+        let shown = path.display().to_string();
+        let file = File::create(&tmp_path).map_err(|source| McapError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        let mcap_err = |source| McapError::Mcap {
+            path: shown.clone(),
+            source,
+        };
+        let mut recorder = McapRecorder {
+            writer: None,
+            tmp_path,
+            path: path.clone(),
+            geometry: Geometry::new(model),
+            q_names: model.q_names(),
+            v_names: model.v_names(),
+            channels: [0; 6],
+            sequence: 0,
+            figures: Figures::default(),
+            last_ns: 0,
+            failure: None,
+            info,
+        };
+        let mut writer = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .chunk_size(Some(1 << 20))
+            // zstd's worker threads would compete with the simulation for the cores.
+            .compression_threads(0)
+            .library(format!("naxle-mcap {}", env!("CARGO_PKG_VERSION")))
+            .profile("")
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
+        for (k, (topic, name, schema)) in SCHEMAS.iter().enumerate() {
+            let schema_id = writer
+                .add_schema(name, "jsonschema", schema.as_bytes())
+                .map_err(mcap_err)?;
+            recorder.channels[k] = writer
+                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                .map_err(mcap_err)?;
+        }
+        recorder.writer = Some(writer);
+        Ok(recorder)
+    }
+
+    /// The final path of the file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The summary figures of the samples written so far.
+    pub fn figures(&self) -> &Figures {
+        &self.figures
+    }
+
+    /// Number of samples written.
+    pub fn samples(&self) -> u64 {
+        self.figures.samples
+    }
+
+    fn mcap_err(&self, source: mcap::McapError) -> McapError {
+        McapError::Mcap {
+            path: self.path.display().to_string(),
+            source,
+        }
+    }
+
+    fn write_json(&mut self, channel: usize, ns: u64, value: &Value) -> Result<(), McapError> {
+        let bytes = serde_json::to_vec(value).map_err(|e| McapError::Invalid(e.to_string()))?;
+        let header = MessageHeader {
+            channel_id: self.channels[channel],
+            sequence: self.sequence,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        let result = match self.writer.as_mut() {
+            Some(w) => w.write_to_known_channel(&header, &bytes),
+            None => return Err(McapError::Invalid("recorder already finished".into())),
+        };
+        result.map_err(|e| self.mcap_err(e))
+    }
+
+    /// Writes one sample to every topic.
+    pub fn write_sample(&mut self, s: &Sample<'_>) -> Result<(), McapError> {
+        let g = &self.geometry;
+        if s.q.len() != g.nq || s.v.len() != g.nv || s.tau.len() != g.n_wheels {
+            return Err(McapError::Invalid(format!(
+                "sample sizes (q {}, v {}, tau {}) do not match the model (nq {}, nv {}, W {})",
+                s.q.len(),
+                s.v.len(),
+                s.tau.len(),
+                g.nq,
+                g.nv,
+                g.n_wheels
+            )));
+        }
+        // Messages must be in non-decreasing time.
+        let ns = time_ns(s.t).max(self.last_ns);
+        self.last_ns = ns;
+        self.figures.add(s);
+        let e0 = self.figures.initial_energy;
+        let state = messages::state(ns, s);
+        let body = messages::body(g, ns, s);
+        let wheels = messages::wheels(g, ns, s);
+        let energy = messages::energy(ns, s, e0);
+        let tfs = messages::transforms(g, ns, s);
+        let scene = messages::scene(g, ns);
+        self.write_json(0, ns, &state)?;
+        self.write_json(1, ns, &body)?;
+        self.write_json(2, ns, &wheels)?;
+        self.write_json(3, ns, &energy)?;
+        for tf in &tfs {
+            self.write_json(4, ns, tf)?;
+        }
+        self.write_json(5, ns, &scene)
+    }
+
+    /// Writes the metadata record(s) and the attachment, finishes the MCAP file (checking the
+    /// result), and moves it to its final path. `summary` is how the run ended: its error, if
+    /// any, goes into a `naxle.error` metadata record. A write error met during the run is
+    /// returned here.
+    pub fn finish(mut self, summary: &RunSummary) -> Result<PathBuf, McapError> {
+        if let Some(e) = self.failure.take() {
+            return Err(e);
+        }
+        let metadata = self.metadata(summary);
+        let error_record = summary.error.as_ref().map(|e| {
+            let mut m = BTreeMap::new();
+            m.insert("message".to_string(), e.to_string());
+            m.insert("t".to_string(), summary.t_final.to_string());
+            m.insert("kind".to_string(), error_kind(e).to_string());
+            m
+        });
+        let attachment = self.info.scenario_file.clone();
+        let mut writer = self
+            .writer
+            .take()
+            .ok_or_else(|| McapError::Invalid("recorder already finished".into()))?;
+        let path = self.path.display().to_string();
+        let mcap_err = |source| McapError::Mcap {
+            path: path.clone(),
+            source,
+        };
+        writer
+            .write_metadata(&Metadata {
+                name: METADATA_NAME.into(),
+                metadata,
+            })
+            .map_err(mcap_err)?;
+        if let Some(m) = error_record {
+            writer
+                .write_metadata(&Metadata {
+                    name: ERROR_METADATA_NAME.into(),
+                    metadata: m,
+                })
+                .map_err(mcap_err)?;
+        }
+        if let Some(file) = attachment {
+            writer
+                .attach(&Attachment {
+                    log_time: 0,
+                    create_time: 0,
+                    name: file.name.clone(),
+                    media_type: file.media_type.clone(),
+                    data: Cow::Borrowed(&file.data),
+                })
+                .map_err(mcap_err)?;
+        }
+        writer.finish().map_err(mcap_err)?;
+        let io_err = |source| McapError::Io {
+            path: path.clone(),
+            source,
+        };
+        let file = writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| io_err(e.into_error()))?;
+        file.sync_all().map_err(io_err)?;
+        drop(file);
+        std::fs::rename(&self.tmp_path, &self.path).map_err(io_err)?;
+        Ok(self.path.clone())
+    }
+
+    fn metadata(&self, summary: &RunSummary) -> BTreeMap<String, String> {
+        let info = &self.info;
+        let g = &self.geometry;
+        let mut m = BTreeMap::new();
+        let mut put = |k: &str, v: Value| {
+            let text = match v {
+                Value::String(s) => s,
+                other => other.to_string(),
+            };
+            m.insert(k.to_string(), text);
+        };
+        put("version", json!(env!("CARGO_PKG_VERSION")));
+        put(
+            "library",
+            json!(format!("naxle {}", env!("CARGO_PKG_VERSION"))),
+        );
+        put("scenario", json!(info.name));
+        put("robot", info.robot.clone());
+        put("surface", info.surface.clone());
+        put("torque", info.torque.clone());
+        put("solver", info.solver.clone());
+        put("t_end", json!(info.t_end));
+        put("initial", info.initial.clone());
+        put("nq", json!(g.nq));
+        put("nv", json!(g.nv));
+        put("n_wheels", json!(g.n_wheels));
+        put("q_names", json!(self.q_names));
+        put("v_names", json!(self.v_names));
+        put(
+            "stats",
+            serde_json::to_value(summary.stats).unwrap_or(Value::Null),
+        );
+        put("t_final", json!(summary.t_final));
+        put("samples", json!(self.figures.samples));
+        put("initial_energy", json!(summary.initial_energy));
+        put(
+            "figures",
+            serde_json::to_value(&self.figures).unwrap_or(Value::Null),
+        );
+        put(
+            "status",
+            json!(match &summary.error {
+                None => "ok",
+                Some(e) if error_kind(e) == "interrupted" => "interrupted",
+                Some(_) => "failed",
+            }),
+        );
+        if let Some(e) = &summary.error {
+            put("error", json!(e.to_string()));
+        }
+        m
+    }
+}
+
+fn error_kind(e: &naxle_core::NaxleError) -> &'static str {
+    use naxle_core::integrate::SolverError as S;
+    use naxle_core::NaxleError as E;
+    match e {
+        E::Solver(S::Interrupted { .. }) => "interrupted",
+        E::Solver(S::TooManySteps { .. }) => "too_many_steps",
+        E::Solver(S::StepSizeTooSmall { .. }) => "step_size_too_small",
+        E::Solver(S::NonFinite { .. }) => "non_finite",
+        E::Controller { .. } => "controller",
+        _ => "other",
+    }
+}
+
+impl Drop for McapRecorder {
+    fn drop(&mut self) {
+        if self.writer.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp_path);
+        }
+    }
+}
+
+impl SampleObserver for McapRecorder {
+    fn on_sample(&mut self, sample: &Sample<'_>) -> ControlFlow<()> {
+        if self.failure.is_some() {
+            return ControlFlow::Break(());
+        }
+        match self.write_sample(sample) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.failure = Some(e);
+                ControlFlow::Break(())
+            }
+        }
+    }
+}
+
+/// Writes a finished in-memory trajectory to `path`, replaying its samples through a
+/// [`McapRecorder`]. `summary` is how the run ended (statistics, error). The trajectory holds no
+/// accelerations or power terms; the recording does not need them.
+pub fn write_trajectory(
+    path: impl AsRef<Path>,
+    model: &Model,
+    info: RunInfo,
+    trajectory: &Trajectory,
+    summary: &RunSummary,
+) -> Result<PathBuf, McapError> {
+    let (nq, nv, w) = (model.nq, model.nv, model.n_wheels);
+    let n = trajectory.len();
+    if trajectory.nq != nq || trajectory.nv != nv || trajectory.n_wheels != w {
+        return Err(McapError::Invalid(format!(
+            "trajectory sizes (nq {}, nv {}, W {}) do not match the model (nq {nq}, nv {nv}, W {w})",
+            trajectory.nq, trajectory.nv, trajectory.n_wheels
+        )));
+    }
+    let tw = &trajectory.wheels;
+    let columns = [
+        &tw.normal_load,
+        &tw.slip_ratio,
+        &tw.slip_angle,
+        &tw.slip_velocity,
+        &tw.force_x,
+        &tw.force_y,
+        &tw.rolling_moment,
+        &tw.rho_dot,
+        &tw.eta_dot,
+        &tw.upper_compression,
+        &tw.lower_compression,
+    ];
+    if trajectory.q.len() != n * nq
+        || trajectory.v.len() != n * nv
+        || trajectory.tau.len() != n * w
+        || columns.iter().any(|c| c.len() != n * w)
+        || [
+            &trajectory.kinetic,
+            &trajectory.potential,
+            &trajectory.input_work,
+            &trajectory.dissipated,
+        ]
+        .iter()
+        .any(|c| c.len() != n)
+    {
+        return Err(McapError::Invalid(
+            "trajectory arrays have inconsistent lengths".into(),
+        ));
+    }
+    let mut recorder = McapRecorder::create(path, model, info)?;
+    let vdot = vec![0.0; nv];
+    let mut wheels = WheelOutputs::default();
+    for k in 0..n {
+        let row = |c: &Vec<f64>| c[k * w..(k + 1) * w].to_vec();
+        wheels.normal_load = row(&tw.normal_load);
+        wheels.slip_ratio = row(&tw.slip_ratio);
+        wheels.slip_angle = row(&tw.slip_angle);
+        wheels.slip_velocity = row(&tw.slip_velocity);
+        wheels.force_x = row(&tw.force_x);
+        wheels.force_y = row(&tw.force_y);
+        wheels.rolling_moment = row(&tw.rolling_moment);
+        wheels.rho_dot = row(&tw.rho_dot);
+        wheels.eta_dot = row(&tw.eta_dot);
+        wheels.upper_compression = row(&tw.upper_compression);
+        wheels.lower_compression = row(&tw.lower_compression);
+        let sample = Sample {
+            t: trajectory.t[k],
+            q: trajectory.q_at(k),
+            v: trajectory.v_at(k),
+            vdot: &vdot,
+            tau: &trajectory.tau[k * w..(k + 1) * w],
+            wheels: &wheels,
+            energy: Energy {
+                kinetic: trajectory.kinetic[k],
+                potential: trajectory.potential[k],
+                dissipation: 0.0,
+            },
+            power: Power::default(),
+            input_work: trajectory.input_work[k],
+            dissipated: trajectory.dissipated[k],
+        };
+        recorder.write_sample(&sample)?;
+    }
+    recorder.finish(summary)
+}

@@ -1,0 +1,113 @@
+//! A recording reloads the run exactly, from the live observer and from a finished trajectory.
+
+use naxle_core::simulate::Tee;
+use naxle_core::{run, ScenarioConfig, TorqueInput, Trajectory};
+use naxle_mcap::{read_recording, schedule_json, write_trajectory, McapRecorder, RunInfo, TOPICS};
+
+fn scenario(t_end: f64) -> (ScenarioConfig, naxle_core::Scenario) {
+    let mut config = ScenarioConfig::preset("paper-case1").unwrap();
+    config.t_end = t_end;
+    config.solver.dt_out = 0.005;
+    let sc = config.build().unwrap();
+    (config, sc)
+}
+
+#[test]
+fn live_and_replayed_recordings_hold_the_exact_trajectory() {
+    let (config, sc) = scenario(1.2);
+    let dir = tempfile::tempdir().unwrap();
+    let live = dir.path().join("live.mcap");
+    let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
+    let mut recorder = McapRecorder::create(&live, &sc.model, info).unwrap();
+    let mut trajectory = Trajectory::new(&sc.model);
+    let summary = run(
+        &sc.model,
+        &sc.surface,
+        TorqueInput::Schedule(&sc.torque),
+        &sc.options,
+        &mut Tee(&mut recorder, &mut trajectory),
+    )
+    .unwrap();
+    assert!(summary.error.is_none());
+    recorder.finish(&summary).unwrap();
+
+    let rec = read_recording(&live).unwrap();
+    assert_eq!(rec.t, trajectory.t);
+    assert_eq!(rec.q, trajectory.q, "q reloads bit for bit");
+    assert_eq!(rec.v, trajectory.v, "v reloads bit for bit");
+    assert_eq!(rec.tau, trajectory.tau);
+    assert_eq!(rec.wheels, trajectory.wheels);
+    assert_eq!(rec.kinetic, trajectory.kinetic);
+    assert_eq!(rec.balance_residual, trajectory.balance_residual());
+    assert_eq!(rec.q_names, sc.model.q_names());
+    for topic in TOPICS {
+        let per = if *topic == "/tf" {
+            1 + sc.model.n_wheels
+        } else {
+            1
+        };
+        assert_eq!(rec.count(topic), (trajectory.len() * per) as u64, "{topic}");
+    }
+    assert_eq!(
+        rec.metadata["stats"]["accepted_steps"],
+        summary.stats.accepted_steps
+    );
+
+    // The same trajectory replayed from memory gives the same arrays.
+    let replayed = dir.path().join("replayed.mcap");
+    let info = RunInfo::from_parts(
+        "replay",
+        &sc.model,
+        &config.surface,
+        schedule_json(&sc.torque),
+        &sc.options,
+    );
+    write_trajectory(&replayed, &sc.model, info, &trajectory, &summary).unwrap();
+    let again = read_recording(&replayed).unwrap();
+    assert_eq!(again.q, rec.q);
+    assert_eq!(again.v, rec.v);
+    assert_eq!(again.wheels, rec.wheels);
+    assert_eq!(again.balance_residual, rec.balance_residual);
+    assert_eq!(again.metadata["figures"], rec.metadata["figures"]);
+    assert_eq!(again.topics, rec.topics);
+}
+
+#[test]
+fn a_recorder_dropped_without_finish_leaves_nothing() {
+    let (config, sc) = scenario(0.01);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("x.mcap");
+    let info = RunInfo::from_scenario("x", &config).unwrap();
+    let recorder = McapRecorder::create(&path, &sc.model, info).unwrap();
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "a temporary file"
+    );
+    drop(recorder);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn a_failed_run_is_recorded_with_its_error() {
+    let (config, mut sc) = scenario(1.0);
+    sc.options.solver.max_steps = 50;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.mcap");
+    let info = RunInfo::from_scenario("f", &config).unwrap();
+    let mut recorder = McapRecorder::create(&path, &sc.model, info).unwrap();
+    let summary = run(
+        &sc.model,
+        &sc.surface,
+        TorqueInput::Schedule(&sc.torque),
+        &sc.options,
+        &mut recorder,
+    )
+    .unwrap();
+    assert!(summary.error.is_some());
+    recorder.finish(&summary).unwrap();
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.metadata["status"], "failed");
+    assert_eq!(rec.error.as_ref().unwrap()["kind"], "too_many_steps");
+    assert_eq!(rec.len(), summary.samples);
+}

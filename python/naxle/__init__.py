@@ -1,0 +1,49 @@
+"""naxle: dynamics of skid-steered robots with N parallel axles.
+
+The physics and the integrator are Rust (``naxle-core``); this package is a thin NumPy layer over
+them. Arrays are float64 NumPy arrays; inputs accept any array-like of the right length.
+
+>>> import naxle
+>>> robot, surface, torque, t_end = naxle.scenario("paper-case1")
+>>> traj = naxle.simulate(robot, surface, torque, t_end)
+>>> traj.q.shape == (len(traj.t), robot.nq)
+True
+"""
+
+from ._naxle import (
+    ConfigError,
+    NaxleError,
+    NonFinite,
+    NumericalError,
+    Robot,
+    SolverError,
+    StepSizeTooSmall,
+    Surface,
+    TooManySteps,
+    TorqueSchedule,
+    Trajectory,
+    __version__,
+    scenario,
+    scenarios,
+    simulate,
+    simulate_many,
+)
+
+__all__ = [
+    "ConfigError",
+    "NaxleError",
+    "NonFinite",
+    "NumericalError",
+    "Robot",
+    "SolverError",
+    "StepSizeTooSmall",
+    "Surface",
+    "TooManySteps",
+    "TorqueSchedule",
+    "Trajectory",
+    "__version__",
+    "scenario",
+    "scenarios",
+    "simulate",
+    "simulate_many",
+]

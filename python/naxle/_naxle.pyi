@@ -1,0 +1,400 @@
+"""The compiled core of naxle (Rust, pyo3). Import from ``naxle``, not from here.
+
+Conventions: ``nq`` is the size of the configuration ``q``, ``nv`` the size of the reduced
+velocity ``v`` (``nq != nv``: the nonholonomic wheel constraints remove velocities), ``W`` the
+number of wheels (``2 * n_axles``). Wheel ``j`` belongs to axle ``j // 2``; even ``j`` is on the
+right, odd ``j`` on the left. Every array returned is a new float64 NumPy array; array inputs
+accept any array-like (``numpy.asarray`` semantics) and raise ``ConfigError`` ("wrong size of
+`q`: expected 26, got 3") on a wrong length or a NaN/infinite entry. Units are SI.
+"""
+
+from collections.abc import Callable, Mapping, Sequence
+from os import PathLike
+from typing import Any, ClassVar, TypeAlias, TypedDict, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "ConfigError",
+    "NaxleError",
+    "NonFinite",
+    "NumericalError",
+    "Robot",
+    "SolverError",
+    "StepSizeTooSmall",
+    "Surface",
+    "TooManySteps",
+    "TorqueSchedule",
+    "Trajectory",
+    "__version__",
+    "scenario",
+    "scenarios",
+    "simulate",
+    "simulate_many",
+]
+
+__version__: str
+
+_Array: TypeAlias = npt.NDArray[np.float64]
+_SurfaceLike: TypeAlias = Surface | str | Mapping[str, Any]
+_Controller: TypeAlias = Callable[[float, _Array, _Array], npt.ArrayLike]
+_TorqueLike: TypeAlias = (
+    str | TorqueSchedule | Sequence[tuple[float, npt.ArrayLike]] | _Controller
+)
+
+class NaxleError(Exception):
+    """Base class of every error raised by naxle (a Rust panic, should one happen, arrives as
+    a plain ``NaxleError`` too)."""
+
+class ConfigError(NaxleError, ValueError):
+    """Invalid input: a parameter out of range ("invalid parameter `body.mass` = -1: ..."),
+    a parse error or unknown key ("unknown field `foo`, expected one of ..."), an unknown preset
+    or option (the message lists the allowed names), an array of the wrong size ("expected N,
+    got M", naming the argument), or a NaN/infinite value (naming the argument and index)."""
+
+class NumericalError(NaxleError, ArithmeticError):
+    """A numerical procedure failed (equilibrium search, factorization of the mass matrix)."""
+
+class SolverError(NaxleError, RuntimeError):
+    """The time integration failed. The message names the time; ``.trajectory`` (a
+    ``Trajectory``) holds the samples up to the failure, with ``.error`` set."""
+
+    trajectory: Trajectory | None
+    """The partial trajectory of the failed run (``None`` only on the class itself)."""
+
+class StepSizeTooSmall(SolverError):
+    """The adaptive step size fell below its floor (message: time and step)."""
+
+class TooManySteps(SolverError):
+    """``max_steps`` steps were spent before ``t_end`` (message: steps and time)."""
+
+class NonFinite(SolverError):
+    """The state became NaN or infinite (message: time and state component)."""
+
+class _Energy(TypedDict):
+    kinetic: float
+    potential: float
+    dissipation: float
+
+class _Power(TypedDict):
+    input: float
+    traction: float
+    rolling: float
+    damping: float
+    total: float
+
+@final
+class Robot:
+    """A validated, immutable robot model (MODEL.md §1–3).
+
+    ``Robot()`` is the paper's robot (preset ``"paper"``); ``Robot("six_wheel")`` another preset
+    (see ``Robot.presets()``); ``Robot(config)`` a dict of the configuration schema (the same as
+    the TOML/JSON files; unknown keys are rejected). Robots compare equal, and pickle, by their
+    configuration.
+    """
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+    def __new__(cls, config: str | Mapping[str, Any] | None = None) -> Robot:
+        """Builds and validates a robot. Raises ``ConfigError`` on an unknown preset, an unknown
+        or missing key, or a parameter out of range (e.g. a negative mass)."""
+
+    @staticmethod
+    def from_toml(path: str | PathLike[str]) -> Robot:
+        """Reads a robot configuration file (TOML). ``OSError`` if it cannot be read,
+        ``ConfigError`` if it does not parse or validate."""
+
+    @staticmethod
+    def from_json(path: str | PathLike[str]) -> Robot:
+        """Reads a robot configuration file (JSON). Errors as ``from_toml``."""
+
+    @staticmethod
+    def presets() -> list[str]:
+        """Names of the robot presets."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as a dict; ``Robot(robot.to_dict()) == robot``."""
+
+    @property
+    def n_axles(self) -> int:
+        """Number of axles ``n``."""
+
+    @property
+    def n_wheels(self) -> int:
+        """Number of wheels ``W = 2n``."""
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration ``q`` (``6 + 10n``)."""
+
+    @property
+    def nv(self) -> int:
+        """Size of the reduced velocity ``v`` (``6 + 6n``; ``3 + 4n`` for a rigid suspension)."""
+
+    @property
+    def q_names(self) -> list[str]:
+        """Names of the entries of ``q`` (``x, y, z, roll, pitch, yaw, eta_j, rho_j, theta_w_j,
+        theta_m_j, h_j``)."""
+
+    @property
+    def v_names(self) -> list[str]:
+        """Names of the entries of ``v``."""
+
+    def equilibrium(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> _Array:
+        """The static equilibrium configuration ``q`` (nq,) at planar position ``(x, y)`` and
+        heading ``yaw``. ``NumericalError`` if the search fails."""
+
+    def forward_dynamics(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, surface: _SurfaceLike
+    ) -> _Array:
+        """The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
+        ``tau`` (W,) on ``surface`` (MODEL.md §7)."""
+
+    def velocity(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Array:
+        """``q' = S(q) v`` (nq,) for ``q`` (nq,) and ``v`` (nv,)."""
+
+    def mass_matrix(self, q: npt.ArrayLike) -> _Array:
+        """The mass matrix ``H(q)`` (nq, nq) of the unconstrained coordinates."""
+
+    def reduced_mass_matrix(self, q: npt.ArrayLike) -> _Array:
+        """The reduced mass matrix ``H̄ = Sᵀ H S`` (nv, nv), symmetric positive definite."""
+
+    def null_space(self, q: npt.ArrayLike) -> _Array:
+        """The null-space basis ``S(q)`` (nq, nv) of the constraints: ``A S = 0``."""
+
+    def constraint_matrix(self, q: npt.ArrayLike) -> _Array:
+        """The constraint matrix ``A(q)`` (rows, nq) of the nonholonomic constraints
+        ``A q' = 0``."""
+
+    def energy(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Energy:
+        """Energies at ``(q, v)`` as floats: ``kinetic`` ``T``, ``potential`` ``U`` (springs,
+        gravity, motor joints) and ``dissipation`` (the Rayleigh function ``D``)."""
+
+    def power(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, surface: _SurfaceLike
+    ) -> float:
+        """``dE/dt`` of MODEL.md §10 (``E = T + U``) at ``(q, v)`` with torques ``tau``:
+        ``input + traction + rolling - damping``. The terms are in ``power_terms``."""
+
+    def power_terms(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, surface: _SurfaceLike
+    ) -> _Power:
+        """The power balance terms as floats [W]: ``input`` (``Σ τ θm'``), ``traction``
+        (``≤ 0``), ``rolling`` (rolling resistance), ``damping`` (``2D``) and ``total``
+        (``= power(...)``)."""
+
+    def wheel_state(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, surface: _SurfaceLike
+    ) -> dict[str, _Array]:
+        """Per-wheel quantities at ``(q, v)``, each a (W,) array: ``normal_load`` [N],
+        ``slip_ratio``, ``slip_angle`` [rad], ``slip_velocity`` [m/s], ``longitudinal_slip``
+        (``r θw − ρ`` [m], from ``q``), ``lateral_slip`` (``η`` [m], from ``q``), ``force_x``,
+        ``force_y`` [N], ``rolling_moment`` [N·m], ``upper_compression``,
+        ``lower_compression`` [m]."""
+
+    def __reduce__(self) -> tuple[type[Robot], tuple[dict[str, Any]]]:
+        """Pickles by configuration."""
+
+    def __eq__(self, value: object, /) -> bool:
+        """Equal when the configurations are equal."""
+
+@final
+class Surface:
+    """A validated surface: traction model, rolling resistance, regularization speed.
+
+    ``Surface("loose_gravel")`` is a preset (``Surface.presets()``); ``Surface(dict)`` a table
+    of parameters as in the configuration files (``{"preset": "ice", "rolling_resistance":
+    0.02}`` starts from a preset). Surfaces compare equal, and pickle, by their configuration.
+    """
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+    def __new__(cls, config: _SurfaceLike) -> Surface:
+        """Builds and validates a surface; ``ConfigError`` on an unknown preset (the message
+        lists the presets), an unknown key or a parameter out of range."""
+
+    @staticmethod
+    def presets() -> list[str]:
+        """Names of the surface presets (MODEL.md §8.4)."""
+
+    @property
+    def config(self) -> str | dict[str, Any]:
+        """The configuration: a preset name or a dict; ``Surface(s.config) == s``."""
+
+    @property
+    def rolling_resistance(self) -> float:
+        """Rolling-resistance coefficient ``μ_r``."""
+
+    @property
+    def v_eps(self) -> float:
+        """Regularization speed ``v_ε`` [m/s] of the slip ratio and angle."""
+
+    def __reduce__(self) -> tuple[type[Surface], tuple[str | dict[str, Any]]]:
+        """Pickles by configuration."""
+
+    def __eq__(self, value: object, /) -> bool:
+        """Equal when the configurations are equal."""
+
+@final
+class TorqueSchedule:
+    """A piecewise-constant torque schedule: ``TorqueSchedule([(t0, tau0), (t1, tau1), ...])``
+    with start times strictly increasing and every ``tau`` of the same length ``W``; ``tau_k``
+    holds on ``[t_k, t_{k+1})``, the last one to the end, and the torque is zero before ``t0``.
+    The length is checked against the robot when simulated."""
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+    def __new__(cls, segments: Sequence[tuple[float, npt.ArrayLike]]) -> TorqueSchedule:
+        """Validates the schedule; ``ConfigError`` on decreasing times, unequal lengths, NaN."""
+
+    @staticmethod
+    def paper(n_wheels: int = 4) -> TorqueSchedule:
+        """The paper's schedule (MODEL.md §11): all wheels 1 N·m on [0, 1); left wheels 2,
+        right wheels 0 on [1, 2); 0 after."""
+
+    @property
+    def segments(self) -> list[tuple[float, _Array]]:
+        """The ``(t_start, tau)`` entries."""
+
+    @property
+    def n_wheels(self) -> int:
+        """Length ``W`` of each torque vector."""
+
+    def at(self, t: float) -> _Array:
+        """The torques (W,) in force at time ``t``."""
+
+    def __len__(self) -> int:
+        """Number of segments."""
+
+    def __reduce__(self) -> tuple[type[TorqueSchedule], tuple[list[tuple[float, _Array]]]]:
+        """Pickles by its segments."""
+
+    def __eq__(self, value: object, /) -> bool:
+        """Equal when the segments are equal."""
+
+@final
+class Trajectory:
+    """The result of ``simulate``: ``T`` samples on the output grid ``0, dt_out, 2 dt_out, ...,
+    t_end`` (the end time is always included). Each attribute access returns new arrays."""
+
+    @property
+    def t(self) -> _Array:
+        """Sample times (T,) [s]."""
+
+    @property
+    def q(self) -> _Array:
+        """Configurations (T, nq)."""
+
+    @property
+    def v(self) -> _Array:
+        """Reduced velocities (T, nv)."""
+
+    @property
+    def tau(self) -> _Array:
+        """Motor torques in force (T, W) [N·m]."""
+
+    @property
+    def wheels(self) -> dict[str, _Array]:
+        """Per-wheel outputs, each (T, W): the keys of ``Robot.wheel_state`` (``normal_load``,
+        ``slip_ratio``, ``slip_angle``, ``slip_velocity``, ``longitudinal_slip``,
+        ``lateral_slip``, ``force_x``, ``force_y``, ``rolling_moment``, ``upper_compression``,
+        ``lower_compression``)."""
+
+    @property
+    def energy(self) -> dict[str, _Array]:
+        """Energies, each (T,) [J]: ``kinetic``, ``potential``, ``input_work`` (cumulative motor
+        work), ``dissipated`` (cumulative losses) and ``balance_residual``
+        (``E(t) − E(0) − (input_work − dissipated)``, zero up to the solver tolerance)."""
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """Solver statistics: ``rhs_evaluations``, ``accepted_steps``, ``rejected_steps``."""
+
+    @property
+    def error(self) -> str | None:
+        """``None`` for a complete run; the message of the failure for the partial trajectory
+        attached to a ``SolverError``."""
+
+    @property
+    def t_final(self) -> float:
+        """The time reached (``t_end`` for a complete run)."""
+
+    @property
+    def robot(self) -> Robot:
+        """The robot simulated."""
+
+    @property
+    def surface(self) -> Surface:
+        """The surface simulated."""
+
+    @property
+    def q_names(self) -> list[str]:
+        """Names of the columns of ``q``."""
+
+    @property
+    def v_names(self) -> list[str]:
+        """Names of the columns of ``v``."""
+
+    def __len__(self) -> int:
+        """Number of samples ``T``."""
+
+def simulate(
+    robot: Robot,
+    surface: _SurfaceLike,
+    torque: _TorqueLike,
+    t_end: float,
+    *,
+    q0: npt.ArrayLike | None = None,
+    v0: npt.ArrayLike | None = None,
+    dt_out: float = 1e-3,
+    rtol: float = 1e-6,
+    atol: float = 1e-9,
+    method: str = "rk45",
+    max_steps: int = 10_000_000,
+    control_period: float | None = None,
+) -> Trajectory:
+    """Simulates ``robot`` on ``surface`` from ``t = 0`` to ``t_end`` [s].
+
+    ``torque``: ``"paper"`` (the paper's schedule), a ``TorqueSchedule``, a list of
+    ``(t_start, tau)`` pairs, or a controller: a callable ``(t, q, v) -> tau`` (W,) called every
+    ``control_period`` seconds from ``t = 0`` and held in between (zero-order hold);
+    ``control_period`` is required for a callable and rejected otherwise. The integrator
+    restarts at every breakpoint and control tick.
+
+    ``q0`` (nq,): initial configuration (default: ``robot.equilibrium()``); ``v0`` (nv,):
+    initial velocity (default zero). ``method``: ``"rk45"`` (adaptive Dormand–Prince,
+    tolerances ``rtol``/``atol``) or ``"rk4"`` (fixed step 1e-4 s). ``max_steps`` bounds the
+    number of steps. Output is sampled every ``dt_out`` seconds (dense output).
+
+    The GIL is released while the simulation runs; a controller takes it back for each call.
+    Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/
+    ``NonFinite`` (``SolverError``) when the integration fails, with the partial trajectory as
+    ``.trajectory``. An exception raised by the controller propagates unchanged; a controller
+    result of the wrong size raises ``ConfigError``.
+    """
+
+def simulate_many(
+    jobs: Sequence[Mapping[str, Any]],
+    threads: int | None = None,
+    return_exceptions: bool = False,
+) -> list[Trajectory | BaseException]:
+    """Runs several simulations in parallel on Rust threads with the GIL released.
+
+    Each job is a dict of ``simulate``'s arguments (``robot``, ``surface``, ``torque``,
+    ``t_end`` required; the keyword arguments optional; unknown keys raise ``ConfigError``).
+    ``threads``: number of worker threads (default: the number of CPUs, at most the number of
+    jobs). Results are in job order and equal those of serial ``simulate`` calls. Controllers
+    (callables) are allowed but take the GIL for each call, so they run one at a time.
+
+    Arguments are checked before anything runs. If a run fails, with
+    ``return_exceptions=False`` the first failure (in job order) is raised after every job has
+    finished; with ``True`` its entry in the list is the exception instance instead.
+    """
+
+def scenario(name: str) -> tuple[Robot, Surface, TorqueSchedule, float]:
+    """A scenario preset (MODEL.md §11, ``scenarios()``) as ``(robot, surface, torque,
+    t_end)``, ready for ``simulate(*naxle.scenario("paper-case1"))``."""
+
+def scenarios() -> list[str]:
+    """Names of the scenario presets (``paper-case1`` … ``paper-case4``)."""
