@@ -15,9 +15,9 @@ cargo test --release
 echo "== Python module"
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet ".[test]"
+.venv/bin/python -m pip install --quiet "./[test]"
 cargo build --release -p naxle-cli
 .venv/bin/python -m pytest python/tests -q
 
 echo "== benchmarks (quick mode)"
-NAXLE_BENCH_QUICK=1 cargo bench -p naxle-benches -- --quick
+NAXLE_BENCH_QUICK=1 cargo bench -p naxle-benches

@@ -15,6 +15,8 @@ from ._naxle import (
     NaxleError,
     NonFinite,
     NumericalError,
+    Recording,
+    RecordingError,
     Robot,
     SolverError,
     StepSizeTooSmall,
@@ -23,17 +25,23 @@ from ._naxle import (
     TorqueSchedule,
     Trajectory,
     __version__,
+    grid,
+    read_mcap,
     scenario,
     scenarios,
     simulate,
     simulate_many,
+    sweep,
 )
+from ._sweep import SweepResult, _sweep_chunk
 
 __all__ = [
     "ConfigError",
     "NaxleError",
     "NonFinite",
     "NumericalError",
+    "Recording",
+    "RecordingError",
     "Robot",
     "SolverError",
     "StepSizeTooSmall",
@@ -42,8 +50,15 @@ __all__ = [
     "TorqueSchedule",
     "Trajectory",
     "__version__",
+    "grid",
+    "read_mcap",
     "scenario",
     "scenarios",
     "simulate",
     "simulate_many",
+    "sweep",
 ]
+
+# ``SweepResult`` (the table ``sweep`` returns) and ``_sweep_chunk`` (the function an executor
+# runs for one chunk of a sweep) live in ``naxle._sweep``; they are importable from ``naxle``
+# but not part of ``__all__``, which lists the compiled module's names.

@@ -15,11 +15,15 @@ from typing import Any, ClassVar, TypeAlias, TypedDict, final
 import numpy as np
 import numpy.typing as npt
 
+from naxle._sweep import SweepResult
+
 __all__ = [
     "ConfigError",
     "NaxleError",
     "NonFinite",
     "NumericalError",
+    "Recording",
+    "RecordingError",
     "Robot",
     "SolverError",
     "StepSizeTooSmall",
@@ -28,10 +32,13 @@ __all__ = [
     "TorqueSchedule",
     "Trajectory",
     "__version__",
+    "grid",
+    "read_mcap",
     "scenario",
     "scenarios",
     "simulate",
     "simulate_many",
+    "sweep",
 ]
 
 __version__: str
@@ -71,6 +78,10 @@ class TooManySteps(SolverError):
 
 class NonFinite(SolverError):
     """The state became NaN or infinite (message: time and state component)."""
+
+class RecordingError(NaxleError, OSError):
+    """An MCAP recording could not be written or read: a missing or unreadable file, or a file
+    that is not a finished naxle recording. The message names the file."""
 
 class _Energy(TypedDict):
     kinetic: float
@@ -338,6 +349,150 @@ class Trajectory:
 
     def __len__(self) -> int:
         """Number of samples ``T``."""
+
+    def to_mcap(self, path: str | PathLike[str]) -> None:
+        """Writes the trajectory to an MCAP file at ``path``, in the layout of ``naxle run``
+        (topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``, ``/naxle/energy``,
+        ``/tf``, ``/scene``; a ``naxle`` metadata record with the robot, surface, torque and
+        solver configuration; a ``naxle.error`` record for a failed run). ``read_mcap`` reads
+        it back with ``t``, ``q``, ``v`` equal bit for bit. Raises ``RecordingError`` (an
+        ``OSError``) when the file cannot be written."""
+
+@final
+class Recording:
+    """A recording read back by ``read_mcap``: the arrays of a ``Trajectory`` and the file's
+    metadata. Each attribute access returns new arrays."""
+
+    @property
+    def path(self) -> str:
+        """The file."""
+
+    @property
+    def t(self) -> _Array:
+        """Sample times (T,) [s]."""
+
+    @property
+    def q(self) -> _Array:
+        """Configurations (T, nq)."""
+
+    @property
+    def v(self) -> _Array:
+        """Reduced velocities (T, nv)."""
+
+    @property
+    def tau(self) -> _Array:
+        """Motor torques in force (T, W) [N·m]."""
+
+    @property
+    def wheels(self) -> dict[str, _Array]:
+        """Per-wheel outputs, each (T, W), with the keys of ``Trajectory.wheels``
+        (``longitudinal_slip`` and ``lateral_slip`` only when the recorded robot configuration
+        can be rebuilt)."""
+
+    @property
+    def energy(self) -> dict[str, _Array]:
+        """Energies, each (T,) [J]: ``kinetic``, ``potential``, ``input_work``, ``dissipated``,
+        ``balance_residual``."""
+
+    @property
+    def stats(self) -> dict[str, Any]:
+        """Solver statistics of the run (``rhs_evaluations``, ``accepted_steps``,
+        ``rejected_steps``), from the metadata."""
+
+    @property
+    def metadata(self) -> dict[str, Any]:
+        """The ``naxle`` metadata record; JSON values (``robot``, ``surface``, ``solver``,
+        ``stats``, ...) parsed."""
+
+    @property
+    def error(self) -> str | None:
+        """The message of the ``naxle.error`` record of a failed run, else ``None``."""
+
+    @property
+    def q_names(self) -> list[str]:
+        """Names of the columns of ``q``."""
+
+    @property
+    def v_names(self) -> list[str]:
+        """Names of the columns of ``v``."""
+
+    @property
+    def robot(self) -> Robot | None:
+        """The recorded robot, rebuilt from the metadata (``None`` if it cannot be)."""
+
+    def __len__(self) -> int:
+        """Number of samples ``T``."""
+
+def read_mcap(path: str | PathLike[str]) -> Recording:
+    """Reads an MCAP recording written by ``naxle run`` or ``Trajectory.to_mcap``. Raises
+    ``RecordingError`` (a ``NaxleError`` and an ``OSError``) naming the path when the file is
+    missing, unreadable, or not a finished naxle recording."""
+
+def grid(**axes: Sequence[Any]) -> list[dict[str, Any]]:
+    """The cartesian product of the axes, as a list of override dicts for ``sweep``. Keys are
+    dotted paths into the scenario configuration (pass them with ``**{"robot.body.mass":
+    [...]}``); the first axis varies slowest::
+
+        naxle.grid(surface=["ice", "loose_gravel"], **{"robot.body.mass": [10, 12]})
+        # [{"surface": "ice", "robot.body.mass": 10}, {"surface": "ice", ...: 12}, ...]
+    """
+
+def sweep(
+    base: Mapping[str, Any] | str,
+    variations: Sequence[Mapping[str, Any]],
+    *,
+    metrics: Sequence[str] | None = None,
+    executor: Any = None,
+    chunk_size: int | None = None,
+    threads: int | None = None,
+    trajectories: bool = False,
+    as_frame: bool = False,
+) -> SweepResult | Any:
+    """Runs ``base`` once per variation and returns a table with one row per run.
+
+    ``base``: a job dict as for ``simulate_many`` (``robot``: a ``Robot``, a configuration dict
+    or a preset name, default ``"paper"``; ``surface``: a ``Surface``, dict or preset name;
+    ``torque``: ``"paper"``, a ``TorqueSchedule`` or a list of ``(t_start, tau)`` — callables
+    are rejected; ``t_end``; solver keys ``rtol``, ``atol``, ``dt_out``, ``method``,
+    ``max_steps``; ``q0``/``v0``; also ``solver`` and ``initial`` tables as in a scenario file),
+    or a scenario preset name (``"paper-case1"``).
+
+    ``variations``: a list of override dicts ``{dotted path: value}`` applied in order to the
+    scenario configuration (``robot``, ``surface``, ``torque``, ``solver``, ``t_end``,
+    ``initial``), e.g. ``{"surface": "ice", "robot.body.mass": 12.0}``, or ``grid(...)``. A
+    path into a preset name expands the preset first (``robot.body.mass`` on ``"paper"``).
+    Every path is checked before anything runs: a path that is not in the configuration raises
+    ``ConfigError`` naming it.
+
+    Returns a ``SweepResult``: a dict of NumPy arrays with one column per override key, then
+    the metrics: final pose ``x y z roll pitch yaw``, ``distance`` (x–y path length),
+    ``heading_change``, ``lateral_deviation`` (largest distance from the initial heading line),
+    ``max_slip_ratio``, ``max_slip_angle``, ``energy_used`` (input work), ``dissipated``,
+    ``balance_residual``, ``wall_time`` [s] (float64), ``rhs_evaluations``, ``accepted_steps``,
+    ``rejected_steps`` (int64) and ``error`` (``str`` or ``None``). A failed run (an override
+    that makes the configuration invalid, or a solver failure) has its message in ``error`` and
+    NaN metrics; it never stops the sweep. ``metrics`` selects metric columns (``error`` is
+    always kept). ``.to_pandas()`` gives a DataFrame; ``as_frame=True`` returns one directly.
+
+    Without ``executor`` the runs go through the Rust sweep on ``threads`` threads (default:
+    the number of CPUs) with the GIL released. With an executor (any
+    ``concurrent.futures.Executor``, or a ``dask.distributed.Client``) the variations are sent
+    in chunks of ``chunk_size`` (default ``ceil(n / (2 * workers))``, or 8 when the number of
+    workers is unknown) to ``naxle._sweep_chunk`` as JSON text and dicts; results come back in
+    order. ``trajectories=True`` (local only) keeps every run's ``Trajectory`` in
+    ``result.trajectories``.
+    """
+
+def _sweep_run(
+    base_json: str, variations_json: str, threads: int | None = None, trajectories: bool = False
+) -> list[tuple[dict[str, Any], Trajectory | None]]:
+    """Runs a sweep from JSON (``variations_json``: a list of lists of ``[path, value]``)."""
+
+def _sweep_check(base_json: str, variations_json: str) -> None:
+    """Checks the base and every override path of a sweep; runs nothing."""
+
+def _scenario_config(name: str) -> dict[str, Any]:
+    """The scenario configuration (JSON form) of a scenario preset."""
 
 def simulate(
     robot: Robot,

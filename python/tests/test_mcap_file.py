@@ -164,3 +164,58 @@ def test_read_mcap_returns_the_recorded_state(recording: Path) -> None:
     rec = naxle.read_mcap(str(recording))
     assert [list(row) for row in rec.q] == [s["q"] for s in state]
     assert [list(row) for row in rec.v] == [s["v"] for s in state]
+
+
+def test_to_mcap_then_read_mcap_round_trips_exactly(tmp_path: Path) -> None:
+    naxle = pytest.importorskip("naxle")
+    robot, surface, torque, _ = naxle.scenario("paper-case1")
+    traj = naxle.simulate(robot, surface, torque, 0.2, dt_out=0.01)
+    path = tmp_path / "traj.mcap"
+    traj.to_mcap(path)
+    rec = naxle.read_mcap(path)
+    assert len(rec) == len(traj) == 21
+    for name in ("t", "q", "v", "tau"):
+        a, b = getattr(rec, name), getattr(traj, name)
+        assert a.shape == b.shape and a.dtype == b.dtype
+        assert (a == b).all(), name  # bit for bit
+    assert set(rec.wheels) == set(traj.wheels)
+    assert (rec.wheels["slip_ratio"] == traj.wheels["slip_ratio"]).all()
+    assert set(rec.energy) == set(traj.energy)
+    assert (rec.energy["input_work"] == traj.energy["input_work"]).all()
+    assert rec.error is None and traj.error is None
+    assert rec.q_names == traj.q_names and rec.v_names == traj.v_names
+    assert rec.metadata["stats"]["accepted_steps"] == traj.stats["accepted_steps"]
+    assert rec.metadata["robot"]["wheel_radius"] == 0.04
+    assert rec.metadata["torque"]["schedule"][1][0] == 1.0
+    assert rec.robot == robot
+    # The file is a valid MCAP for the `mcap` package too.
+    _, messages, _, _ = read_all(path)
+    assert sum(1 for _, c, _ in messages if c.topic == "/naxle/state") == 21
+
+
+def test_a_failed_run_round_trips_with_its_error(tmp_path: Path) -> None:
+    naxle = pytest.importorskip("naxle")
+    robot = naxle.Robot()
+    with pytest.raises(naxle.TooManySteps) as info:
+        naxle.simulate(robot, "ice", "paper", 1.0, dt_out=0.01, max_steps=20)
+    traj = info.value.trajectory
+    traj.to_mcap(str(tmp_path / "failed.mcap"))
+    rec = naxle.read_mcap(str(tmp_path / "failed.mcap"))
+    assert rec.error is not None and "steps" in rec.error
+    assert (rec.q == traj.q).all()
+
+
+def test_read_mcap_errors_name_the_path(tmp_path: Path) -> None:
+    naxle = pytest.importorskip("naxle")
+    missing = tmp_path / "missing.mcap"
+    with pytest.raises(naxle.RecordingError, match="missing.mcap") as info:
+        naxle.read_mcap(missing)
+    assert isinstance(info.value, OSError) and isinstance(info.value, naxle.NaxleError)
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"not an mcap file at all")
+    with pytest.raises(naxle.RecordingError, match="garbage.mcap"):
+        naxle.read_mcap(garbage)
+    robot, surface, torque, _ = naxle.scenario("paper-case1")
+    traj = naxle.simulate(robot, surface, torque, 0.01, dt_out=0.01)
+    with pytest.raises(naxle.RecordingError, match="no_such_dir"):
+        traj.to_mcap(tmp_path / "no_such_dir" / "x.mcap")

@@ -35,6 +35,8 @@ enum Command {
     Plot(commands::plot::PlotArgs),
     /// Validate a scenario and print its resolved configuration (TOML).
     Check(commands::check::CheckArgs),
+    /// Run a grid of variations of a scenario in parallel; one CSV row of metrics per run.
+    Sweep(commands::sweep::SweepArgs),
 }
 
 /// How a command ended, when it did not simply succeed.
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Export(args) => commands::export::run(args),
         Command::Plot(args) => commands::plot::run(args),
         Command::Check(args) => commands::check::run(args),
+        Command::Sweep(args) => commands::sweep::run(args),
     };
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,

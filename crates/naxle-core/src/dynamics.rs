@@ -169,6 +169,9 @@ pub(crate) fn particle(model: &Model, q: &[f64], v: &[f64], j: usize) -> (f64, f
 
 /// Evaluates kinematics, contact and (if `tau` is given) the accelerations. Inputs unchecked.
 /// Returns false if the body block could not be factorized (only for non-finite inputs).
+///
+/// Fills `data.qdot`, `data.wheels` and, with `tau`, `data.vdot`, `data.power`,
+/// `data.body_mass_matrix` and `data.body_rhs`.
 pub(crate) fn evaluate(
     model: &Model,
     data: &mut Data,
@@ -177,6 +180,97 @@ pub(crate) fn evaluate(
     tau: Option<&[f64]>,
     surface: Option<&Surface>,
 ) -> bool {
+    let Data {
+        wheels,
+        qdot,
+        vdot,
+        body_mass_matrix,
+        body_rhs,
+        power,
+        ..
+    } = data;
+    let Some(body) = evaluate_impl::<true>(
+        model,
+        Some(wheels),
+        qdot,
+        vdot,
+        q,
+        v,
+        tau,
+        surface,
+        f64::NAN,
+    ) else {
+        return true;
+    };
+    *power = body.power;
+    for a in 0..6 {
+        for b in 0..6 {
+            body_mass_matrix[(a, b)] = if b <= a { body.m[a][b] } else { body.m[b][a] };
+        }
+    }
+    *body_rhs = Vector6::from(body.f);
+    body.solved
+}
+
+/// The right-hand side of the integrator: `q' = S v` into `qdot` (size `nq`), `v'` into `vdot`
+/// (size `nv`), and the power terms returned. The same arithmetic as [`evaluate`] with `tau`,
+/// except that nothing else is stored (no `data.wheels`, no body block) and the slip angle is
+/// computed only where the traction model needs it (`tan_peak`: [`Surface::table_tan_peak`]).
+/// The first element is false if the body block could not be factorized (`v'` is then `NaN`).
+/// Inputs unchecked; allocates nothing.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn evaluate_rhs(
+    model: &Model,
+    qdot: &mut [f64],
+    vdot: &mut [f64],
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    surface: &Surface,
+    tan_peak: f64,
+) -> (bool, Power) {
+    match evaluate_impl::<false>(
+        model,
+        None,
+        qdot,
+        vdot,
+        q,
+        v,
+        Some(tau),
+        Some(surface),
+        tan_peak,
+    ) {
+        Some(body) => (body.solved, body.power),
+        None => (true, Power::default()),
+    }
+}
+
+/// The body block of an evaluation with torques.
+struct BodyBlock {
+    /// The body block of `H̄`, lower triangle (the rigid variant uses rows/columns `x, y, ψ`).
+    m: [[f64; 6]; 6],
+    /// Its right-hand side.
+    f: [f64; 6],
+    power: Power,
+    solved: bool,
+}
+
+/// The evaluation. `FULL`: the exact slip angle of every wheel (from [`Surface::contact`]);
+/// otherwise it is computed only where the forces need it. The per-wheel outputs go to `out` if
+/// given. `None` without `tau` (only `q'` and the wheel outputs).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn evaluate_impl<const FULL: bool>(
+    model: &Model,
+    mut out: Option<&mut WheelOutputs>,
+    qdot: &mut [f64],
+    vdot: &mut [f64],
+    q: &[f64],
+    v: &[f64],
+    tau: Option<&[f64]>,
+    surface: Option<&Surface>,
+    tan_peak: f64,
+) -> Option<BodyBlock> {
     let w = model.n_wheels;
     let ql = model.q_layout;
     let vl = model.v_layout;
@@ -185,174 +279,270 @@ pub(crate) fn evaluate(
     let g = model.gravity;
     let r = model.wheel_radius;
 
-    // Body block: translation, rotation (Eᵀ I E), wheel yaw inertia.
+    // Per-wheel slices (bounds checked once).
+    let params = &model.wheels[..w];
+    let q_spin = &q[ql.spin..ql.spin + w];
+    let q_motor = &q[ql.motor..ql.motor + w];
+    let q_height = &q[ql.height..ql.height + w];
+    let v_spin = &v[vl.spin..vl.spin + w];
+    let v_motor = &v[vl.motor..vl.motor + w];
+    let v_height = vl.height.map(|off| &v[off..off + w]);
+    let tau = tau.map(|t| &t[..w]);
+
+    // Body block (lower triangle): translation, rotation (Eᵀ I E), wheel yaw inertia.
     let inertia = Matrix3::from_diagonal(&model.body_inertia);
     let rot_block = bk.e.transpose() * inertia * bk.e;
-    let mut m = Matrix6::zeros();
+    let mut m = [[0.0; 6]; 6];
     for k in 0..3 {
-        m[(k, k)] = model.body_mass;
+        m[k][k] = model.body_mass;
+        for l in 0..=k {
+            m[3 + k][3 + l] = rot_block[(k, l)];
+        }
     }
-    m.fixed_view_mut::<3, 3>(3, 3).copy_from(&rot_block);
-    m[(5, 5)] += w as f64 * model.wheel_inertia_yaw;
+    m[5][5] += w as f64 * model.wheel_inertia_yaw;
     // Rotational velocity-product terms: Eᵀ (I Ė Θ' + ω × I ω).
     let iw = inertia * bk.omega_body;
     let rot_bias: Vector3<f64> =
         bk.e.transpose() * (inertia * bk.edot_rates + bk.omega_body.cross(&iw));
-    let mut f = Vector6::new(
+    let mut f = [
         0.0,
         0.0,
         -model.body_mass * g,
         -rot_bias.x,
         -rot_bias.y,
         -rot_bias.z,
-    );
+    ];
     let mut power = Power::default();
+    let (c, s) = (bk.cos_yaw, bk.sin_yaw);
+    let gyro = model.wheel_mass * vb[5];
+    let inv_spin = 1.0 / model.wheel_inertia_spin;
+    let inv_motor = 1.0 / model.motor_inertia;
 
     for j in 0..w {
-        let params = &model.wheels[j];
+        let params = &params[j];
         let mk = MountKinematics::new(q, &bk, &params.mount);
-        let (h, h_dot) = particle(model, q, v, j);
+        let h = q_height[j];
+        let h_dot = v_height.map_or(0.0, |vh| vh[j]);
         let springs = spring_state(model, j, &mk, h, h_dot);
         let load = normal_load(model, j, &springs);
-        let spin_rate = v[vl.spin + j];
+        let spin_rate = v_spin[j];
         let contact = surface.map_or_else(Contact::default, |s| {
-            s.contact(mk.rho_dot, mk.eta_dot, spin_rate, r, load)
+            if FULL {
+                s.contact(mk.rho_dot, mk.eta_dot, spin_rate, r, load)
+            } else {
+                s.contact_rhs(mk.rho_dot, mk.eta_dot, spin_rate, r, load, tan_peak)
+            }
         });
 
-        let out = &mut data.wheels;
-        out.normal_load[j] = load;
-        out.slip_ratio[j] = contact.slip_ratio;
-        out.slip_angle[j] = contact.slip_angle;
-        out.slip_velocity[j] = r * spin_rate - mk.rho_dot;
-        out.force_x[j] = contact.force_x;
-        out.force_y[j] = contact.force_y;
-        out.rolling_moment[j] = contact.rolling_moment;
-        out.rho_dot[j] = mk.rho_dot;
-        out.eta_dot[j] = mk.eta_dot;
-        out.upper_compression[j] = springs.upper_compression;
-        out.lower_compression[j] = springs.lower_compression;
-        data.qdot[ql.eta + j] = mk.eta_dot;
-        data.qdot[ql.rho + j] = mk.rho_dot;
+        if let Some(out) = out.as_deref_mut() {
+            out.normal_load[j] = load;
+            out.slip_ratio[j] = contact.slip_ratio;
+            out.slip_angle[j] = contact.slip_angle;
+            out.slip_velocity[j] = r * spin_rate - mk.rho_dot;
+            out.force_x[j] = contact.force_x;
+            out.force_y[j] = contact.force_y;
+            out.rolling_moment[j] = contact.rolling_moment;
+            out.rho_dot[j] = mk.rho_dot;
+            out.eta_dot[j] = mk.eta_dot;
+            out.upper_compression[j] = springs.upper_compression;
+            out.lower_compression[j] = springs.lower_compression;
+        }
+        qdot[ql.eta + j] = mk.eta_dot;
+        qdot[ql.rho + j] = mk.rho_dot;
 
         let Some(tau) = tau else { continue };
-        let (g_rho, g_eta) = mk.constraint_rows(&bk);
         // Horizontal mass moving with the mount: particle and wheel.
         let m_h = params.particle_mass + model.wheel_mass;
         let [ax, ay] = mk.accel_vp;
-        let jac = &mk.jac_angular;
-        // Σ m_h J_hᵀ J_h with J_h = [I₂ 0 | jac].
-        m[(0, 0)] += m_h;
-        m[(1, 1)] += m_h;
+        let [jx, jy] = mk.jac_angular;
+        // Σ m_h J_hᵀ J_h with J_h = [I₂ 0 | jac] (lower triangle).
+        let mjx = [m_h * jx[0], m_h * jx[1], m_h * jx[2]];
+        let mjy = [m_h * jy[0], m_h * jy[1], m_h * jy[2]];
+        m[0][0] += m_h;
+        m[1][1] += m_h;
         for k in 0..3 {
-            m[(0, 3 + k)] += m_h * jac[0][k];
-            m[(1, 3 + k)] += m_h * jac[1][k];
-            m[(3 + k, 0)] += m_h * jac[0][k];
-            m[(3 + k, 1)] += m_h * jac[1][k];
-            for l in 0..3 {
-                m[(3 + k, 3 + l)] += m_h * (jac[0][k] * jac[0][l] + jac[1][k] * jac[1][l]);
+            m[3 + k][0] += mjx[k];
+            m[3 + k][1] += mjy[k];
+            for l in 0..=k {
+                m[3 + k][3 + l] += mjx[k] * jx[l] + mjy[k] * jy[l];
             }
         }
-        // Generalized forces on the body: traction through the constraint rows, the upper
-        // spring-damper through ∂P_z/∂q, minus the velocity-product terms: m_h J_hᵀ a_vp of the
-        // horizontal masses, plus the wheel's ψ'(η' gρ − ρ' gη) from Sᵀ H S' v (MODEL.md §7).
-        let gyro = model.wheel_mass * vb[5];
-        for k in 0..6 {
-            f[k] += contact.force_x * g_rho[k] + contact.force_y * g_eta[k]
-                - gyro * (mk.eta_dot * g_rho[k] - mk.rho_dot * g_eta[k]);
-        }
-        f[0] -= m_h * ax;
-        f[1] -= m_h * ay;
+        // Generalized forces on the body: traction through the constraint rows
+        // `gρ = [c, s, 0, c jx + s jy]`, `gη = [−s, c, 0, −s jx + c jy]`, with the wheel's
+        // ψ'(η' gρ − ρ' gη) from Sᵀ H S' v (MODEL.md §7), i.e. the world-frame horizontal force
+        // `g` through `[I₂ 0 | jac]`, less the velocity-product terms m_h J_hᵀ a_vp of the
+        // horizontal masses; the upper spring-damper through ∂P_z/∂q.
+        let along = contact.force_x - gyro * mk.eta_dot;
+        let across = contact.force_y + gyro * mk.rho_dot;
+        let gx = c * along - s * across - m_h * ax;
+        let gy = s * along + c * across - m_h * ay;
+        f[0] += gx;
+        f[1] += gy;
         for k in 0..3 {
-            f[3 + k] -= m_h * (jac[0][k] * ax + jac[1][k] * ay);
+            f[3 + k] += gx * jx[k] + gy * jy[k];
         }
         f[2] += springs.upper_force;
         f[3] += springs.upper_force * mk.height_grad[0];
         f[4] += springs.upper_force * mk.height_grad[1];
 
         // Uncoupled coordinates: wheel spin, motor, particle.
-        let e = q[ql.spin + j] - q[ql.motor + j];
-        let e_dot = spin_rate - v[vl.motor + j];
+        let motor_rate = v_motor[j];
+        let e = q_spin[j] - q_motor[j];
+        let e_dot = spin_rate - motor_rate;
         let joint = model.motor_stiffness * model.dead_zone(e) + model.motor_damping * e_dot;
-        power.input += tau[j] * v[vl.motor + j];
+        power.input += tau[j] * motor_rate;
         power.traction +=
             contact.force_x * (mk.rho_dot - r * spin_rate) + contact.force_y * mk.eta_dot;
         power.rolling += contact.rolling_moment * spin_rate;
         power.damping += params.upper_damping * springs.upper_rate * springs.upper_rate
             + params.lower_damping * springs.lower_rate * springs.lower_rate
             + model.motor_damping * e_dot * e_dot;
-        data.vdot[vl.spin + j] =
-            (-r * contact.force_x + contact.rolling_moment - joint) / model.wheel_inertia_spin;
-        data.vdot[vl.motor + j] = (tau[j] + joint) / model.motor_inertia;
+        vdot[vl.spin + j] = (-r * contact.force_x + contact.rolling_moment - joint) * inv_spin;
+        vdot[vl.motor + j] = (tau[j] + joint) * inv_motor;
         if let Some(off) = vl.height {
-            data.vdot[off + j] = (-params.particle_mass * g - springs.upper_force
-                + springs.lower_force)
+            vdot[off + j] = (-params.particle_mass * g - springs.upper_force + springs.lower_force)
                 / params.particle_mass;
         }
     }
 
     // q' = S v for the coordinates that are in v.
-    data.qdot[..6].copy_from_slice(&vb);
-    data.qdot[ql.spin..ql.spin + w].copy_from_slice(&v[vl.spin..vl.spin + w]);
-    data.qdot[ql.motor..ql.motor + w].copy_from_slice(&v[vl.motor..vl.motor + w]);
-    let heights = &mut data.qdot[ql.height..ql.height + w];
-    match vl.height {
-        Some(off) => heights.copy_from_slice(&v[off..off + w]),
+    qdot[..6].copy_from_slice(&vb);
+    qdot[ql.spin..ql.spin + w].copy_from_slice(v_spin);
+    qdot[ql.motor..ql.motor + w].copy_from_slice(v_motor);
+    let heights = &mut qdot[ql.height..ql.height + w];
+    match v_height {
+        Some(vh) => heights.copy_from_slice(vh),
         None => heights.fill(0.0),
     }
-    let Some(_) = tau else { return true };
+    tau?;
     power.total = power.input + power.traction + power.rolling - power.damping;
-    data.power = power;
 
-    data.body_mass_matrix = m;
-    data.body_rhs = f;
     let solved = if model.rigid {
-        let idx = [0usize, 1, 5];
-        let m3 = std::array::from_fn(|a| std::array::from_fn(|b| m[(idx[a], idx[b])]));
-        cholesky_solve::<3>(&m3, &[f[0], f[1], f[5]]).map(|a| data.vdot[..3].copy_from_slice(&a))
+        body_solve_rigid(&m, &f).map(|a| vdot[..3].copy_from_slice(&a))
     } else {
-        let m6 = std::array::from_fn(|a| std::array::from_fn(|b| m[(a, b)]));
-        cholesky_solve::<6>(&m6, &f.into()).map(|a| data.vdot[..6].copy_from_slice(&a))
+        body_solve(&m, &f).map(|a| vdot[..6].copy_from_slice(&a))
     };
     if solved.is_none() {
-        data.vdot[..vl.body].fill(f64::NAN);
+        vdot[..vl.body].fill(f64::NAN);
     }
-    solved.is_some()
+    Some(BodyBlock {
+        m,
+        f,
+        power,
+        solved: solved.is_some(),
+    })
+}
+
+/// Whether a pivot of the factorization is usable (positive; false for NaN).
+#[inline(always)]
+fn pivot_ok(d: f64) -> bool {
+    d.partial_cmp(&0.0) == Some(std::cmp::Ordering::Greater)
+}
+
+/// [`ldlt_solve`] of the 6 × 6 body block `m` (lower triangle) with its structure: `x` and `y`
+/// are uncoupled from each other (`m[1][0] = 0`) and `z` from everything (`m[2][·] = 0`), since
+/// every wheel couples to the body through `J_h = [I₂ 0 | jac]` only. The same operations as
+/// [`ldlt_solve`] on that structure less the terms that are exactly zero, so the results agree
+/// with it to the last bit (up to the sign of zeros), with a pivot chain of three divisions
+/// instead of six.
+#[inline(always)]
+fn body_solve(m: &[[f64; 6]; 6], f: &[f64; 6]) -> Option<[f64; 6]> {
+    debug_assert!(m[1][0] == 0.0 && m[2][0] == 0.0 && m[2][1] == 0.0);
+    debug_assert!(m[3][2] == 0.0 && m[4][2] == 0.0 && m[5][2] == 0.0);
+    let (d0, d1, d2) = (m[0][0], m[1][1], m[2][2]);
+    if !(pivot_ok(d0) && pivot_ok(d1) && pivot_ok(d2)) {
+        return None;
+    }
+    let (i0, i1, i2) = (1.0 / d0, 1.0 / d1, 1.0 / d2);
+    // Columns 0 and 1 of L (rows 3..6); L D is m itself there.
+    let l0 = [m[3][0] * i0, m[4][0] * i0, m[5][0] * i0];
+    let l1 = [m[3][1] * i1, m[4][1] * i1, m[5][1] * i1];
+    let d3 = m[3][3] - m[3][0] * l0[0] - m[3][1] * l1[0];
+    if !pivot_ok(d3) {
+        return None;
+    }
+    let i3 = 1.0 / d3;
+    let ld43 = m[4][3] - m[4][0] * l0[0] - m[4][1] * l1[0];
+    let ld53 = m[5][3] - m[5][0] * l0[0] - m[5][1] * l1[0];
+    let (l43, l53) = (ld43 * i3, ld53 * i3);
+    let d4 = m[4][4] - m[4][0] * l0[1] - m[4][1] * l1[1] - ld43 * l43;
+    if !pivot_ok(d4) {
+        return None;
+    }
+    let i4 = 1.0 / d4;
+    let ld54 = m[5][4] - m[5][0] * l0[1] - m[5][1] * l1[1] - ld53 * l43;
+    let l54 = ld54 * i4;
+    let d5 = m[5][5] - m[5][0] * l0[2] - m[5][1] * l1[2] - ld53 * l53 - ld54 * l54;
+    if !pivot_ok(d5) {
+        return None;
+    }
+    let i5 = 1.0 / d5;
+    // L z = f, D y = z, Lᵀ x = y.
+    let (x0, x1, x2) = (f[0], f[1], f[2]);
+    let x3 = f[3] - l0[0] * x0 - l1[0] * x1;
+    let x4 = f[4] - l0[1] * x0 - l1[1] * x1 - l43 * x3;
+    let x5 = f[5] - l0[2] * x0 - l1[2] * x1 - l53 * x3 - l54 * x4;
+    let (x0, x1, x2, x3, x4, x5) = (x0 * i0, x1 * i1, x2 * i2, x3 * i3, x4 * i4, x5 * i5);
+    let x4 = x4 - l54 * x5;
+    let x3 = x3 - l43 * x4 - l53 * x5;
+    let x1 = x1 - l1[0] * x3 - l1[1] * x4 - l1[2] * x5;
+    let x0 = x0 - l0[0] * x3 - l0[1] * x4 - l0[2] * x5;
+    Some([x0, x1, x2, x3, x4, x5])
+}
+
+/// [`body_solve`] of the rigid variant: rows/columns `x, y, ψ` (0, 1, 5) of the body block.
+#[inline(always)]
+fn body_solve_rigid(m: &[[f64; 6]; 6], f: &[f64; 6]) -> Option<[f64; 3]> {
+    debug_assert!(m[1][0] == 0.0);
+    let (d0, d1) = (m[0][0], m[1][1]);
+    if !(pivot_ok(d0) && pivot_ok(d1)) {
+        return None;
+    }
+    let (i0, i1) = (1.0 / d0, 1.0 / d1);
+    let (l20, l21) = (m[5][0] * i0, m[5][1] * i1);
+    let d2 = m[5][5] - m[5][0] * l20 - m[5][1] * l21;
+    if !pivot_ok(d2) {
+        return None;
+    }
+    let i2 = 1.0 / d2;
+    let x2 = (f[5] - l20 * f[0] - l21 * f[1]) * i2;
+    let x1 = f[1] * i1 - l21 * x2;
+    let x0 = f[0] * i0 - l20 * x2;
+    Some([x0, x1, x2])
 }
 
 /// Solves `M x = f` for a small symmetric positive-definite `M` (the body block of `H̄`) by the
 /// square-root-free Cholesky factorization `M = L D Lᵀ` (unit lower `L`), reading the lower
-/// triangle. `None` if a pivot is not positive (only for non-finite inputs here). Fixed-size,
-/// without the square roots whose latency dominated nalgebra's `cholesky().solve()` in the hot
-/// path; the results agree with it to round-off.
-#[inline]
-fn cholesky_solve<const N: usize>(m: &[[f64; N]; N], f: &[f64; N]) -> Option<[f64; N]> {
-    // l[i][k] for k < i holds L; ld[i][k] = l[i][k] d[k].
-    let mut l = [[0.0; N]; N];
-    let mut ld = [[0.0; N]; N];
+/// triangle only. `None` if a pivot is not positive (only for non-finite inputs here).
+/// Fixed-size, without the square roots whose latency dominated nalgebra's `cholesky().solve()`
+/// in the hot path; the results agree with it to round-off. In place: `L` overwrites the strict
+/// lower triangle of `a`, and `L D` (row `i`, column `k < i`) is kept at `a[k][i]`.
+#[cfg(test)]
+fn ldlt_solve<const N: usize>(mut a: [[f64; N]; N], f: [f64; N]) -> Option<[f64; N]> {
     let mut inv_d = [0.0; N];
     for j in 0..N {
-        let mut d = m[j][j];
+        let mut d = a[j][j];
         for k in 0..j {
-            d -= ld[j][k] * l[j][k];
+            d -= a[k][j] * a[j][k];
         }
-        if !(d > 0.0) {
+        if !pivot_ok(d) {
             return None;
         }
         inv_d[j] = 1.0 / d;
         for i in j + 1..N {
-            let mut s = m[i][j];
+            let mut s = a[i][j];
             for k in 0..j {
-                s -= ld[i][k] * l[j][k];
+                s -= a[k][i] * a[j][k];
             }
-            ld[i][j] = s;
-            l[i][j] = s * inv_d[j];
+            a[j][i] = s;
+            a[i][j] = s * inv_d[j];
         }
     }
     // L z = f, D y = z, Lᵀ x = y.
-    let mut x = *f;
+    let mut x = f;
     for i in 0..N {
         for k in 0..i {
-            x[i] -= l[i][k] * x[k];
+            x[i] -= a[i][k] * x[k];
         }
     }
     for i in 0..N {
@@ -360,7 +550,7 @@ fn cholesky_solve<const N: usize>(m: &[[f64; N]; N], f: &[f64; N]) -> Option<[f6
     }
     for i in (0..N).rev() {
         for k in i + 1..N {
-            x[i] -= l[k][i] * x[k];
+            x[i] -= a[k][i] * x[k];
         }
     }
     Some(x)
@@ -413,4 +603,133 @@ pub fn wheel_state<'a>(
     check_state(model, data, q, v)?;
     evaluate(model, data, q, v, None, Some(surface));
     Ok(&data.wheels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A body block with the structure of [`evaluate`]'s (lower triangle), from a seed.
+    fn block(seed: u64) -> ([[f64; 6]; 6], [f64; 6]) {
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let a = 20.0 + rnd();
+        let mut m = [[0.0; 6]; 6];
+        m[0][0] = a;
+        m[1][1] = a;
+        m[2][2] = 18.0 + rnd();
+        for k in 3..6 {
+            m[k][0] = rnd();
+            m[k][1] = rnd();
+            for l in 3..=k {
+                m[k][l] = 0.1 * rnd();
+            }
+            m[k][k] = 1.0 + rnd().abs();
+        }
+        let f = std::array::from_fn(|_| 10.0 * rnd());
+        (m, f)
+    }
+
+    /// The integrator's right-hand side agrees with the full evaluation (which reports the exact
+    /// slip angle) for every traction model, with the table model's lateral force saturated on
+    /// some wheels and not on others.
+    #[test]
+    fn rhs_only_evaluation_matches_the_full_one() {
+        use crate::config::{SurfaceConfig, SurfaceTable};
+        let model = Model::preset("paper").unwrap();
+        let ql = model.q_layout;
+        let vl = model.v_layout;
+        let w = model.n_wheels;
+        let surfaces = [
+            Surface::preset("loose_gravel").unwrap(),
+            Surface::preset("dry_asphalt").unwrap(),
+            Surface::new(&SurfaceConfig::Table(Box::new(SurfaceTable {
+                model: Some("dugoff".into()),
+                mu: Some(0.8),
+                Cx: Some(300.0),
+                Cy: Some(200.0),
+                rolling_resistance: Some(0.02),
+                ..Default::default()
+            })))
+            .unwrap(),
+            Surface::new(&SurfaceConfig::Table(Box::new(SurfaceTable {
+                model: Some("linear".into()),
+                Cx: Some(300.0),
+                Cy: Some(200.0),
+                ..Default::default()
+            })))
+            .unwrap(),
+        ];
+        let mut q = crate::equilibrium(&model, 0.3, -0.2, 0.4).unwrap();
+        q[3] += 0.01;
+        q[4] -= 0.015;
+        let mut data = Data::new(&model);
+        let mut qdot = vec![0.0; model.nq];
+        let mut vdot = vec![0.0; model.nv];
+        let tau: Vec<f64> = (0..w).map(|j| 0.5 + 0.3 * j as f64).collect();
+        for yaw_rate in [0.0, 0.02, 0.5, -3.0] {
+            let mut v = vec![0.0; model.nv];
+            v[..6].copy_from_slice(&[0.4, 0.05, -0.01, 0.05, -0.03, yaw_rate]);
+            for j in 0..w {
+                v[vl.spin + j] = (1.0 + 0.2 * j as f64) / model.wheel_radius;
+                v[vl.motor + j] = v[vl.spin + j] * 1.01;
+                q[ql.motor + j] = q[ql.spin + j] - 1e-3;
+            }
+            for surface in &surfaces {
+                let tan_peak = surface.table_tan_peak();
+                let (ok, p) = evaluate_rhs(
+                    &model, &mut qdot, &mut vdot, &q, &v, &tau, surface, tan_peak,
+                );
+                assert!(ok);
+                assert!(evaluate(
+                    &model,
+                    &mut data,
+                    &q,
+                    &v,
+                    Some(&tau),
+                    Some(surface)
+                ));
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+                assert_eq!(qdot, data.qdot);
+                for (a, b) in vdot.iter().zip(&data.vdot) {
+                    assert!(
+                        close(*a, *b),
+                        "{a} vs {b} ({surface:?}, yaw rate {yaw_rate})"
+                    );
+                }
+                let d = data.power;
+                for (a, b) in [(p.input, d.input), (p.traction, d.traction)]
+                    .into_iter()
+                    .chain([(p.rolling, d.rolling), (p.damping, d.damping)])
+                {
+                    assert!(close(a, b), "{a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn structured_body_solves_match_the_general_one_bit_for_bit() {
+        for seed in 0..200 {
+            let (m, f) = block(seed);
+            let general = ldlt_solve::<6>(m, f).unwrap();
+            assert_eq!(body_solve(&m, &f).unwrap(), general, "seed {seed}");
+            let idx = [0usize, 1, 5];
+            let m3 = std::array::from_fn(|a| std::array::from_fn(|b| m[idx[a]][idx[b]]));
+            let general = ldlt_solve::<3>(m3, [f[0], f[1], f[5]]).unwrap();
+            assert_eq!(body_solve_rigid(&m, &f).unwrap(), general, "seed {seed}");
+        }
+        let (mut m, f) = block(1);
+        m[4][4] = f64::NAN;
+        assert!(body_solve(&m, &f).is_none());
+        m[0][0] = -1.0;
+        assert!(body_solve(&m, &f).is_none() && body_solve_rigid(&m, &f).is_none());
+    }
 }

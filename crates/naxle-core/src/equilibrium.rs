@@ -51,7 +51,8 @@ fn gradient_hessian(model: &Model, u: &[f64], grad: &mut DVector<f64>, hess: &mu
 /// with the body upright (|roll|, |pitch| < π/2); Newton's method also finds saddles and
 /// upside-down states of robots that cannot stand.
 fn accept(u: &[f64], hess: &DMatrix<f64>) -> Result<([f64; 3], Vec<f64>)> {
-    let upright = u[1].abs() < std::f64::consts::FRAC_PI_2 && u[2].abs() < std::f64::consts::FRAC_PI_2;
+    let upright =
+        u[1].abs() < std::f64::consts::FRAC_PI_2 && u[2].abs() < std::f64::consts::FRAC_PI_2;
     if !upright || hess.clone().cholesky().is_none() {
         return Err(NaxleError::Numerical {
             what: "static equilibrium".into(),

@@ -34,7 +34,7 @@ pub struct BodyKinematics {
 
 impl BodyKinematics {
     /// Computes the body kinematics from `q` (size `nq`) and the body velocities `vb`.
-    #[inline]
+    #[inline(always)]
     pub fn new(q: &[f64], vb: [f64; 6]) -> BodyKinematics {
         let (phi, theta, psi) = (q[3], q[4], q[5]);
         let (sf, cf) = phi.sin_cos();
@@ -100,7 +100,7 @@ pub struct MountKinematics {
 
 impl MountKinematics {
     /// Kinematics of the mount at body-frame point `a`.
-    #[inline]
+    #[inline(always)]
     pub fn new(q: &[f64], bk: &BodyKinematics, a: &Vector3<f64>) -> MountKinematics {
         let p = bk.rot * a;
         let w = bk.omega_world;
@@ -108,13 +108,15 @@ impl MountKinematics {
         let vx = bk.vb[0] + wxp.x;
         let vy = bk.vb[1] + wxp.y;
         let acc = w.cross(&wxp) + bk.alpha_world.cross(&p);
-        let mut jac = [[0.0; 3]; 2];
-        for k in 0..3 {
-            let col = Vector3::new(bk.re[(0, k)], bk.re[(1, k)], bk.re[(2, k)]).cross(&p);
-            jac[0][k] = col.x;
-            jac[1][k] = col.y;
-        }
         let [sf, cf, st, ct] = bk.trig;
+        // Columns `u_k × p` with the columns `u_k` of `R E` in closed form: `R e_x =
+        // (cψ cθ, sψ cθ, −sθ)`, `Rz(ψ) e_y = (−sψ, cψ, 0)` and `e_z`.
+        let (cp, sp) = (bk.cos_yaw, bk.sin_yaw);
+        let (cpct, spct) = (bk.rot[(0, 0)], bk.rot[(1, 0)]);
+        let jac = [
+            [spct * p.z + st * p.y, cp * p.z, -p.y],
+            [-st * p.x - cpct * p.z, sp * p.z, p.x],
+        ];
         let dphi = ct * cf * a.y - ct * sf * a.z;
         let dtheta = -ct * a.x - st * sf * a.y - st * cf * a.z;
         MountKinematics {
@@ -139,7 +141,7 @@ impl MountKinematics {
     }
 
     /// Constraint rows `(gρ, gη)`: `ρ' = gρ · vb`, `η' = gη · vb` over the 6 body velocities.
-    #[inline]
+    #[inline(always)]
     pub fn constraint_rows(&self, bk: &BodyKinematics) -> ([f64; 6], [f64; 6]) {
         let (c, s) = (bk.cos_yaw, bk.sin_yaw);
         let j = &self.jac_angular;

@@ -17,6 +17,11 @@
 //! ```
 #![warn(missing_docs)]
 
+/// The README's Rust example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;
+
 pub mod config;
 pub mod dense;
 pub mod dynamics;
@@ -28,6 +33,7 @@ pub mod kinematics;
 pub mod model;
 pub mod scenario;
 pub mod simulate;
+pub mod sweep;
 pub mod traction;
 
 pub use config::{RobotConfig, SurfaceConfig, SurfaceTable, SuspensionKind};

@@ -15,7 +15,7 @@ use std::ops::ControlFlow;
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{evaluate, Data, WheelOutputs};
+use crate::dynamics::{evaluate, evaluate_rhs, Data, WheelOutputs};
 use crate::energy::{kinetic_energy_full, potential_energy, Energy, Power};
 use crate::error::{check_vec, invalid, NaxleError, Result};
 use crate::integrate::{
@@ -417,7 +417,8 @@ pub struct RunSummary {
 struct RobotOde<'a> {
     model: &'a Model,
     surface: &'a Surface,
-    data: Data,
+    /// `tan α_p` of the surface's table model (see [`Surface::table_tan_peak`]).
+    tan_peak: f64,
     tau: Vec<f64>,
 }
 
@@ -429,19 +430,21 @@ impl OdeSystem for RobotOde<'_> {
     fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
         let (nq, nv) = (self.model.nq, self.model.nv);
         let (q, v) = (&y[..nq], &y[nq..nq + nv]);
-        evaluate(
+        let (qdot, rest) = dy.split_at_mut(nq);
+        let (vdot, energy) = rest.split_at_mut(nv);
+        // The integrator needs only q', v' and the power terms: no per-wheel outputs.
+        let (_, p) = evaluate_rhs(
             self.model,
-            &mut self.data,
+            qdot,
+            vdot,
             q,
             v,
-            Some(&self.tau),
-            Some(self.surface),
+            &self.tau,
+            self.surface,
+            self.tan_peak,
         );
-        dy[..nq].copy_from_slice(&self.data.qdot);
-        dy[nq..nq + nv].copy_from_slice(&self.data.vdot);
-        let p = &self.data.power;
-        dy[nq + nv] = p.input;
-        dy[nq + nv + 1] = p.damping - p.traction - p.rolling;
+        energy[0] = p.input;
+        energy[1] = p.damping - p.traction - p.rolling;
     }
 }
 
@@ -584,7 +587,7 @@ pub fn run(
     let mut ode = RobotOde {
         model,
         surface,
-        data: Data::new(model),
+        tan_peak: surface.table_tan_peak(),
         tau: vec![0.0; w],
     };
     let dim = ode.dim();

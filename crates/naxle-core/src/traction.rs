@@ -251,11 +251,87 @@ impl Surface {
         radius: f64,
         normal_load: f64,
     ) -> Contact {
+        self.contact_impl::<true>(rho_dot, eta_dot, spin_rate, radius, normal_load, f64::NAN)
+    }
+
+    /// [`Surface::contact`], for the right-hand side of the integrator: the slip angle is
+    /// reported only where the forces need it (`NaN` otherwise). `tan_peak` is
+    /// [`Surface::table_tan_peak`] (ignored by the other models).
+    #[inline(always)]
+    pub(crate) fn contact_rhs(
+        &self,
+        rho_dot: f64,
+        eta_dot: f64,
+        spin_rate: f64,
+        radius: f64,
+        normal_load: f64,
+        tan_peak: f64,
+    ) -> Contact {
+        self.contact_impl::<false>(rho_dot, eta_dot, spin_rate, radius, normal_load, tan_peak)
+    }
+
+    /// `tan α_p` of the table model (`NaN` for the other models).
+    pub(crate) fn table_tan_peak(&self) -> f64 {
+        match self.model {
+            TractionModel::Table { lat_peak_angle, .. } => lat_peak_angle.tan(),
+            _ => f64::NAN,
+        }
+    }
+
+    /// The contact; with `ANGLE` false the slip angle `α = atan2(η', max(|ρ'|, v_ε))` is
+    /// computed only where the forces need it. `tan α = η' / max(|ρ'|, v_ε)` exactly, so the
+    /// Magic Formula and Dugoff models use that quotient and need no `atan2`/`tan`; the table
+    /// model's lateral force is saturated when `|η'| ≥ tan α_p · max(|ρ'|, v_ε)`.
+    #[inline(always)]
+    fn contact_impl<const ANGLE: bool>(
+        &self,
+        rho_dot: f64,
+        eta_dot: f64,
+        spin_rate: f64,
+        radius: f64,
+        normal_load: f64,
+        tan_peak: f64,
+    ) -> Contact {
         let rolling = radius * spin_rate;
         let slip_velocity = rolling - rho_dot;
         let slip_ratio = slip_velocity / rolling.abs().max(rho_dot.abs()).max(self.v_eps);
-        let slip_angle = eta_dot.atan2(rho_dot.abs().max(self.v_eps));
-        let (force_x, force_y) = self.forces(slip_ratio, slip_angle, normal_load);
+        let den = rho_dot.abs().max(self.v_eps);
+        let angle = || eta_dot.atan2(den);
+        let mut slip_angle = if ANGLE { angle() } else { f64::NAN };
+        let (force_x, force_y) = match self.model {
+            TractionModel::Table {
+                lon_peak,
+                lon_peak_slip,
+                lat_peak,
+                lat_peak_angle,
+                reference_load,
+            } => {
+                let lat_ratio = if !ANGLE && eta_dot.abs() >= tan_peak * den {
+                    eta_dot.signum()
+                } else {
+                    if !ANGLE {
+                        slip_angle = angle();
+                    }
+                    (slip_angle / lat_peak_angle).clamp(-1.0, 1.0)
+                };
+                let scale = reference_load.map_or(1.0, |n_ref| normal_load / n_ref);
+                let fx = lon_peak * (slip_ratio / lon_peak_slip).clamp(-1.0, 1.0);
+                let fy = -lat_peak * lat_ratio;
+                (scale * fx, scale * fy)
+            }
+            TractionModel::MagicFormula { b, c, d, e } => {
+                magic_formula(b, c, d, e, slip_ratio, eta_dot / den, normal_load)
+            }
+            TractionModel::Dugoff { mu, cx, cy } => {
+                dugoff(mu, cx, cy, slip_ratio, eta_dot / den, normal_load)
+            }
+            TractionModel::Linear { cx, cy } => {
+                if !ANGLE {
+                    slip_angle = angle();
+                }
+                (cx * slip_ratio, -cy * slip_angle)
+            }
+        };
         let rolling_moment =
             -self.rolling_resistance * normal_load * radius * (rolling / self.v_eps).tanh();
         Contact {
@@ -284,33 +360,49 @@ impl Surface {
                 (scale * fx, scale * fy)
             }
             TractionModel::MagicFormula { b, c, d, e } => {
-                let tan_alpha = alpha.tan();
-                let sigma = kappa.hypot(tan_alpha);
-                if sigma == 0.0 {
-                    return (0.0, 0.0);
-                }
-                let bs = b * sigma;
-                let f = load * d * (c * (bs - e * (bs - bs.atan())).atan()).sin();
-                (f * kappa / sigma, -f * tan_alpha / sigma)
+                magic_formula(b, c, d, e, kappa, alpha.tan(), load)
             }
-            TractionModel::Dugoff { mu, cx, cy } => {
-                let tan_alpha = alpha.tan();
-                let nu = (cx * kappa).hypot(cy * tan_alpha);
-                let f = if nu == 0.0 {
-                    1.0
-                } else {
-                    let lambda = mu * load / (2.0 * nu);
-                    if lambda < 1.0 {
-                        lambda * (2.0 - lambda)
-                    } else {
-                        1.0
-                    }
-                };
-                (cx * kappa * f, -cy * tan_alpha * f)
-            }
+            TractionModel::Dugoff { mu, cx, cy } => dugoff(mu, cx, cy, kappa, alpha.tan(), load),
             TractionModel::Linear { cx, cy } => (cx * kappa, -cy * alpha),
         }
     }
+}
+
+/// Pacejka's simplified Magic Formula, combined slip by similarity, from `κ` and `tan α`.
+#[inline(always)]
+fn magic_formula(
+    b: f64,
+    c: f64,
+    d: f64,
+    e: f64,
+    kappa: f64,
+    tan_alpha: f64,
+    load: f64,
+) -> (f64, f64) {
+    let sigma = kappa.hypot(tan_alpha);
+    if sigma == 0.0 {
+        return (0.0, 0.0);
+    }
+    let bs = b * sigma;
+    let f = load * d * (c * (bs - e * (bs - bs.atan())).atan()).sin();
+    (f * kappa / sigma, -f * tan_alpha / sigma)
+}
+
+/// Dugoff's model from `κ` and `tan α`.
+#[inline(always)]
+fn dugoff(mu: f64, cx: f64, cy: f64, kappa: f64, tan_alpha: f64, load: f64) -> (f64, f64) {
+    let nu = (cx * kappa).hypot(cy * tan_alpha);
+    let f = if nu == 0.0 {
+        1.0
+    } else {
+        let lambda = mu * load / (2.0 * nu);
+        if lambda < 1.0 {
+            lambda * (2.0 - lambda)
+        } else {
+            1.0
+        }
+    };
+    (cx * kappa * f, -cy * tan_alpha * f)
 }
 
 fn merge_preset(t: &SurfaceTable) -> Result<SurfaceTable> {

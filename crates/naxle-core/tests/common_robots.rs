@@ -1,6 +1,6 @@
 //! Shared helpers of the property tests: a seeded RNG, random robots, random states, the test
 //! surfaces, tolerance checks and a tiny fixed-step RK4 (independent of `naxle_core::integrate`).
-#![allow(dead_code)]
+#![allow(dead_code, missing_docs)]
 
 use naxle_core::config::{
     BodyConfig, MotorConfig, ParticleConfig, PerWheel, StageConfig, WheelConfig,

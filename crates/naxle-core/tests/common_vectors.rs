@@ -1,6 +1,6 @@
 //! Loads `shared/vectors/paper_robot.json` (the copy in tests/data when shared/ is not beside the
 //! checkout).
-#![allow(dead_code)]
+#![allow(dead_code, missing_docs)]
 
 use serde_json::Value;
 

@@ -459,7 +459,7 @@ fn equal_torques_keep_a_level_robot_straight() {
         let mut y: Vec<f64> = q
             .iter()
             .copied()
-            .chain(std::iter::repeat(0.0).take(nv))
+            .chain(std::iter::repeat_n(0.0, nv))
             .collect();
         let mut data = Data::new(&model);
         let mut wdata = Data::new(&model);

@@ -5,8 +5,8 @@ use std::ops::ControlFlow;
 
 use naxle_core::config::{PerWheel, StageConfig};
 use naxle_core::{
-    run, simulate, Method, Model, NaxleError, RobotConfig, Sample, SampleObserver, ScenarioConfig, SimOptions, Surface, SurfaceConfig, SurfaceTable,
-    TorqueInput, TorqueSchedule, Trajectory,
+    run, simulate, Method, Model, NaxleError, RobotConfig, Sample, SampleObserver, ScenarioConfig,
+    SimOptions, Surface, SurfaceConfig, SurfaceTable, TorqueInput, TorqueSchedule, Trajectory,
 };
 
 fn frictionless() -> Surface {
@@ -54,13 +54,19 @@ fn conservative_run_conserves_energy_over_two_seconds() {
     let out = simulate(&model, &surface, TorqueInput::Schedule(&schedule), &options).unwrap();
     assert!(out.summary.error.is_none());
     let tr = &out.trajectory;
-    let e: Vec<f64> = (0..tr.len()).map(|k| tr.kinetic[k] + tr.potential[k]).collect();
+    let e: Vec<f64> = (0..tr.len())
+        .map(|k| tr.kinetic[k] + tr.potential[k])
+        .collect();
     let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / e[0].abs();
     assert!(drift <= 1e-6, "relative energy drift {drift:e}");
     // The run is not trivial: energy moves between kinetic and potential.
-    let t_range = tr.kinetic.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - tr.kinetic.iter().cloned().fold(f64::INFINITY, f64::min);
+    let t_range = tr.kinetic.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - tr.kinetic.iter().cloned().fold(f64::INFINITY, f64::min);
     assert!(t_range > 1e-3, "kinetic energy barely changes: {t_range}");
-    assert!(tr.dissipated.iter().all(|d| d.abs() < 1e-9) && tr.input_work.iter().all(|w| w.abs() < 1e-12));
+    assert!(
+        tr.dissipated.iter().all(|d| d.abs() < 1e-9)
+            && tr.input_work.iter().all(|w| w.abs() < 1e-12)
+    );
 }
 
 #[test]
@@ -69,30 +75,66 @@ fn power_balance_holds_over_paper_case1() {
     sc.solver.rtol = 1e-8;
     sc.solver.atol = 1e-10;
     let sc = sc.build().unwrap();
-    let out = simulate(&sc.model, &sc.surface, TorqueInput::Schedule(&sc.torque), &sc.options).unwrap();
+    let out = simulate(
+        &sc.model,
+        &sc.surface,
+        TorqueInput::Schedule(&sc.torque),
+        &sc.options,
+    )
+    .unwrap();
     assert!(out.summary.error.is_none());
     let tr = &out.trajectory;
-    let scale = tr.input_work.last().unwrap().abs().max(tr.dissipated.last().unwrap().abs());
+    let scale = tr
+        .input_work
+        .last()
+        .unwrap()
+        .abs()
+        .max(tr.dissipated.last().unwrap().abs());
     assert!(scale > 100.0, "the motors do work: {scale}");
-    let worst = tr.balance_residual().iter().map(|r| r.abs()).fold(0.0, f64::max);
-    assert!(worst / scale <= 1e-6, "energy balance residual {worst:e} J of {scale:e} J");
+    let worst = tr
+        .balance_residual()
+        .iter()
+        .map(|r| r.abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst / scale <= 1e-6,
+        "energy balance residual {worst:e} J of {scale:e} J"
+    );
 }
 
 #[test]
 fn all_paper_cases_run_four_seconds_from_rest() {
     for name in ["paper-case1", "paper-case2", "paper-case3", "paper-case4"] {
         let sc = ScenarioConfig::preset(name).unwrap().build().unwrap();
-        let out = simulate(&sc.model, &sc.surface, TorqueInput::Schedule(&sc.torque), &sc.options).unwrap();
-        assert!(out.summary.error.is_none(), "{name}: {:?}", out.summary.error);
+        let out = simulate(
+            &sc.model,
+            &sc.surface,
+            TorqueInput::Schedule(&sc.torque),
+            &sc.options,
+        )
+        .unwrap();
+        assert!(
+            out.summary.error.is_none(),
+            "{name}: {:?}",
+            out.summary.error
+        );
         let tr = &out.trajectory;
-        assert_eq!(tr.len(), 4001, "{name}: 1 ms grid over 4 s including both ends");
+        assert_eq!(
+            tr.len(),
+            4001,
+            "{name}: 1 ms grid over 4 s including both ends"
+        );
         assert_eq!(*tr.t.last().unwrap(), 4.0);
         assert!(tr.q.iter().all(|x| x.is_finite()));
         let q_end = tr.q_at(tr.len() - 1);
         assert!(q_end[0].hypot(q_end[1]) > 0.5, "{name}: the robot moved");
         assert!(out.summary.stats.accepted_steps > 100);
         let scale = tr.input_work.last().unwrap().abs();
-        let worst = tr.balance_residual().iter().map(|r| r.abs()).fold(0.0, f64::max);
+        let worst = tr
+            .balance_residual()
+            .iter()
+            .map(|r| r.abs())
+            .fold(0.0, f64::max);
         assert!(worst / scale < 1e-5, "{name}: balance {worst:e}");
     }
 }
@@ -121,15 +163,36 @@ fn no_step_straddles_a_schedule_breakpoint() {
     let model = Model::preset("paper").unwrap();
     let surface = Surface::preset("ice").unwrap();
     let breaks = [0.0, 0.0123, 0.05, 0.0777];
-    let schedule = TorqueSchedule::new(breaks.iter().enumerate().map(|(i, &t)| (t, vec![i as f64 * 0.3; 4])).collect(), 4).unwrap();
+    let schedule = TorqueSchedule::new(
+        breaks
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| (t, vec![i as f64 * 0.3; 4]))
+            .collect(),
+        4,
+    )
+    .unwrap();
     let mut options = SimOptions::new(0.1);
     options.solver.dt_out = 0.005;
     let mut obs = Steps::default();
-    let summary = run(&model, &surface, TorqueInput::Schedule(&schedule), &options, &mut obs).unwrap();
+    let summary = run(
+        &model,
+        &surface,
+        TorqueInput::Schedule(&schedule),
+        &options,
+        &mut obs,
+    )
+    .unwrap();
     assert!(summary.error.is_none());
     for &b in &breaks[1..] {
-        assert!(obs.steps.iter().all(|&(a, c)| !(a < b && c > b)), "a step straddles {b}");
-        assert!(obs.steps.iter().any(|&(_, c)| c == b), "a step ends exactly at {b}");
+        assert!(
+            obs.steps.iter().all(|&(a, c)| !(a < b && c > b)),
+            "a step straddles {b}"
+        );
+        assert!(
+            obs.steps.iter().any(|&(_, c)| c == b),
+            "a step ends exactly at {b}"
+        );
     }
     // Output grid: 0, 0.005, …, 0.1 — 21 samples, sorted, torques as scheduled at each time.
     assert_eq!(obs.samples.len(), 21);
@@ -155,7 +218,17 @@ fn controller_is_sampled_at_its_period_and_held() {
     let mut options = SimOptions::new(0.5);
     options.solver.dt_out = 0.01;
     let mut obs = Steps::default();
-    let summary = run(&model, &surface, TorqueInput::Controller { controller: &mut controller, period: 0.02 }, &options, &mut obs).unwrap();
+    let summary = run(
+        &model,
+        &surface,
+        TorqueInput::Controller {
+            controller: &mut controller,
+            period: 0.02,
+        },
+        &options,
+        &mut obs,
+    )
+    .unwrap();
     assert!(summary.error.is_none());
     assert_eq!(ticks.len(), 25, "ticks at 0, 0.02, …, 0.48");
     for (k, t) in ticks.iter().enumerate() {
@@ -163,7 +236,12 @@ fn controller_is_sampled_at_its_period_and_held() {
     }
     for k in 1..25 {
         let b = 0.02 * k as f64;
-        assert!(obs.steps.iter().all(|&(a, c)| !(a < b - 1e-12 && c > b + 1e-12)), "a step straddles tick {b}");
+        assert!(
+            obs.steps
+                .iter()
+                .all(|&(a, c)| !(a < b - 1e-12 && c > b + 1e-12)),
+            "a step straddles tick {b}"
+        );
     }
 }
 
@@ -180,10 +258,23 @@ fn controller_error_ends_the_run_with_its_message() {
         }
     };
     let mut tr = Trajectory::new(&model);
-    let summary = run(&model, &surface, TorqueInput::Controller { controller: &mut controller, period: 0.01 }, &SimOptions::new(0.2), &mut tr).unwrap();
+    let summary = run(
+        &model,
+        &surface,
+        TorqueInput::Controller {
+            controller: &mut controller,
+            period: 0.01,
+        },
+        &SimOptions::new(0.2),
+        &mut tr,
+    )
+    .unwrap();
     match summary.error {
         Some(NaxleError::Controller { t, ref message }) => {
-            assert!((t - 0.06).abs() < 1e-9 && message == "sensor dropout", "{t} {message}");
+            assert!(
+                (t - 0.06).abs() < 1e-9 && message == "sensor dropout",
+                "{t} {message}"
+            );
         }
         ref e => panic!("expected a controller error, got {e:?}"),
     }
@@ -192,14 +283,27 @@ fn controller_error_ends_the_run_with_its_message() {
 
 #[test]
 fn solver_failure_returns_the_trajectory_so_far() {
-    let sc = ScenarioConfig::preset("paper-case1").unwrap().build().unwrap();
+    let sc = ScenarioConfig::preset("paper-case1")
+        .unwrap()
+        .build()
+        .unwrap();
     let mut options = sc.options.clone();
     options.solver.max_steps = 200;
-    let out = simulate(&sc.model, &sc.surface, TorqueInput::Schedule(&sc.torque), &options).unwrap();
+    let out = simulate(
+        &sc.model,
+        &sc.surface,
+        TorqueInput::Schedule(&sc.torque),
+        &options,
+    )
+    .unwrap();
     match out.summary.error {
         Some(NaxleError::Solver(naxle_core::integrate::SolverError::TooManySteps { t, steps })) => {
             assert!(steps >= 200 && t > 0.0 && t < 4.0);
-            assert_eq!(*out.trajectory.t.last().unwrap(), t, "the last accepted state is recorded");
+            assert_eq!(
+                *out.trajectory.t.last().unwrap(),
+                t,
+                "the last accepted state is recorded"
+            );
         }
         e => panic!("expected TooManySteps, got {e:?}"),
     }
@@ -207,19 +311,39 @@ fn solver_failure_returns_the_trajectory_so_far() {
 
 #[test]
 fn rk4_method_agrees_with_rk45() {
-    let sc = ScenarioConfig::preset("paper-case2").unwrap().build().unwrap();
+    let sc = ScenarioConfig::preset("paper-case2")
+        .unwrap()
+        .build()
+        .unwrap();
     let mut options = sc.options.clone();
     options.t_end = 0.3;
     options.solver.dt_out = 0.1;
-    let a = simulate(&sc.model, &sc.surface, TorqueInput::Schedule(&sc.torque), &options).unwrap();
+    let a = simulate(
+        &sc.model,
+        &sc.surface,
+        TorqueInput::Schedule(&sc.torque),
+        &options,
+    )
+    .unwrap();
     options.solver.method = Method::Rk4;
     options.solver.dt = 1e-4;
-    let b = simulate(&sc.model, &sc.surface, TorqueInput::Schedule(&sc.torque), &options).unwrap();
+    let b = simulate(
+        &sc.model,
+        &sc.surface,
+        TorqueInput::Schedule(&sc.torque),
+        &options,
+    )
+    .unwrap();
     assert_eq!(b.trajectory.len(), 4);
     assert_eq!(b.summary.stats.accepted_steps, 3000);
     let (qa, qb) = (a.trajectory.q_at(3), b.trajectory.q_at(3));
     for i in 0..qa.len() {
-        assert!((qa[i] - qb[i]).abs() < 1e-4 * (1.0 + qa[i].abs()), "q[{i}]: {} vs {}", qa[i], qb[i]);
+        assert!(
+            (qa[i] - qb[i]).abs() < 1e-4 * (1.0 + qa[i].abs()),
+            "q[{i}]: {} vs {}",
+            qa[i],
+            qb[i]
+        );
     }
 }
 
@@ -228,7 +352,11 @@ fn bad_inputs_are_rejected_before_running() {
     let model = Model::preset("paper").unwrap();
     let surface = Surface::preset("ice").unwrap();
     let schedule = TorqueSchedule::paper(4);
-    let go = |o: &SimOptions| simulate(&model, &surface, TorqueInput::Schedule(&schedule), o).unwrap_err().to_string();
+    let go = |o: &SimOptions| {
+        simulate(&model, &surface, TorqueInput::Schedule(&schedule), o)
+            .unwrap_err()
+            .to_string()
+    };
     let mut o = SimOptions::new(1.0);
     o.q0 = Some(vec![0.0; 3]);
     assert!(go(&o).contains("expected 26, got 3"), "{}", go(&o));
@@ -240,22 +368,38 @@ fn bad_inputs_are_rejected_before_running() {
     let mut o = SimOptions::new(1.0);
     o.solver.rtol = 0.0;
     assert!(go(&o).contains("solver.rtol"), "{}", go(&o));
-    let e = TorqueSchedule::new(vec![(0.0, vec![1.0; 4]), (0.0, vec![0.0; 4])], 4).unwrap_err().to_string();
+    let e = TorqueSchedule::new(vec![(0.0, vec![1.0; 4]), (0.0, vec![0.0; 4])], 4)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("increase strictly"), "{e}");
-    let e = TorqueSchedule::new(vec![(0.0, vec![1.0; 3])], 4).unwrap_err().to_string();
+    let e = TorqueSchedule::new(vec![(0.0, vec![1.0; 3])], 4)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("expected 4, got 3"), "{e}");
 }
 
 #[test]
 fn equal_torques_drive_straight_and_turn_schedule_turns_right() {
     // Paper schedule: [1, 2) s left wheels (odd j) 2 N·m, right 0 → yaw rate negative (clockwise).
-    let sc = ScenarioConfig::preset("paper-case1").unwrap().build().unwrap();
+    let sc = ScenarioConfig::preset("paper-case1")
+        .unwrap()
+        .build()
+        .unwrap();
     let mut options = sc.options.clone();
     options.t_end = 1.5;
-    let out = simulate(&sc.model, &sc.surface, TorqueInput::Schedule(&sc.torque), &options).unwrap();
+    let out = simulate(
+        &sc.model,
+        &sc.surface,
+        TorqueInput::Schedule(&sc.torque),
+        &options,
+    )
+    .unwrap();
     let tr = &out.trajectory;
     let at1 = tr.q_at(1000);
-    assert!(at1[5].abs() < 1e-9 && at1[1].abs() < 1e-9 && at1[0] > 1.0, "straight until t = 1: {at1:?}");
+    assert!(
+        at1[5].abs() < 1e-9 && at1[1].abs() < 1e-9 && at1[0] > 1.0,
+        "straight until t = 1: {at1:?}"
+    );
     let end = tr.q_at(tr.len() - 1);
     assert!(end[5] < -0.1, "turns right: yaw {}", end[5]);
 }

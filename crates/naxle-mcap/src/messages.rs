@@ -1,7 +1,15 @@
 //! The JSON messages of one sample, and the geometry of the robot's frames.
+//!
+//! [`Encoder`] writes each message straight into one reused byte buffer: numbers go through
+//! serde_json's own formatter (shortest round-trip floats, `null` for NaN and infinities, exactly
+//! what `serde_json::to_vec` of the equivalent `Value` writes), and every constant part — keys,
+//! frame ids, the whole `/scene` apart from its timestamps — is serialized once, by serde_json,
+//! when the recorder is created. The tests check every message against the `serde_json::Value`
+//! built the straightforward way.
 
 use naxle_core::model::{QLayout, VLayout};
 use naxle_core::{Model, Sample};
+use serde_json::ser::{CompactFormatter, Formatter};
 use serde_json::{json, Value};
 
 /// `{sec, nsec}` of a time in ns.
@@ -111,93 +119,398 @@ impl Geometry {
     }
 }
 
-pub(crate) fn state(ns: u64, s: &Sample<'_>) -> Value {
-    json!({ "timestamp": stamp(ns), "t": s.t, "q": s.q, "v": s.v, "tau": s.tau })
-}
-
-pub(crate) fn body(g: &Geometry, ns: u64, s: &Sample<'_>) -> Value {
-    let q = s.q;
-    let vb = g.body_velocity(s.v);
-    let (sy, cy) = q[5].sin_cos();
-    json!({
-        "timestamp": stamp(ns), "t": s.t,
-        "x": q[0], "y": q[1], "z": q[2], "roll": q[3], "pitch": q[4], "yaw": q[5],
-        "x_dot": vb[0], "y_dot": vb[1], "z_dot": vb[2],
-        "roll_dot": vb[3], "pitch_dot": vb[4], "yaw_dot": vb[5],
-        "forward_speed": cy * vb[0] + sy * vb[1],
-        "lateral_speed": -sy * vb[0] + cy * vb[1],
-    })
-}
-
-pub(crate) fn wheels(g: &Geometry, ns: u64, s: &Sample<'_>) -> Value {
-    let (q, v, w) = (s.q, s.v, s.wheels);
-    let entries: Vec<Value> = (0..g.n_wheels)
-        .map(|j| {
-            let theta_w = q[g.q.spin + j];
-            let rho = q[g.q.rho + j];
-            let eta = q[g.q.eta + j];
-            json!({
-                "index": j, "axle": j / 2, "side": if j % 2 == 0 { "right" } else { "left" },
-                "tau": s.tau[j],
-                "theta_w": theta_w, "theta_m": q[g.q.motor + j],
-                "theta_w_dot": v[g.v.spin + j], "theta_m_dot": v[g.v.motor + j],
-                "eta": eta, "rho": rho, "h": q[g.q.height + j],
-                "h_dot": g.v.height.map(|h| v[h + j]).unwrap_or(0.0),
-                "longitudinal_slip": g.wheel_radius * theta_w - rho,
-                "lateral_slip": eta,
-                "normal_load": w.normal_load[j], "slip_ratio": w.slip_ratio[j],
-                "slip_angle": w.slip_angle[j], "slip_velocity": w.slip_velocity[j],
-                "force_x": w.force_x[j], "force_y": w.force_y[j],
-                "rolling_moment": w.rolling_moment[j],
-                "rho_dot": w.rho_dot[j], "eta_dot": w.eta_dot[j],
-                "upper_compression": w.upper_compression[j],
-                "lower_compression": w.lower_compression[j],
-            })
-        })
-        .collect();
-    json!({ "timestamp": stamp(ns), "t": s.t, "wheels": entries })
-}
-
-pub(crate) fn energy(ns: u64, s: &Sample<'_>, initial_energy: f64) -> Value {
-    let e = s.energy;
-    json!({
-        "timestamp": stamp(ns), "t": s.t,
-        "kinetic": e.kinetic, "potential": e.potential, "total": e.kinetic + e.potential,
-        "input_work": s.input_work, "dissipated": s.dissipated,
-        "balance_residual": s.balance_residual(initial_energy),
-    })
-}
-
-fn transform(ns: u64, parent: &str, child: &str, t: [f64; 3], r: Quat) -> Value {
-    json!({
-        "timestamp": stamp(ns), "parent_frame_id": parent, "child_frame_id": child,
-        "translation": vec_json(t), "rotation": quat_json(r),
-    })
-}
-
-/// `world → base_link`, then `base_link → wheel_j` for every wheel.
-pub(crate) fn transforms(g: &Geometry, ns: u64, s: &Sample<'_>) -> Vec<Value> {
-    let q = s.q;
-    let qb = body_quat(q[3], q[4], q[5]);
-    let mut out = Vec::with_capacity(1 + g.n_wheels);
-    out.push(transform(ns, "world", "base_link", [q[0], q[1], q[2]], qb));
-    let heading = quat_axis(2, q[5]);
-    for (j, a) in g.mounts.iter().enumerate() {
-        // Wheel centre (MODEL.md §3): under its mount, at height r above the ground.
-        let p = rotate(qb, *a);
-        let centre_world_rel = [p[0], p[1], g.wheel_radius - q[2]];
-        let local = rotate(conj(qb), centre_world_rel);
-        let spin = quat_axis(1, q[g.q.spin + j]);
-        let rot = quat_mul(conj(qb), quat_mul(heading, spin));
-        out.push(transform(
-            ns,
-            "base_link",
-            &format!("wheel_{j}"),
-            local,
-            rot,
-        ));
+/// Appends `x` as serde_json writes an `f64`: shortest round-trip form, `null` when not finite.
+#[inline]
+fn num(buf: &mut Vec<u8>, x: f64) {
+    if x.is_finite() {
+        // Writing into a `Vec` cannot fail.
+        let _ = CompactFormatter.write_f64(buf, x);
+    } else {
+        buf.extend_from_slice(b"null");
     }
-    out
+}
+
+#[inline]
+fn uint(buf: &mut Vec<u8>, n: u64) {
+    let _ = CompactFormatter.write_u64(buf, n);
+}
+
+/// Appends `key` (a pre-quoted `,"name":`) and the number `x`.
+#[inline]
+fn field(buf: &mut Vec<u8>, key: &[u8], x: f64) {
+    buf.extend_from_slice(key);
+    num(buf, x);
+}
+
+fn vec3(buf: &mut Vec<u8>, v: [f64; 3]) {
+    field(buf, b"{\"x\":", v[0]);
+    field(buf, b",\"y\":", v[1]);
+    field(buf, b",\"z\":", v[2]);
+    buf.push(b'}');
+}
+
+fn quat(buf: &mut Vec<u8>, q: Quat) {
+    field(buf, b"{\"x\":", q[0]);
+    field(buf, b",\"y\":", q[1]);
+    field(buf, b",\"z\":", q[2]);
+    field(buf, b",\"w\":", q[3]);
+    buf.push(b'}');
+}
+
+/// An object serialized by serde_json, without its closing brace (so that fields can follow).
+fn open_object(value: &Value) -> Vec<u8> {
+    let mut bytes = serde_json::to_vec(value).expect("a JSON value serializes");
+    assert_eq!(bytes.pop(), Some(b'}'));
+    bytes
+}
+
+/// The body's orientation and its heading (yaw alone) of configuration `q`.
+pub(crate) fn body_frame(q: &[f64]) -> (Quat, Quat) {
+    (body_quat(q[3], q[4], q[5]), quat_axis(2, q[5]))
+}
+
+/// Translation and rotation of `base_link → wheel_j`.
+fn wheel_pose(g: &Geometry, q: &[f64], qb: Quat, heading: Quat, j: usize) -> ([f64; 3], Quat) {
+    // Wheel centre (MODEL.md §3): under its mount, at height r above the ground.
+    let p = rotate(qb, g.mounts[j]);
+    let centre_world_rel = [p[0], p[1], g.wheel_radius - q[2]];
+    let local = rotate(conj(qb), centre_world_rel);
+    let spin = quat_axis(1, q[g.q.spin + j]);
+    let rot = quat_mul(conj(qb), quat_mul(heading, spin));
+    (local, rot)
+}
+
+/// Writes the messages of a sample into one reused buffer (see the module docs).
+///
+/// [`Encoder::begin`] formats `t`, `q`, `v` and `tau` once; the messages that repeat them (the
+/// body pose and rates, the per-wheel angles, travels and rates, the base transform) copy the
+/// formatted text instead of formatting the number again.
+pub(crate) struct Encoder {
+    /// The message being written.
+    buf: Vec<u8>,
+    /// `{"timestamp":{"sec":…,"nsec":…},"t":…` of the current sample.
+    head: Vec<u8>,
+    /// Length of the `{"timestamp":{…}` part of `head`.
+    stamp_len: usize,
+    /// `q`, `v`, `tau` of the current sample, formatted and comma-separated, in that order.
+    nums: Vec<u8>,
+    /// Where each entry of `nums` lies: `q` at `0..nq`, `v` at `nq..nq+nv`, `tau` after.
+    spans: Vec<(u32, u32)>,
+    nq: usize,
+    nv: usize,
+    /// Entry of `nums` holding the body velocity of each of the six dofs (`None`: zero).
+    body_v: [Option<usize>; 6],
+    /// Per wheel: `{"axle":…,"index":…,"side":"…","tau":`.
+    wheel_heads: Vec<Vec<u8>>,
+    /// Per transform (base, then wheels): `,"child_frame_id":…,"parent_frame_id":…,"translation":`.
+    tf_heads: Vec<Vec<u8>>,
+    /// Per scene entity: the entity without its timestamp and opening brace.
+    scene_entities: Vec<Vec<u8>>,
+}
+
+/// Appends `key` and the already formatted number `k` of `nums`.
+#[inline]
+fn cached(buf: &mut Vec<u8>, key: &[u8], nums: &[u8], spans: &[(u32, u32)], k: usize) {
+    let (a, b) = spans[k];
+    buf.extend_from_slice(key);
+    buf.extend_from_slice(&nums[a as usize..b as usize]);
+}
+
+/// Appends the entries `range` of `nums` as a JSON array (one copy: they are comma-separated).
+fn cached_array(
+    buf: &mut Vec<u8>,
+    nums: &[u8],
+    spans: &[(u32, u32)],
+    range: std::ops::Range<usize>,
+) {
+    buf.push(b'[');
+    if !range.is_empty() {
+        let (a, b) = (spans[range.start].0, spans[range.end - 1].1);
+        buf.extend_from_slice(&nums[a as usize..b as usize]);
+    }
+    buf.push(b']');
+}
+
+impl Encoder {
+    pub fn new(g: &Geometry) -> Encoder {
+        let wheel_heads = (0..g.n_wheels)
+            .map(|j| {
+                let mut b = open_object(&json!({
+                    "index": j, "axle": j / 2, "side": if j % 2 == 0 { "right" } else { "left" },
+                }));
+                b.extend_from_slice(b",\"tau\":");
+                b
+            })
+            .collect();
+        let tf_head = |parent: &str, child: &str| {
+            let mut b = open_object(&json!({ "parent_frame_id": parent, "child_frame_id": child }));
+            b[0] = b',';
+            b.extend_from_slice(b",\"translation\":");
+            b
+        };
+        let mut tf_heads = vec![tf_head("world", "base_link")];
+        tf_heads.extend((0..g.n_wheels).map(|j| tf_head("base_link", &format!("wheel_{j}"))));
+        let template = scene(g, 0);
+        let scene_entities = template["entities"]
+            .as_array()
+            .expect("entities")
+            .iter()
+            .map(|e| {
+                let mut e = e.clone();
+                e.as_object_mut().expect("an entity").remove("timestamp");
+                let mut b = serde_json::to_vec(&e).expect("a JSON value serializes");
+                b.remove(0);
+                b
+            })
+            .collect();
+        let mut body_v = [None; 6];
+        for (k, &dof) in g.body_dofs.iter().enumerate() {
+            body_v[dof] = Some(g.nq + k);
+        }
+        let n = g.nq + g.nv + g.n_wheels;
+        Encoder {
+            buf: Vec::with_capacity(1 << 14),
+            head: Vec::with_capacity(96),
+            stamp_len: 0,
+            nums: Vec::with_capacity(32 * n),
+            spans: Vec::with_capacity(n),
+            nq: g.nq,
+            nv: g.nv,
+            body_v,
+            wheel_heads,
+            tf_heads,
+            scene_entities,
+        }
+    }
+
+    /// Starts sample `s` at `ns` (its timestamp): formats its time, `q`, `v` and `tau`.
+    pub fn begin(&mut self, ns: u64, s: &Sample<'_>) {
+        let h = &mut self.head;
+        h.clear();
+        h.extend_from_slice(b"{\"timestamp\":{\"sec\":");
+        uint(h, ns / 1_000_000_000);
+        h.extend_from_slice(b",\"nsec\":");
+        uint(h, ns % 1_000_000_000);
+        h.push(b'}');
+        self.stamp_len = h.len();
+        field(h, b",\"t\":", s.t);
+        self.nums.clear();
+        self.spans.clear();
+        for &x in s.q.iter().chain(s.v).chain(s.tau) {
+            if !self.nums.is_empty() {
+                self.nums.push(b',');
+            }
+            let a = self.nums.len() as u32;
+            num(&mut self.nums, x);
+            self.spans.push((a, self.nums.len() as u32));
+        }
+    }
+
+    fn start(&mut self, with_t: bool) {
+        self.buf.clear();
+        let head = if with_t {
+            &self.head[..]
+        } else {
+            &self.head[..self.stamp_len]
+        };
+        self.buf.extend_from_slice(head);
+    }
+
+    /// `/naxle/state`.
+    pub fn state(&mut self) -> &[u8] {
+        self.start(true);
+        let (nq, nv) = (self.nq, self.nv);
+        let Encoder {
+            buf, nums, spans, ..
+        } = self;
+        buf.extend_from_slice(b",\"q\":");
+        cached_array(buf, nums, spans, 0..nq);
+        buf.extend_from_slice(b",\"v\":");
+        cached_array(buf, nums, spans, nq..nq + nv);
+        buf.extend_from_slice(b",\"tau\":");
+        cached_array(buf, nums, spans, nq + nv..spans.len());
+        buf.push(b'}');
+        buf
+    }
+
+    /// `/naxle/body`.
+    pub fn body(&mut self, g: &Geometry, s: &Sample<'_>) -> &[u8] {
+        let q = s.q;
+        let vb = g.body_velocity(s.v);
+        let (sy, cy) = q[5].sin_cos();
+        self.start(true);
+        let Encoder {
+            buf: b,
+            nums,
+            spans,
+            body_v,
+            ..
+        } = self;
+        const POSE: [&[u8]; 6] = [
+            b",\"x\":",
+            b",\"y\":",
+            b",\"z\":",
+            b",\"roll\":",
+            b",\"pitch\":",
+            b",\"yaw\":",
+        ];
+        const RATES: [&[u8]; 6] = [
+            b",\"x_dot\":",
+            b",\"y_dot\":",
+            b",\"z_dot\":",
+            b",\"roll_dot\":",
+            b",\"pitch_dot\":",
+            b",\"yaw_dot\":",
+        ];
+        for (k, key) in POSE.iter().enumerate() {
+            cached(b, key, nums, spans, k);
+        }
+        for (k, key) in RATES.iter().enumerate() {
+            match body_v[k] {
+                Some(i) => cached(b, key, nums, spans, i),
+                None => field(b, key, vb[k]),
+            }
+        }
+        field(b, b",\"forward_speed\":", cy * vb[0] + sy * vb[1]);
+        field(b, b",\"lateral_speed\":", -sy * vb[0] + cy * vb[1]);
+        b.push(b'}');
+        b
+    }
+
+    /// `/naxle/wheels`.
+    pub fn wheels(&mut self, g: &Geometry, s: &Sample<'_>) -> &[u8] {
+        let (q, w) = (s.q, s.wheels);
+        self.start(true);
+        let nq = self.nq;
+        let tau0 = nq + self.nv;
+        let Encoder {
+            buf: b,
+            nums,
+            spans,
+            wheel_heads,
+            ..
+        } = self;
+        b.extend_from_slice(b",\"wheels\":[");
+        for j in 0..g.n_wheels {
+            if j > 0 {
+                b.push(b',');
+            }
+            b.extend_from_slice(&wheel_heads[j]);
+            cached(b, b"", nums, spans, tau0 + j);
+            cached(b, b",\"theta_w\":", nums, spans, g.q.spin + j);
+            cached(b, b",\"theta_m\":", nums, spans, g.q.motor + j);
+            cached(b, b",\"theta_w_dot\":", nums, spans, nq + g.v.spin + j);
+            cached(b, b",\"theta_m_dot\":", nums, spans, nq + g.v.motor + j);
+            cached(b, b",\"eta\":", nums, spans, g.q.eta + j);
+            cached(b, b",\"rho\":", nums, spans, g.q.rho + j);
+            cached(b, b",\"h\":", nums, spans, g.q.height + j);
+            match g.v.height {
+                Some(h) => cached(b, b",\"h_dot\":", nums, spans, nq + h + j),
+                None => field(b, b",\"h_dot\":", 0.0),
+            }
+            field(
+                b,
+                b",\"longitudinal_slip\":",
+                g.wheel_radius * q[g.q.spin + j] - q[g.q.rho + j],
+            );
+            cached(b, b",\"lateral_slip\":", nums, spans, g.q.eta + j);
+            field(b, b",\"normal_load\":", w.normal_load[j]);
+            field(b, b",\"slip_ratio\":", w.slip_ratio[j]);
+            field(b, b",\"slip_angle\":", w.slip_angle[j]);
+            field(b, b",\"slip_velocity\":", w.slip_velocity[j]);
+            field(b, b",\"force_x\":", w.force_x[j]);
+            field(b, b",\"force_y\":", w.force_y[j]);
+            field(b, b",\"rolling_moment\":", w.rolling_moment[j]);
+            field(b, b",\"rho_dot\":", w.rho_dot[j]);
+            field(b, b",\"eta_dot\":", w.eta_dot[j]);
+            field(b, b",\"upper_compression\":", w.upper_compression[j]);
+            field(b, b",\"lower_compression\":", w.lower_compression[j]);
+            b.push(b'}');
+        }
+        b.extend_from_slice(b"]}");
+        b
+    }
+
+    /// `/naxle/energy`.
+    pub fn energy(&mut self, s: &Sample<'_>, initial_energy: f64) -> &[u8] {
+        let e = s.energy;
+        self.start(true);
+        let b = &mut self.buf;
+        field(b, b",\"kinetic\":", e.kinetic);
+        field(b, b",\"potential\":", e.potential);
+        field(b, b",\"total\":", e.kinetic + e.potential);
+        field(b, b",\"input_work\":", s.input_work);
+        field(b, b",\"dissipated\":", s.dissipated);
+        field(
+            b,
+            b",\"balance_residual\":",
+            s.balance_residual(initial_energy),
+        );
+        b.push(b'}');
+        b
+    }
+
+    /// `/tf`, `world → base_link`; `qb` from [`body_frame`].
+    pub fn base_transform(&mut self, qb: Quat) -> &[u8] {
+        self.start(false);
+        let Encoder {
+            buf: b,
+            nums,
+            spans,
+            tf_heads,
+            ..
+        } = self;
+        b.extend_from_slice(&tf_heads[0]);
+        cached(b, b"{\"x\":", nums, spans, 0);
+        cached(b, b",\"y\":", nums, spans, 1);
+        cached(b, b",\"z\":", nums, spans, 2);
+        b.extend_from_slice(b"},\"rotation\":");
+        quat(b, qb);
+        b.push(b'}');
+        b
+    }
+
+    /// `/tf`, `base_link → wheel_j`; `qb` and `heading` from [`body_frame`].
+    pub fn wheel_transform(
+        &mut self,
+        g: &Geometry,
+        q: &[f64],
+        (qb, heading): (Quat, Quat),
+        j: usize,
+    ) -> &[u8] {
+        let (t, r) = wheel_pose(g, q, qb, heading, j);
+        self.start(false);
+        let b = &mut self.buf;
+        b.extend_from_slice(&self.tf_heads[1 + j]);
+        vec3(b, t);
+        b.extend_from_slice(b",\"rotation\":");
+        quat(b, r);
+        b.push(b'}');
+        b
+    }
+
+    /// `/scene`: constant apart from its timestamps.
+    pub fn scene(&mut self) -> &[u8] {
+        let Encoder {
+            buf,
+            head,
+            stamp_len,
+            scene_entities,
+            ..
+        } = self;
+        buf.clear();
+        buf.extend_from_slice(b"{\"deletions\":[],\"entities\":[");
+        for (k, rest) in scene_entities.iter().enumerate() {
+            if k > 0 {
+                buf.push(b',');
+            }
+            buf.extend_from_slice(&head[..*stamp_len]);
+            buf.push(b',');
+            buf.extend_from_slice(rest);
+        }
+        buf.extend_from_slice(b"]}");
+        buf
+    }
 }
 
 fn entity(ns: u64, id: &str, frame: &str, cubes: Vec<Value>, cylinders: Vec<Value>) -> Value {
@@ -213,8 +526,7 @@ fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
     json!({ "r": r, "g": g, "b": b, "a": a })
 }
 
-/// A box for the body and a cylinder (with a spoke, so spin shows) per wheel, each locked to
-/// its frame of `/tf`.
+/// (The template of [`Encoder::scene`]; the tests compare it with every `/scene` message.)
 pub(crate) fn scene(g: &Geometry, ns: u64) -> Value {
     let identity =
         json!({ "position": vec_json([0.0; 3]), "orientation": quat_json([0.0, 0.0, 0.0, 1.0]) });
@@ -251,6 +563,102 @@ pub(crate) fn scene(g: &Geometry, ns: u64) -> Value {
 }
 
 #[cfg(test)]
+mod reference {
+    //! The messages built as `serde_json::Value`s, the straightforward way (the encoder's first
+    //! form), to check [`super::Encoder`] against.
+    use super::*;
+
+    pub(crate) fn state(ns: u64, s: &Sample<'_>) -> Value {
+        json!({ "timestamp": stamp(ns), "t": s.t, "q": s.q, "v": s.v, "tau": s.tau })
+    }
+
+    pub(crate) fn body(g: &Geometry, ns: u64, s: &Sample<'_>) -> Value {
+        let q = s.q;
+        let vb = g.body_velocity(s.v);
+        let (sy, cy) = q[5].sin_cos();
+        json!({
+            "timestamp": stamp(ns), "t": s.t,
+            "x": q[0], "y": q[1], "z": q[2], "roll": q[3], "pitch": q[4], "yaw": q[5],
+            "x_dot": vb[0], "y_dot": vb[1], "z_dot": vb[2],
+            "roll_dot": vb[3], "pitch_dot": vb[4], "yaw_dot": vb[5],
+            "forward_speed": cy * vb[0] + sy * vb[1],
+            "lateral_speed": -sy * vb[0] + cy * vb[1],
+        })
+    }
+
+    pub(crate) fn wheels(g: &Geometry, ns: u64, s: &Sample<'_>) -> Value {
+        let (q, v, w) = (s.q, s.v, s.wheels);
+        let entries: Vec<Value> = (0..g.n_wheels)
+            .map(|j| {
+                let theta_w = q[g.q.spin + j];
+                let rho = q[g.q.rho + j];
+                let eta = q[g.q.eta + j];
+                json!({
+                    "index": j, "axle": j / 2, "side": if j % 2 == 0 { "right" } else { "left" },
+                    "tau": s.tau[j],
+                    "theta_w": theta_w, "theta_m": q[g.q.motor + j],
+                    "theta_w_dot": v[g.v.spin + j], "theta_m_dot": v[g.v.motor + j],
+                    "eta": eta, "rho": rho, "h": q[g.q.height + j],
+                    "h_dot": g.v.height.map(|h| v[h + j]).unwrap_or(0.0),
+                    "longitudinal_slip": g.wheel_radius * theta_w - rho,
+                    "lateral_slip": eta,
+                    "normal_load": w.normal_load[j], "slip_ratio": w.slip_ratio[j],
+                    "slip_angle": w.slip_angle[j], "slip_velocity": w.slip_velocity[j],
+                    "force_x": w.force_x[j], "force_y": w.force_y[j],
+                    "rolling_moment": w.rolling_moment[j],
+                    "rho_dot": w.rho_dot[j], "eta_dot": w.eta_dot[j],
+                    "upper_compression": w.upper_compression[j],
+                    "lower_compression": w.lower_compression[j],
+                })
+            })
+            .collect();
+        json!({ "timestamp": stamp(ns), "t": s.t, "wheels": entries })
+    }
+
+    pub(crate) fn energy(ns: u64, s: &Sample<'_>, initial_energy: f64) -> Value {
+        let e = s.energy;
+        json!({
+            "timestamp": stamp(ns), "t": s.t,
+            "kinetic": e.kinetic, "potential": e.potential, "total": e.kinetic + e.potential,
+            "input_work": s.input_work, "dissipated": s.dissipated,
+            "balance_residual": s.balance_residual(initial_energy),
+        })
+    }
+
+    fn transform(ns: u64, parent: &str, child: &str, t: [f64; 3], r: Quat) -> Value {
+        json!({
+            "timestamp": stamp(ns), "parent_frame_id": parent, "child_frame_id": child,
+            "translation": vec_json(t), "rotation": quat_json(r),
+        })
+    }
+
+    /// `world → base_link`, then `base_link → wheel_j` for every wheel.
+    pub(crate) fn transforms(g: &Geometry, ns: u64, s: &Sample<'_>) -> Vec<Value> {
+        let q = s.q;
+        let qb = body_quat(q[3], q[4], q[5]);
+        let mut out = Vec::with_capacity(1 + g.n_wheels);
+        out.push(transform(ns, "world", "base_link", [q[0], q[1], q[2]], qb));
+        let heading = quat_axis(2, q[5]);
+        for (j, a) in g.mounts.iter().enumerate() {
+            // Wheel centre (MODEL.md §3): under its mount, at height r above the ground.
+            let p = rotate(qb, *a);
+            let centre_world_rel = [p[0], p[1], g.wheel_radius - q[2]];
+            let local = rotate(conj(qb), centre_world_rel);
+            let spin = quat_axis(1, q[g.q.spin + j]);
+            let rot = quat_mul(conj(qb), quat_mul(heading, spin));
+            out.push(transform(
+                ns,
+                "base_link",
+                &format!("wheel_{j}"),
+                local,
+                rot,
+            ));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
 
@@ -269,5 +677,135 @@ mod tests {
     #[test]
     fn stamp_splits_seconds() {
         assert_eq!(stamp(1_500_000_000), json!({"sec": 1, "nsec": 500_000_000}));
+    }
+
+    /// Deterministic awkward numbers: ordinary values of every magnitude, integers, signed
+    /// zeros, subnormals, extremes, NaN and infinities.
+    fn values(seed: u64, n: usize) -> Vec<f64> {
+        const SPECIAL: [f64; 10] = [
+            0.0,
+            -0.0,
+            1.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE / 3.0,
+            f64::MAX,
+            -1e-300,
+            0.1,
+        ];
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        (0..n)
+            .map(|k| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                if k % 7 == 3 {
+                    SPECIAL[(x % SPECIAL.len() as u64) as usize]
+                } else {
+                    let mantissa = (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                    mantissa * 10f64.powi((x % 41) as i32 - 20)
+                }
+            })
+            .collect()
+    }
+
+    fn check(model: &Model, seed: u64) {
+        let g = Geometry::new(model);
+        let (nq, nv, w) = (g.nq, g.nv, g.n_wheels);
+        let mut q = values(seed, nq);
+        // Keep the pose finite so the transforms are not all NaN (NaN is checked elsewhere).
+        for x in &mut q[..6] {
+            if !x.is_finite() {
+                *x = 0.25;
+            }
+        }
+        let v = values(seed + 1, nv);
+        let tau = values(seed + 2, w);
+        let vdot = vec![0.0; nv];
+        let cols: Vec<Vec<f64>> = (0..11).map(|k| values(seed + 10 + k, w)).collect();
+        let wheels = naxle_core::WheelOutputs {
+            normal_load: cols[0].clone(),
+            slip_ratio: cols[1].clone(),
+            slip_angle: cols[2].clone(),
+            slip_velocity: cols[3].clone(),
+            force_x: cols[4].clone(),
+            force_y: cols[5].clone(),
+            rolling_moment: cols[6].clone(),
+            rho_dot: cols[7].clone(),
+            eta_dot: cols[8].clone(),
+            upper_compression: cols[9].clone(),
+            lower_compression: cols[10].clone(),
+        };
+        let e = values(seed + 30, 6);
+        let s = Sample {
+            t: e[0].abs(),
+            q: &q,
+            v: &v,
+            vdot: &vdot,
+            tau: &tau,
+            wheels: &wheels,
+            energy: naxle_core::Energy {
+                kinetic: e[1],
+                potential: e[2],
+                dissipation: 0.0,
+            },
+            power: naxle_core::Power::default(),
+            input_work: e[3],
+            dissipated: e[4],
+        };
+        let e0 = e[5];
+        let ns = 1_234_567_890_123 + seed;
+        let parse = |bytes: &[u8]| -> Value {
+            serde_json::from_slice(bytes)
+                .unwrap_or_else(|err| panic!("{err}: {}", String::from_utf8_lossy(bytes)))
+        };
+        let mut enc = Encoder::new(&g);
+        enc.begin(ns, &s);
+        assert_eq!(parse(enc.state()), reference::state(ns, &s));
+        assert_eq!(parse(enc.body(&g, &s)), reference::body(&g, ns, &s));
+        assert_eq!(parse(enc.wheels(&g, &s)), reference::wheels(&g, ns, &s));
+        assert_eq!(parse(enc.energy(&s, e0)), reference::energy(ns, &s, e0));
+        let tfs = reference::transforms(&g, ns, &s);
+        let frame = body_frame(s.q);
+        assert_eq!(parse(enc.base_transform(frame.0)), tfs[0]);
+        for j in 0..w {
+            assert_eq!(parse(enc.wheel_transform(&g, s.q, frame, j)), tfs[1 + j]);
+        }
+        assert_eq!(parse(enc.scene()), scene(&g, ns));
+        // Bit for bit, signed zeros included (`Value` equality compares -0.0 == 0.0).
+        let state: Value = parse(enc.state());
+        let bits = |key: &str| -> Vec<Option<u64>> {
+            state[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().map(f64::to_bits))
+                .collect()
+        };
+        let expect = |xs: &[f64]| -> Vec<Option<u64>> {
+            xs.iter()
+                .map(|x| x.is_finite().then(|| x.to_bits()))
+                .collect()
+        };
+        assert_eq!(bits("q"), expect(s.q));
+        assert_eq!(bits("v"), expect(s.v));
+        assert_eq!(bits("tau"), expect(s.tau));
+    }
+
+    #[test]
+    fn encoded_messages_equal_the_value_built_ones() {
+        let mut config = naxle_core::RobotConfig::preset("paper").unwrap();
+        let model = Model::new(&config).unwrap();
+        for seed in 0..50 {
+            check(&model, seed);
+        }
+        config.axles = vec![0.3, 0.1, -0.1, -0.3];
+        config.suspension = naxle_core::SuspensionKind::Rigid;
+        let rigid = Model::new(&config).unwrap();
+        assert!(rigid.v_layout.height.is_none());
+        for seed in 0..50 {
+            check(&rigid, seed);
+        }
     }
 }

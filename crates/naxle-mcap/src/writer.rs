@@ -16,7 +16,7 @@ use serde_json::{json, Value};
 
 use crate::figures::Figures;
 use crate::info::RunInfo;
-use crate::messages::{self, Geometry};
+use crate::messages::{self, Encoder, Geometry};
 use crate::{time_ns, McapError, ERROR_METADATA_NAME, METADATA_NAME};
 
 const SCHEMAS: &[(&str, &str, &str)] = &[
@@ -62,6 +62,7 @@ pub struct McapRecorder {
     tmp_path: PathBuf,
     path: PathBuf,
     geometry: Geometry,
+    encoder: Encoder,
     q_names: Vec<String>,
     v_names: Vec<String>,
     channels: [u16; 6],
@@ -102,6 +103,7 @@ impl McapRecorder {
             writer: None,
             tmp_path,
             path: path.clone(),
+            encoder: Encoder::new(&Geometry::new(model)),
             geometry: Geometry::new(model),
             q_names: model.q_names(),
             v_names: model.v_names(),
@@ -114,7 +116,13 @@ impl McapRecorder {
         };
         let mut writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
-            .chunk_size(Some(1 << 20))
+            // Level 1 compresses this JSON ~1.6x faster than zstd's default (3), to a file ~7 %
+            // smaller even (4.1 vs 4.4 MB for the paper's case 1).
+            .compression_level(1)
+            // Chunks smaller than level 1's 512 KiB window keep zstd on its contiguous-input
+            // path (a frame that outgrows the window wraps zstd's input buffer onto the slower
+            // external-dictionary matcher).
+            .chunk_size(Some(256 << 10))
             // zstd's worker threads would compete with the simulation for the cores.
             .compression_threads(0)
             .library(format!("naxle-mcap {}", env!("CARGO_PKG_VERSION")))
@@ -148,29 +156,6 @@ impl McapRecorder {
         self.figures.samples
     }
 
-    fn mcap_err(&self, source: mcap::McapError) -> McapError {
-        McapError::Mcap {
-            path: self.path.display().to_string(),
-            source,
-        }
-    }
-
-    fn write_json(&mut self, channel: usize, ns: u64, value: &Value) -> Result<(), McapError> {
-        let bytes = serde_json::to_vec(value).map_err(|e| McapError::Invalid(e.to_string()))?;
-        let header = MessageHeader {
-            channel_id: self.channels[channel],
-            sequence: self.sequence,
-            log_time: ns,
-            publish_time: ns,
-        };
-        self.sequence = self.sequence.wrapping_add(1);
-        let result = match self.writer.as_mut() {
-            Some(w) => w.write_to_known_channel(&header, &bytes),
-            None => return Err(McapError::Invalid("recorder already finished".into())),
-        };
-        result.map_err(|e| self.mcap_err(e))
-    }
-
     /// Writes one sample to every topic.
     pub fn write_sample(&mut self, s: &Sample<'_>) -> Result<(), McapError> {
         let g = &self.geometry;
@@ -190,20 +175,44 @@ impl McapRecorder {
         self.last_ns = ns;
         self.figures.add(s);
         let e0 = self.figures.initial_energy;
-        let state = messages::state(ns, s);
-        let body = messages::body(g, ns, s);
-        let wheels = messages::wheels(g, ns, s);
-        let energy = messages::energy(ns, s, e0);
-        let tfs = messages::transforms(g, ns, s);
-        let scene = messages::scene(g, ns);
-        self.write_json(0, ns, &state)?;
-        self.write_json(1, ns, &body)?;
-        self.write_json(2, ns, &wheels)?;
-        self.write_json(3, ns, &energy)?;
-        for tf in &tfs {
-            self.write_json(4, ns, tf)?;
+        let McapRecorder {
+            writer,
+            path,
+            geometry: g,
+            encoder: enc,
+            channels,
+            sequence,
+            ..
+        } = self;
+        let writer = writer
+            .as_mut()
+            .ok_or_else(|| McapError::Invalid("recorder already finished".into()))?;
+        let mut put = |channel: usize, data: &[u8]| -> Result<(), McapError> {
+            let header = MessageHeader {
+                channel_id: channels[channel],
+                sequence: *sequence,
+                log_time: ns,
+                publish_time: ns,
+            };
+            *sequence = sequence.wrapping_add(1);
+            writer
+                .write_to_known_channel(&header, data)
+                .map_err(|source| McapError::Mcap {
+                    path: path.display().to_string(),
+                    source,
+                })
+        };
+        enc.begin(ns, s);
+        put(0, enc.state())?;
+        put(1, enc.body(g, s))?;
+        put(2, enc.wheels(g, s))?;
+        put(3, enc.energy(s, e0))?;
+        let frame = messages::body_frame(s.q);
+        put(4, enc.base_transform(frame.0))?;
+        for j in 0..g.n_wheels {
+            put(4, enc.wheel_transform(g, s.q, frame, j))?;
         }
-        self.write_json(5, ns, &scene)
+        put(5, enc.scene())
     }
 
     /// Writes the metadata record(s) and the attachment, finishes the MCAP file (checking the

@@ -24,6 +24,7 @@ pub(crate) enum Kind {
     StepSizeTooSmall,
     TooManySteps,
     NonFinite,
+    Recording,
 }
 
 /// One exception class: `(kind, name, parent kind or None, extra built-in base, docstring)`.
@@ -87,6 +88,14 @@ const CLASSES: &[ClassSpec] = &[
         None,
         "The state became NaN or infinite.",
     ),
+    (
+        Kind::Recording,
+        "RecordingError",
+        Some(Kind::Naxle),
+        Some("OSError"),
+        "An MCAP recording could not be written or read: a missing or unreadable file, or a \
+         file that is not a finished naxle recording. The message names the file.",
+    ),
 ];
 
 static TYPES: PyOnceLock<Vec<(Kind, Py<PyType>)>> = PyOnceLock::new();
@@ -96,6 +105,7 @@ fn builtin<'py>(py: Python<'py>, name: &str) -> Bound<'py, PyType> {
         "ValueError" => py.get_type::<PyValueError>(),
         "RuntimeError" => py.get_type::<PyRuntimeError>(),
         "ArithmeticError" => py.get_type::<pyo3::exceptions::PyArithmeticError>(),
+        "OSError" => py.get_type::<pyo3::exceptions::PyOSError>(),
         _ => py.get_type::<PyException>(),
     }
 }

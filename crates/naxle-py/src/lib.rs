@@ -8,8 +8,10 @@ use pyo3::prelude::*;
 
 mod convert;
 mod errors;
+mod mcap;
 mod robot;
 mod sim;
+mod sweep;
 
 /// The compiled part of the `naxle` Python package.
 #[pymodule]
@@ -24,5 +26,17 @@ fn _naxle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sim::scenarios, m)?)?;
+    m.add_class::<mcap::Recording>()?;
+    m.add_function(wrap_pyfunction!(mcap::read_mcap, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::grid, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::_sweep_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::_sweep_check, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::_scenario_config, m)?)?;
+    // The helpers of `naxle._sweep` are private: not part of `__all__`.
+    let all = m.getattr("__all__")?;
+    for name in ["_sweep_run", "_sweep_check", "_scenario_config"] {
+        all.call_method1("remove", (name,))?;
+    }
     Ok(())
 }

@@ -4,6 +4,7 @@
 //! with the GIL released, and turned back into Python objects (or an exception) at the end.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -13,12 +14,13 @@ use naxle_core::{
     ScenarioConfig, SimOptions, SimOutput, Surface as CoreSurface, TorqueInput,
     TorqueSchedule as CoreSchedule, Trajectory as CoreTrajectory,
 };
+use naxle_mcap::{write_trajectory, RunInfo};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 
 use crate::convert::{array2, vec1};
-use crate::errors::{config_error, core_err, guarded, new_err, panic_message, Kind};
+use crate::errors::{config_error, core_err, guarded, new_err, panic_err, panic_message, Kind};
 use crate::robot::{surface_arg, wheel_dict, Robot, Surface, TorqueSchedule};
 
 /// The torque input of a prepared run.
@@ -248,6 +250,17 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
         }
     };
     let error = out.summary.error.clone();
+    let torque = match &job.torque {
+        Torque::Schedule(s) => naxle_mcap::schedule_json(s),
+        Torque::Callable { f, period } => {
+            let name = f
+                .bind(py)
+                .repr()
+                .map(|r| r.to_string())
+                .unwrap_or_else(|_| "a Python callable".into());
+            serde_json::json!({ "controller": name, "control_period": period })
+        }
+    };
     let trajectory = Py::new(
         py,
         Trajectory {
@@ -255,6 +268,8 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
             surface: job.surface.clone(),
             trajectory: out.trajectory,
             summary: out.summary,
+            torque,
+            options: job.options.clone(),
         },
     )?;
     match error {
@@ -483,6 +498,10 @@ pub struct Trajectory {
     pub(crate) trajectory: CoreTrajectory,
     /// Solver statistics, final time, and the error that ended the run early.
     pub(crate) summary: RunSummary,
+    /// The torque input as JSON (for the metadata of a recording).
+    pub(crate) torque: serde_json::Value,
+    /// The options of the run (end time, solver settings, initial state).
+    pub(crate) options: SimOptions,
 }
 
 #[pymethods]
@@ -572,6 +591,25 @@ impl Trajectory {
 
     fn __len__(&self) -> usize {
         self.trajectory.len()
+    }
+
+    /// Writes the trajectory to an MCAP file (the layout of `naxle run`).
+    fn to_mcap(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let info = RunInfo::from_parts(
+            "python",
+            &self.model,
+            self.surface.config(),
+            self.torque.clone(),
+            &self.options,
+        );
+        py.detach(|| {
+            catch_unwind(AssertUnwindSafe(|| {
+                write_trajectory(&path, &self.model, info, &self.trajectory, &self.summary)
+            }))
+        })
+        .map_err(panic_err)?
+        .map(|_| ())
+        .map_err(crate::mcap::mcap_err)
     }
 
     fn __repr__(&self) -> String {

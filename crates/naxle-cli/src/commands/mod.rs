@@ -6,3 +6,4 @@ pub mod info;
 pub mod plot;
 pub mod presets;
 pub mod run;
+pub mod sweep;

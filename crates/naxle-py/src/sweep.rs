@@ -1,0 +1,191 @@
+//! Parameter sweeps: the Python face of `naxle_core::sweep`.
+//!
+//! `sweep` is implemented in `naxle/_sweep.py` (executors, result table); it calls the functions
+//! here, which run the one Rust implementation (`naxle_core::sweep::run_sweep`) with the GIL
+//! released. Everything crossing this boundary is JSON text or plain Python values.
+
+use std::sync::Arc;
+
+use naxle_core::sweep::{grid as core_grid, prepare_sweep, run_sweep, Metrics, Variation};
+use naxle_core::{NaxleError as CoreError, ScenarioConfig};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use serde_json::Value;
+
+use crate::convert::{from_json, to_json};
+use crate::errors::{config_error, core_err, guarded, panic_err};
+use crate::sim::Trajectory;
+
+fn parse_json(text: &str, what: &str) -> PyResult<Value> {
+    serde_json::from_str(text).map_err(|e| config_error(format!("cannot parse {what}: {e}")))
+}
+
+/// Variations as JSON: a list of lists of `[path, value]` pairs (order kept).
+fn parse_variations(text: &str) -> PyResult<Vec<Variation>> {
+    let value = parse_json(text, "the sweep variations")?;
+    let bad = || config_error("sweep variations must be a list of lists of [path, value] pairs");
+    let rows = value.as_array().ok_or_else(bad)?;
+    rows.iter()
+        .map(|row| {
+            row.as_array()
+                .ok_or_else(bad)?
+                .iter()
+                .map(|pair| match pair.as_array().map(Vec::as_slice) {
+                    Some([Value::String(p), v]) => Ok((p.clone(), v.clone())),
+                    _ => Err(bad()),
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, x) in m.floats() {
+        d.set_item(name, x)?;
+    }
+    for (name, n) in m.ints() {
+        d.set_item(name, n)?;
+    }
+    d.set_item("error", m.error.clone())?;
+    Ok(d)
+}
+
+/// Checks the base and every override path; runs nothing.
+#[pyfunction]
+pub(crate) fn _sweep_check(base_json: &str, variations_json: &str) -> PyResult<()> {
+    let base = parse_json(base_json, "the sweep base")?;
+    let variations = parse_variations(variations_json)?;
+    guarded(|| prepare_sweep(&base, &variations).map(|_| ()))
+}
+
+/// Runs a sweep: `[(metrics dict, Trajectory | None), ...]` in the order of the variations.
+#[pyfunction]
+#[pyo3(signature = (base_json, variations_json, threads = None, trajectories = false))]
+pub(crate) fn _sweep_run<'py>(
+    py: Python<'py>,
+    base_json: &str,
+    variations_json: &str,
+    threads: Option<usize>,
+    trajectories: bool,
+) -> PyResult<Bound<'py, PyList>> {
+    let base = parse_json(base_json, "the sweep base")?;
+    let variations = parse_variations(variations_json)?;
+    let threads = match threads {
+        Some(0) => return Err(config_error("`threads` must be >= 1 (or None)")),
+        Some(t) => t,
+        None => std::thread::available_parallelism().map_or(1, |p| p.get()),
+    };
+    let rows = py
+        .detach(|| {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                run_sweep(&base, &variations, threads, trajectories)
+            }))
+        })
+        .map_err(panic_err)?
+        .map_err(core_err)?;
+    let out = PyList::empty(py);
+    for row in rows {
+        let metrics = metrics_dict(py, &row.metrics)?;
+        let traj: Option<Py<Trajectory>> = match row.run {
+            Some(run) => {
+                let run = *run;
+                Some(Py::new(
+                    py,
+                    Trajectory {
+                        model: Arc::new(run.model),
+                        surface: Arc::new(run.surface),
+                        trajectory: run.trajectory,
+                        summary: run.summary,
+                        torque: naxle_mcap::schedule_json(&run.torque),
+                        options: run.options,
+                    },
+                )?)
+            }
+            None => None,
+        };
+        out.append(PyTuple::new(
+            py,
+            [metrics.into_any(), traj.into_pyobject(py)?.into_any()],
+        )?)?;
+    }
+    Ok(out)
+}
+
+/// The JSON form of a scenario preset (`robot`, `surface`, `torque`, `solver`, `t_end`).
+#[pyfunction]
+pub(crate) fn _scenario_config<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    let config = guarded(|| ScenarioConfig::preset(name))?;
+    let value = serde_json::to_value(&config).map_err(|e| {
+        core_err(CoreError::Parse {
+            source_name: "scenario".into(),
+            message: e.to_string(),
+        })
+    })?;
+    from_json(py, &value)
+}
+
+/// The cartesian product of the keyword axes (dotted paths -> lists of values), first axis
+/// slowest: a list of override dicts.
+#[pyfunction]
+#[pyo3(signature = (**axes))]
+pub(crate) fn grid<'py>(
+    py: Python<'py>,
+    axes: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyList>> {
+    let mut parsed: Vec<(String, Vec<Value>)> = Vec::new();
+    if let Some(axes) = axes {
+        for (key, values) in axes.iter() {
+            let key: String = key.extract()?;
+            if values.cast::<PyString>().is_ok() || values.cast::<PyDict>().is_ok() {
+                return Err(config_error(format!(
+                    "grid axis `{key}` must be a list of values, not a single {}",
+                    values.get_type().name()?
+                )));
+            }
+            let items = values
+                .try_iter()
+                .map_err(|_| config_error(format!("grid axis `{key}` must be a list of values")))?
+                .map(|v| to_json(&v?, &format!("a value of grid axis `{key}`")))
+                .collect::<PyResult<Vec<Value>>>()?;
+            parsed.push((key, items));
+        }
+    }
+    let out = PyList::empty(py);
+    for variation in core_grid(parsed) {
+        let d = PyDict::new(py);
+        for (path, value) in &variation {
+            d.set_item(path, from_json(py, value)?)?;
+        }
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
+/// A parameter sweep (implemented in `naxle._sweep`; see the stubs for the documentation).
+#[pyfunction]
+#[pyo3(signature = (base, variations, *, metrics = None, executor = None, chunk_size = None,
+                    threads = None, trajectories = false, as_frame = false))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn sweep<'py>(
+    py: Python<'py>,
+    base: &Bound<'py, PyAny>,
+    variations: &Bound<'py, PyAny>,
+    metrics: Option<&Bound<'py, PyAny>>,
+    executor: Option<&Bound<'py, PyAny>>,
+    chunk_size: Option<usize>,
+    threads: Option<usize>,
+    trajectories: bool,
+    as_frame: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("metrics", metrics)?;
+    kwargs.set_item("executor", executor)?;
+    kwargs.set_item("chunk_size", chunk_size)?;
+    kwargs.set_item("threads", threads)?;
+    kwargs.set_item("trajectories", trajectories)?;
+    kwargs.set_item("as_frame", as_frame)?;
+    py.import("naxle._sweep")?
+        .getattr("sweep")?
+        .call((base, variations), Some(&kwargs))
+}
