@@ -149,6 +149,13 @@ fn every_example_checks_and_runs() {
         if path.extension().is_none_or(|e| e != "toml") {
             continue;
         }
+        // Sweep files (`naxle sweep`) have their own tests in tests/sweep.rs.
+        if path
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with("sweep_"))
+        {
+            continue;
+        }
         seen += 1;
         let p = path.to_str().unwrap();
         let o = naxle(dir.path(), &["check", p]);
