@@ -12,12 +12,12 @@ cargo clippy --release --all-targets -- -D warnings
 echo "== Rust tests"
 cargo test --release
 
+echo "== benchmarks (quick mode: every benchmark runs, few samples)"
+NAXLE_BENCH_QUICK=1 cargo bench -p naxle-benches
+
 echo "== Python module"
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet "./[test]"
 cargo build --release -p naxle-cli
 .venv/bin/python -m pytest python/tests -q
-
-echo "== benchmarks (quick mode)"
-NAXLE_BENCH_QUICK=1 cargo bench -p naxle-benches

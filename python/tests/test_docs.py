@@ -67,3 +67,19 @@ def test_cli_examples_run(path: Path, tmp_path: Path) -> None:
 
 def test_docs_have_examples() -> None:
     assert blocks(ROOT / "docs" / "python.md", "python"), "docs/python.md has Python examples"
+
+
+def test_sweep_files_in_docs_run(tmp_path: Path) -> None:
+    """TOML sweep files shown in docs/sweeps.md are valid and run with `naxle sweep`."""
+    exe = naxle_binary()
+    files = [b for b in blocks(ROOT / "docs" / "sweeps.md", "toml") if "[grid]" in b]
+    assert files, "docs/sweeps.md shows a sweep file"
+    for i, text in enumerate(files):
+        path = tmp_path / f"sweep{i}.toml"
+        path.write_text(text, encoding="utf-8")
+        out = tmp_path / f"sweep{i}.csv"
+        proc = subprocess.run([str(exe), "sweep", str(path), "-o", str(out), "--quiet"],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        rows = out.read_text(encoding="utf-8").strip().splitlines()
+        assert len(rows) >= 2, "a header and at least one run"
