@@ -315,6 +315,17 @@ pub struct SimOptions {
 }
 
 impl SimOptions {
+    /// The number of output samples of a complete run (the grid `0, dt_out, …` plus `t_end`),
+    /// capped so that a huge grid does not reserve memory up front.
+    pub fn expected_samples(&self) -> usize {
+        let n = (self.t_end / self.solver.dt_out).ceil();
+        if n.is_finite() && n >= 0.0 {
+            (n as usize).saturating_add(2).min(1 << 20)
+        } else {
+            0
+        }
+    }
+
     /// Options with the default solver settings.
     pub fn new(t_end: f64) -> SimOptions {
         SimOptions {
@@ -801,6 +812,38 @@ impl Trajectory {
         }
     }
 
+    /// An empty trajectory with room for `samples` samples (no reallocation while recording).
+    pub fn with_capacity(model: &Model, samples: usize) -> Trajectory {
+        let (w, k) = (model.n_wheels, samples);
+        let per_wheel = || Vec::with_capacity(k * w);
+        Trajectory {
+            nq: model.nq,
+            nv: model.nv,
+            n_wheels: w,
+            t: Vec::with_capacity(k),
+            q: Vec::with_capacity(k * model.nq),
+            v: Vec::with_capacity(k * model.nv),
+            tau: Vec::with_capacity(k * w),
+            wheels: WheelOutputs {
+                normal_load: per_wheel(),
+                slip_ratio: per_wheel(),
+                slip_angle: per_wheel(),
+                slip_velocity: per_wheel(),
+                force_x: per_wheel(),
+                force_y: per_wheel(),
+                rolling_moment: per_wheel(),
+                rho_dot: per_wheel(),
+                eta_dot: per_wheel(),
+                upper_compression: per_wheel(),
+                lower_compression: per_wheel(),
+            },
+            kinetic: Vec::with_capacity(k),
+            potential: Vec::with_capacity(k),
+            input_work: Vec::with_capacity(k),
+            dissipated: Vec::with_capacity(k),
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.t.len()
@@ -878,7 +921,7 @@ pub fn simulate(
     input: TorqueInput<'_>,
     options: &SimOptions,
 ) -> Result<SimOutput> {
-    let mut trajectory = Trajectory::new(model);
+    let mut trajectory = Trajectory::with_capacity(model, options.expected_samples());
     let summary = run(model, surface, input, options, &mut trajectory)?;
     Ok(SimOutput {
         trajectory,
