@@ -488,6 +488,11 @@ def _sweep_run(
 ) -> list[tuple[dict[str, Any], Trajectory | None]]:
     """Runs a sweep from JSON (``variations_json``: a list of lists of ``[path, value]``)."""
 
+_FLOAT_METRICS: list[str]
+"""Names of the float metrics of a sweep row (from ``naxle_core::sweep``)."""
+_INT_METRICS: list[str]
+"""Names of the integer metrics (solver statistics) of a sweep row."""
+
 def _sweep_check(base_json: str, variations_json: str) -> None:
     """Checks the base and every override path of a sweep; runs nothing."""
 

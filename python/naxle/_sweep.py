@@ -18,26 +18,10 @@ import numpy.typing as npt
 
 from . import _naxle
 
-FLOAT_METRICS: tuple[str, ...] = (
-    "x",
-    "y",
-    "z",
-    "roll",
-    "pitch",
-    "yaw",
-    "distance",
-    "heading_change",
-    "lateral_deviation",
-    "max_slip_ratio",
-    "max_slip_angle",
-    "energy_used",
-    "dissipated",
-    "balance_residual",
-    "wall_time",
-)
+FLOAT_METRICS: tuple[str, ...] = tuple(_naxle._FLOAT_METRICS)
 """Float metric columns (NaN for a failed run; ``wall_time`` is always measured)."""
 
-INT_METRICS: tuple[str, ...] = ("rhs_evaluations", "accepted_steps", "rejected_steps")
+INT_METRICS: tuple[str, ...] = tuple(_naxle._INT_METRICS)
 """Integer metric columns: the solver statistics."""
 
 METRICS: tuple[str, ...] = FLOAT_METRICS + INT_METRICS + ("error",)

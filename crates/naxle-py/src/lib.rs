@@ -33,9 +33,18 @@ fn _naxle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::_sweep_run, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::_sweep_check, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::_scenario_config, m)?)?;
+    // The metric names of a sweep row come from the core, so that Python cannot drift from it.
+    m.add("_FLOAT_METRICS", naxle_core::sweep::FLOAT_METRICS.to_vec())?;
+    m.add("_INT_METRICS", naxle_core::sweep::INT_METRICS.to_vec())?;
     // The helpers of `naxle._sweep` are private: not part of `__all__`.
     let all = m.getattr("__all__")?;
-    for name in ["_sweep_run", "_sweep_check", "_scenario_config"] {
+    for name in [
+        "_sweep_run",
+        "_sweep_check",
+        "_scenario_config",
+        "_FLOAT_METRICS",
+        "_INT_METRICS",
+    ] {
         all.call_method1("remove", (name,))?;
     }
     Ok(())
