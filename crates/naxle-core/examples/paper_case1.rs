@@ -6,7 +6,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t0 = std::time::Instant::now();
     let out = simulate(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &sc.options,
     )?;

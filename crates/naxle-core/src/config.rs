@@ -104,6 +104,17 @@ pub enum SuspensionKind {
     Rigid,
 }
 
+/// Where the traction acts (MODEL.md v2 §3, §4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TractionPoint {
+    /// At the contact point `C_j` under each wheel, a depth `d_j` below the mount (v2).
+    #[default]
+    Contact,
+    /// At the suspension mount `P_j`, as in the paper (v1).
+    Mount,
+}
+
 /// Body (chassis) inertia.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -204,6 +215,9 @@ pub struct RobotConfig {
     /// Lower stage: particle → wheel centre (required for `two_stage`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lower: Option<StageConfig>,
+    /// Where the traction acts: `contact` (default, v2) or `mount` (v1, the paper's reading).
+    #[serde(default)]
+    pub traction_point: TractionPoint,
 }
 
 /// Names and one-line descriptions of the robot presets.
@@ -219,6 +233,10 @@ pub const ROBOT_PRESETS: &[(&str, &str)] = &[
     (
         "six_wheel",
         "a three-axle, six-wheel variant of the paper's robot (axles at +0.3, 0, -0.3 m)",
+    ),
+    (
+        "paper_stiff",
+        "the paper's robot with springs for rough ground: upper 4000 N/m, 80 N·s/m, 0.05 m; lower 20000 N/m, 120 N·s/m, 0.03 m",
     ),
 ];
 
@@ -256,6 +274,7 @@ impl RobotConfig {
             particle: Some(ParticleConfig { mass: 0.04.into() }),
             upper: Some(stage(180.0, 55.0)),
             lower: Some(stage(185.0, 60.0)),
+            traction_point: TractionPoint::Contact,
         };
         match name {
             "paper" => Ok(paper),
@@ -271,6 +290,14 @@ impl RobotConfig {
                 },
                 upper: Some(stage(270.0, 55.0)),
                 lower: Some(stage(280.0, 60.0)),
+                ..paper
+            }),
+            "paper_stiff" => Ok(RobotConfig {
+                upper: Some(StageConfig {
+                    installed_length: Some(0.05.into()),
+                    ..stage(4000.0, 80.0)
+                }),
+                lower: Some(stage(20000.0, 120.0)),
                 ..paper
             }),
             _ => Err(unknown("robot preset", name, ROBOT_PRESETS)),

@@ -11,11 +11,11 @@ use faer::linalg::solvers::Solve;
 use faer::Mat;
 use nalgebra::{Matrix3, Vector3};
 
-use crate::dynamics::{normal_load, particle, spring_state};
+use crate::dynamics::{normal_load, particle, wheel_geometry};
 use crate::error::{check_vec, NaxleError, Result};
 use crate::kinematics::{body_velocities, BodyKinematics, MountKinematics};
 use crate::model::Model;
-use crate::traction::Surface;
+use crate::terrain::{Terrain, World};
 
 fn mat_from_fn(r: usize, c: usize, f: impl Fn(usize, usize) -> f64) -> Mat<f64> {
     Mat::from_fn(r, c, f)
@@ -79,7 +79,7 @@ pub fn mass_matrix(model: &Model, q: &[f64]) -> Result<Mat<f64>> {
     Ok(h)
 }
 
-/// The constraint matrix `A(q)` (`2W × nq`, MODEL.md §4): row `2j` is `ρ'_j − gρ_j · q_b' = 0`,
+/// The constraint matrix `A(q)` (`2W × nq`, MODEL.md §4, at the contact points): row `2j` is `ρ'_j − gρ_j · q_b' = 0`,
 /// row `2j+1` is `η'_j − gη_j · q_b' = 0`.
 pub fn constraint_matrix(model: &Model, q: &[f64]) -> Result<Mat<f64>> {
     checked(model, q)?;
@@ -87,7 +87,7 @@ pub fn constraint_matrix(model: &Model, q: &[f64]) -> Result<Mat<f64>> {
     let bk = body(q, [0.0; 6]);
     let mut a = Mat::<f64>::zeros(2 * model.n_wheels, model.nq);
     for (j, p) in model.wheels.iter().enumerate() {
-        let mk = MountKinematics::new(q, &bk, &p.mount);
+        let mk = MountKinematics::new(q, &bk, &p.contact);
         let (g_rho, g_eta) = mk.constraint_rows(&bk);
         a[(2 * j, l.rho + j)] = 1.0;
         a[(2 * j + 1, l.eta + j)] = 1.0;
@@ -111,7 +111,7 @@ pub fn null_space(model: &Model, q: &[f64]) -> Result<Mat<f64>> {
         s[(k, c)] = 1.0;
     }
     for (j, p) in model.wheels.iter().enumerate() {
-        let mk = MountKinematics::new(q, &bk, &p.mount);
+        let mk = MountKinematics::new(q, &bk, &p.contact);
         let (g_rho, g_eta) = mk.constraint_rows(&bk);
         for (c, &k) in dofs.iter().enumerate() {
             s[(l.rho + j, c)] = g_rho[k];
@@ -134,7 +134,7 @@ pub fn null_space_rate_times_v(model: &Model, q: &[f64], v: &[f64]) -> Result<Ve
     let bk = body(q, body_velocities(model, v));
     let mut out = vec![0.0; model.nq];
     for (j, p) in model.wheels.iter().enumerate() {
-        let mk = MountKinematics::new(q, &bk, &p.mount);
+        let mk = MountKinematics::new(q, &bk, &p.contact);
         let (rho, eta) = mk.constraint_bias(&bk);
         out[l.rho + j] = rho;
         out[l.eta + j] = eta;
@@ -173,11 +173,12 @@ pub fn coriolis(model: &Model, q: &[f64], v: &[f64]) -> Result<Vec<f64>> {
 }
 
 /// Generalized forces of the potential, `g(q) = ∂U/∂q` (size `nq`), and of the dissipation,
-/// `∂D/∂q'` at `q' = S v` (size `nq`).
+/// `∂D/∂q'` at `q' = S v` (size `nq`), over `terrain`.
 pub fn potential_and_damping_forces(
     model: &Model,
     q: &[f64],
     v: &[f64],
+    terrain: &Terrain,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
     checked(model, q)?;
     check_vec("v", v, model.nv)?;
@@ -188,9 +189,9 @@ pub fn potential_and_damping_forces(
     let mut d = vec![0.0; model.nq];
     g[2] = model.body_mass * model.gravity;
     for (j, p) in model.wheels.iter().enumerate() {
-        let mk = MountKinematics::new(q, &bk, &p.mount);
         let (h, h_dot) = particle(model, q, v, j);
-        let s = spring_state(model, j, &mk, h, h_dot);
+        let geo = wheel_geometry(model, j, q, &bk, h, h_dot, terrain);
+        let (mk, s) = (&geo.mount, &geo.springs);
         let ku_du = p.upper_stiffness * s.upper_compression;
         let kl_dl = p.lower_stiffness * s.lower_compression;
         let cu_du = p.upper_damping * s.upper_rate;
@@ -199,6 +200,21 @@ pub fn potential_and_damping_forces(
         for k in 0..3 {
             g[2 + k] -= ku_du * grad[k];
             d[2 + k] -= cu_du * grad[k];
+        }
+        // δ_l = L_l − h + r + f(C_j): ∂δ_l/∂q_b = ∇f · ∂C_j/∂q_b, and m_w g f(C_j).
+        let jc = &geo.contact.jac_angular;
+        let fg = geo.ground_grad;
+        let dc = [
+            fg[0],
+            fg[1],
+            0.0,
+            fg[0] * jc[0][0] + fg[1] * jc[1][0],
+            fg[0] * jc[0][1] + fg[1] * jc[1][1],
+            fg[0] * jc[0][2] + fg[1] * jc[1][2],
+        ];
+        for k in 0..6 {
+            g[k] += (kl_dl + model.wheel_mass * model.gravity) * dc[k];
+            d[k] += cl_dl * dc[k];
         }
         g[l.height + j] = p.particle_mass * model.gravity + ku_du - kl_dl;
         d[l.height + j] = cu_du - cl_dl;
@@ -218,7 +234,7 @@ pub fn applied_forces(
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
 ) -> Result<Vec<f64>> {
     checked(model, q)?;
     check_vec("v", v, model.nv)?;
@@ -227,13 +243,13 @@ pub fn applied_forces(
     let vl = model.v_layout;
     let bk = body(q, body_velocities(model, v));
     let mut out = vec![0.0; model.nq];
-    for (j, p) in model.wheels.iter().enumerate() {
-        let mk = MountKinematics::new(q, &bk, &p.mount);
+    for j in 0..model.n_wheels {
         let (h, h_dot) = particle(model, q, v, j);
-        let load = normal_load(model, j, &spring_state(model, j, &mk, h, h_dot));
-        let c = surface.contact(
-            mk.rho_dot,
-            mk.eta_dot,
+        let geo = wheel_geometry(model, j, q, &bk, h, h_dot, &world.terrain);
+        let load = normal_load(model, j, &geo.springs);
+        let c = world.surface.contact(
+            geo.contact.rho_dot,
+            geo.contact.eta_dot,
             v[vl.spin + j],
             model.wheel_radius,
             load,
@@ -259,9 +275,9 @@ pub fn reduced_rhs(
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
 ) -> Result<Vec<f64>> {
-    let (rhs, _, _) = full_terms(model, q, v, tau, surface)?;
+    let (rhs, _, _) = full_terms(model, q, v, tau, world)?;
     let s = null_space(model, q)?;
     let h = mass_matrix(model, q)?;
     let sdv = col(&null_space_rate_times_v(model, q, v)?);
@@ -275,11 +291,11 @@ fn full_terms(
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
 ) -> Result<(Vec<f64>, Mat<f64>, Vec<f64>)> {
-    let qf = applied_forces(model, q, v, tau, surface)?;
+    let qf = applied_forces(model, q, v, tau, world)?;
     let c = coriolis(model, q, v)?;
-    let (g, d) = potential_and_damping_forces(model, q, v)?;
+    let (g, d) = potential_and_damping_forces(model, q, v, &world.terrain)?;
     let rhs = (0..model.nq).map(|i| qf[i] - c[i] - g[i] - d[i]).collect();
     Ok((
         rhs,
@@ -294,10 +310,10 @@ pub fn forward_dynamics_dense(
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
 ) -> Result<Vec<f64>> {
     let hbar = reduced_mass_matrix(model, q)?;
-    let rhs = col(&reduced_rhs(model, q, v, tau, surface)?);
+    let rhs = col(&reduced_rhs(model, q, v, tau, world)?);
     let llt = hbar
         .llt(faer::Side::Lower)
         .map_err(|e| NaxleError::Numerical {
@@ -316,9 +332,9 @@ pub fn forward_dynamics_multiplier(
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
-    let (rhs, a, sdv) = full_terms(model, q, v, tau, surface)?;
+    let (rhs, a, sdv) = full_terms(model, q, v, tau, world)?;
     let h = mass_matrix(model, q)?;
     let nq = model.nq;
     let m = a.nrows();

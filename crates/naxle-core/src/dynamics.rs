@@ -14,6 +14,7 @@ use crate::energy::Power;
 use crate::error::{check_vec, NaxleError, Result};
 use crate::kinematics::{body_velocities, BodyKinematics, MountKinematics};
 use crate::model::Model;
+use crate::terrain::{Terrain, World};
 use crate::traction::{Contact, Surface};
 
 /// Per-wheel outputs of the last evaluation, `W` values each.
@@ -41,6 +42,8 @@ pub struct WheelOutputs {
     pub upper_compression: Vec<f64>,
     /// Lower spring compression `δ_l,j` [m].
     pub lower_compression: Vec<f64>,
+    /// Terrain height `f_j` under the contact point [m] (MODEL.md v2 §3.1).
+    pub terrain_height: Vec<f64>,
 }
 
 impl WheelOutputs {
@@ -58,6 +61,7 @@ impl WheelOutputs {
             eta_dot: z(),
             upper_compression: z(),
             lower_compression: z(),
+            terrain_height: z(),
         }
     }
 }
@@ -131,12 +135,15 @@ pub(crate) fn spring_state(
     mount: &MountKinematics,
     h: f64,
     h_dot: f64,
+    ground: f64,
+    ground_rate: f64,
 ) -> SpringState {
     let p = &model.wheels[j];
     let upper_compression = p.upper_free_length - (mount.height - h);
     let upper_rate = -(mount.height_rate - h_dot);
-    let lower_compression = p.lower_free_length - (h - model.wheel_radius);
-    let lower_rate = -h_dot;
+    // l_l = h − r − f_j, δ_l' = −h' + ∇f(C_j) · C_j' (MODEL.md v2 §3).
+    let lower_compression = p.lower_free_length - (h - model.wheel_radius - ground);
+    let lower_rate = -h_dot + ground_rate;
     SpringState {
         upper_compression,
         upper_rate,
@@ -144,6 +151,53 @@ pub(crate) fn spring_state(
         lower_rate,
         upper_force: p.upper_stiffness * upper_compression + p.upper_damping * upper_rate,
         lower_force: p.lower_stiffness * lower_compression + p.lower_damping * lower_rate,
+    }
+}
+
+/// The geometry of one wheel for a state: its mount, its contact point (the mount itself with
+/// `traction_point = "mount"`), the terrain under the contact point and the suspension.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct WheelGeometry {
+    pub mount: MountKinematics,
+    pub contact: MountKinematics,
+    /// `f_j = f(C_j.x, C_j.y)`.
+    pub ground: f64,
+    /// `∇f(C_j)`.
+    pub ground_grad: [f64; 2],
+    pub springs: SpringState,
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn wheel_geometry(
+    model: &Model,
+    j: usize,
+    q: &[f64],
+    bk: &BodyKinematics,
+    h: f64,
+    h_dot: f64,
+    terrain: &Terrain,
+) -> WheelGeometry {
+    let params = &model.wheels[j];
+    let mount = MountKinematics::new(q, bk, &params.mount);
+    let contact = if model.traction_at_mount {
+        mount
+    } else {
+        MountKinematics::new(q, bk, &params.contact)
+    };
+    let (ground, ground_grad) = if terrain.is_flat() {
+        (0.0, [0.0; 2])
+    } else {
+        terrain.height_gradient(q[0] + contact.offset.x, q[1] + contact.offset.y)
+    };
+    let ground_rate = ground_grad[0] * contact.velocity[0] + ground_grad[1] * contact.velocity[1];
+    let springs = spring_state(model, j, &mount, h, h_dot, ground, ground_rate);
+    WheelGeometry {
+        mount,
+        contact,
+        ground,
+        ground_grad,
+        springs,
     }
 }
 
@@ -179,6 +233,7 @@ pub(crate) fn evaluate(
     v: &[f64],
     tau: Option<&[f64]>,
     surface: Option<&Surface>,
+    terrain: &Terrain,
 ) -> bool {
     let Data {
         wheels,
@@ -198,6 +253,7 @@ pub(crate) fn evaluate(
         v,
         tau,
         surface,
+        terrain,
         f64::NAN,
     ) else {
         return true;
@@ -226,7 +282,7 @@ pub(crate) fn evaluate_rhs(
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
     tan_peak: f64,
 ) -> (bool, Power) {
     match evaluate_impl::<false>(
@@ -237,7 +293,8 @@ pub(crate) fn evaluate_rhs(
         q,
         v,
         Some(tau),
-        Some(surface),
+        Some(&world.surface),
+        &world.terrain,
         tan_peak,
     ) {
         Some(body) => (body.solved, body.power),
@@ -269,6 +326,7 @@ fn evaluate_impl<const FULL: bool>(
     v: &[f64],
     tau: Option<&[f64]>,
     surface: Option<&Surface>,
+    terrain: &Terrain,
     tan_peak: f64,
 ) -> Option<BodyBlock> {
     let w = model.n_wheels;
@@ -318,19 +376,20 @@ fn evaluate_impl<const FULL: bool>(
     let inv_spin = 1.0 / model.wheel_inertia_spin;
     let inv_motor = 1.0 / model.motor_inertia;
 
+    let m_w = model.wheel_mass;
     for j in 0..w {
         let params = &params[j];
-        let mk = MountKinematics::new(q, &bk, &params.mount);
         let h = q_height[j];
         let h_dot = v_height.map_or(0.0, |vh| vh[j]);
-        let springs = spring_state(model, j, &mk, h, h_dot);
-        let load = normal_load(model, j, &springs);
+        let geo = wheel_geometry(model, j, q, &bk, h, h_dot, terrain);
+        let (mk, ck, springs) = (&geo.mount, &geo.contact, &geo.springs);
+        let load = normal_load(model, j, springs);
         let spin_rate = v_spin[j];
         let contact = surface.map_or_else(Contact::default, |s| {
             if FULL {
-                s.contact(mk.rho_dot, mk.eta_dot, spin_rate, r, load)
+                s.contact(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
             } else {
-                s.contact_rhs(mk.rho_dot, mk.eta_dot, spin_rate, r, load, tan_peak)
+                s.contact_rhs(ck.rho_dot, ck.eta_dot, spin_rate, r, load, tan_peak)
             }
         });
 
@@ -338,48 +397,44 @@ fn evaluate_impl<const FULL: bool>(
             out.normal_load[j] = load;
             out.slip_ratio[j] = contact.slip_ratio;
             out.slip_angle[j] = contact.slip_angle;
-            out.slip_velocity[j] = r * spin_rate - mk.rho_dot;
+            out.slip_velocity[j] = r * spin_rate - ck.rho_dot;
             out.force_x[j] = contact.force_x;
             out.force_y[j] = contact.force_y;
             out.rolling_moment[j] = contact.rolling_moment;
-            out.rho_dot[j] = mk.rho_dot;
-            out.eta_dot[j] = mk.eta_dot;
+            out.rho_dot[j] = ck.rho_dot;
+            out.eta_dot[j] = ck.eta_dot;
             out.upper_compression[j] = springs.upper_compression;
             out.lower_compression[j] = springs.lower_compression;
+            out.terrain_height[j] = geo.ground;
         }
-        qdot[ql.eta + j] = mk.eta_dot;
-        qdot[ql.rho + j] = mk.rho_dot;
+        qdot[ql.eta + j] = ck.eta_dot;
+        qdot[ql.rho + j] = ck.rho_dot;
 
         let Some(tau) = tau else { continue };
-        // Horizontal mass moving with the mount: particle and wheel.
-        let m_h = params.particle_mass + model.wheel_mass;
-        let [ax, ay] = mk.accel_vp;
-        let [jx, jy] = mk.jac_angular;
-        // Σ m_h J_hᵀ J_h with J_h = [I₂ 0 | jac] (lower triangle).
-        let mjx = [m_h * jx[0], m_h * jx[1], m_h * jx[2]];
-        let mjy = [m_h * jy[0], m_h * jy[1], m_h * jy[2]];
-        m[0][0] += m_h;
-        m[1][1] += m_h;
-        for k in 0..3 {
-            m[3 + k][0] += mjx[k];
-            m[3 + k][1] += mjy[k];
-            for l in 0..=k {
-                m[3 + k][3 + l] += mjx[k] * jx[l] + mjy[k] * jy[l];
-            }
-        }
         // Generalized forces on the body: traction through the constraint rows
-        // `gρ = [c, s, 0, c jx + s jy]`, `gη = [−s, c, 0, −s jx + c jy]`, with the wheel's
-        // ψ'(η' gρ − ρ' gη) from Sᵀ H S' v (MODEL.md §7), i.e. the world-frame horizontal force
-        // `g` through `[I₂ 0 | jac]`, less the velocity-product terms m_h J_hᵀ a_vp of the
-        // horizontal masses; the upper spring-damper through ∂P_z/∂q.
-        let along = contact.force_x - gyro * mk.eta_dot;
-        let across = contact.force_y + gyro * mk.rho_dot;
-        let gx = c * along - s * across - m_h * ax;
-        let gy = s * along + c * across - m_h * ay;
-        f[0] += gx;
-        f[1] += gy;
-        for k in 0..3 {
-            f[3 + k] += gx * jx[k] + gy * jy[k];
+        // `gρ = [c, s, 0, c jx + s jy]`, `gη = [−s, c, 0, −s jx + c jy]` of the contact point,
+        // with the wheel's ψ'(η' gρ − ρ' gη) from Sᵀ H S' v (MODEL.md §7), i.e. the world-frame
+        // horizontal force `g` through `[I₂ 0 | jac]`, less the velocity-product terms
+        // m J_hᵀ a_vp of the horizontal masses (the particle moves with the mount, the wheel
+        // with the contact point); on a terrain, the lower stage and the wheel's weight push
+        // along −∇f at the contact point: −(F_l + m_w g) ∇f (from ∂U/∂q and ∂D/∂q'). The upper
+        // spring-damper acts through ∂P_z/∂q.
+        let along = contact.force_x - gyro * ck.eta_dot;
+        let across = contact.force_y + gyro * ck.rho_dot;
+        let lift = springs.lower_force + m_w * g;
+        let gx = c * along - s * across - lift * geo.ground_grad[0];
+        let gy = s * along + c * across - lift * geo.ground_grad[1];
+        if model.traction_at_mount {
+            // One point carries both horizontal masses.
+            let m_h = params.particle_mass + m_w;
+            let [ax, ay] = mk.accel_vp;
+            add_point(&mut m, &mut f, m_h, &mk.jac_angular, gx - m_h * ax, gy - m_h * ay);
+        } else {
+            let [ax, ay] = ck.accel_vp;
+            add_point(&mut m, &mut f, m_w, &ck.jac_angular, gx - m_w * ax, gy - m_w * ay);
+            let m_l = params.particle_mass;
+            let [ax, ay] = mk.accel_vp;
+            add_point(&mut m, &mut f, m_l, &mk.jac_angular, -m_l * ax, -m_l * ay);
         }
         f[2] += springs.upper_force;
         f[3] += springs.upper_force * mk.height_grad[0];
@@ -392,7 +447,7 @@ fn evaluate_impl<const FULL: bool>(
         let joint = model.motor_stiffness * model.dead_zone(e) + model.motor_damping * e_dot;
         power.input += tau[j] * motor_rate;
         power.traction +=
-            contact.force_x * (mk.rho_dot - r * spin_rate) + contact.force_y * mk.eta_dot;
+            contact.force_x * (ck.rho_dot - r * spin_rate) + contact.force_y * ck.eta_dot;
         power.rolling += contact.rolling_moment * spin_rate;
         power.damping += params.upper_damping * springs.upper_rate * springs.upper_rate
             + params.lower_damping * springs.lower_rate * springs.lower_rate
@@ -431,6 +486,37 @@ fn evaluate_impl<const FULL: bool>(
         power,
         solved: solved.is_some(),
     })
+}
+
+/// Adds a horizontal point mass `mass` moving with `[I₂ 0 | jac]` to the body block (lower
+/// triangle, `Σ m J_hᵀ J_h`) and the world-frame horizontal force `(gx, gy)` at that point to the
+/// body right-hand side (`J_hᵀ g`).
+#[inline(always)]
+fn add_point(
+    m: &mut [[f64; 6]; 6],
+    f: &mut [f64; 6],
+    mass: f64,
+    jac: &[[f64; 3]; 2],
+    gx: f64,
+    gy: f64,
+) {
+    let [jx, jy] = jac;
+    let mjx = [mass * jx[0], mass * jx[1], mass * jx[2]];
+    let mjy = [mass * jy[0], mass * jy[1], mass * jy[2]];
+    m[0][0] += mass;
+    m[1][1] += mass;
+    for k in 0..3 {
+        m[3 + k][0] += mjx[k];
+        m[3 + k][1] += mjy[k];
+        for l in 0..=k {
+            m[3 + k][3 + l] += mjx[k] * jx[l] + mjy[k] * jy[l];
+        }
+    }
+    f[0] += gx;
+    f[1] += gy;
+    for k in 0..3 {
+        f[3 + k] += gx * jx[k] + gy * jy[k];
+    }
 }
 
 /// Whether a pivot of the factorization is usable (positive; false for NaN).
@@ -562,7 +648,8 @@ fn check_state(model: &Model, data: &Data, q: &[f64], v: &[f64]) -> Result<()> {
     check_vec("v", v, model.nv)
 }
 
-/// Forward dynamics `v' = H̄⁻¹ (Sᵀ(Q − c − g − ∂D/∂q') − Sᵀ H S' v)` (MODEL.md §7).
+/// Forward dynamics `v' = H̄⁻¹ (Sᵀ(Q − c − g − ∂D/∂q') − Sᵀ H S' v)` (MODEL.md §7) in `world`
+/// (its surface and terrain; a rigid robot needs flat terrain).
 ///
 /// `q`: size `nq`; `v`: size `nv`; `tau`: motor torques, size `W`. Also fills `data.qdot`
 /// (`q' = S v`, size `nq`) and `data.wheels`. Returns `v'` (size `nv`). Allocates nothing.
@@ -572,11 +659,20 @@ pub fn forward_dynamics<'a>(
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
 ) -> Result<&'a [f64]> {
     check_state(model, data, q, v)?;
     check_vec("tau", tau, model.n_wheels)?;
-    if !evaluate(model, data, q, v, Some(tau), Some(surface)) {
+    world.check_model(model)?;
+    if !evaluate(
+        model,
+        data,
+        q,
+        v,
+        Some(tau),
+        Some(&world.surface),
+        &world.terrain,
+    ) {
         return Err(NaxleError::Numerical {
             what: "factorization of the reduced mass matrix".into(),
             reason: "not positive definite".into(),
@@ -588,20 +684,30 @@ pub fn forward_dynamics<'a>(
 /// `q' = S(q) v` (size `nq`) from `q` (size `nq`) and `v` (size `nv`).
 pub fn velocity<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64]) -> Result<&'a [f64]> {
     check_state(model, data, q, v)?;
-    evaluate(model, data, q, v, None, None);
+    evaluate(model, data, q, v, None, None, &Terrain::flat());
     Ok(&data.qdot)
 }
 
-/// Normal loads, slip and traction of every wheel for the state `(q, v)` (sizes `nq`, `nv`).
+/// Normal loads, slip and traction of every wheel for the state `(q, v)` (sizes `nq`, `nv`) in
+/// `world`.
 pub fn wheel_state<'a>(
     model: &Model,
     data: &'a mut Data,
     q: &[f64],
     v: &[f64],
-    surface: &Surface,
+    world: &World,
 ) -> Result<&'a WheelOutputs> {
     check_state(model, data, q, v)?;
-    evaluate(model, data, q, v, None, Some(surface));
+    world.check_model(model)?;
+    evaluate(
+        model,
+        data,
+        q,
+        v,
+        None,
+        Some(&world.surface),
+        &world.terrain,
+    );
     Ok(&data.wheels)
 }
 
@@ -667,14 +773,23 @@ mod tests {
             })))
             .unwrap(),
         ];
-        let mut q = crate::equilibrium(&model, 0.3, -0.2, 0.4).unwrap();
+        let mut q = crate::equilibrium(&model, &crate::Terrain::flat(), 0.3, -0.2, 0.4).unwrap();
         q[3] += 0.01;
         q[4] -= 0.015;
         let mut data = Data::new(&model);
         let mut qdot = vec![0.0; model.nq];
         let mut vdot = vec![0.0; model.nv];
         let tau: Vec<f64> = (0..w).map(|j| 0.5 + 0.3 * j as f64).collect();
-        for yaw_rate in [0.0, 0.02, 0.5, -3.0] {
+        let bumpy = Terrain::from_json_value(
+            serde_json::json!([{"kind": "waves", "amplitude": 0.01, "wavelength": 0.5},
+                               {"kind": "plane", "slope": [0.05, 0.02]}]),
+            None,
+        )
+        .unwrap();
+        for (yaw_rate, terrain) in [0.0, 0.02, 0.5, -3.0]
+            .into_iter()
+            .flat_map(|y| [(y, Terrain::flat()), (y, bumpy.clone())])
+        {
             let mut v = vec![0.0; model.nv];
             v[..6].copy_from_slice(&[0.4, 0.05, -0.01, 0.05, -0.03, yaw_rate]);
             for j in 0..w {
@@ -684,8 +799,9 @@ mod tests {
             }
             for surface in &surfaces {
                 let tan_peak = surface.table_tan_peak();
+                let world = World::new(surface.clone(), terrain.clone());
                 let (ok, p) = evaluate_rhs(
-                    &model, &mut qdot, &mut vdot, &q, &v, &tau, surface, tan_peak,
+                    &model, &mut qdot, &mut vdot, &q, &v, &tau, &world, tan_peak,
                 );
                 assert!(ok);
                 assert!(evaluate(
@@ -694,7 +810,8 @@ mod tests {
                     &q,
                     &v,
                     Some(&tau),
-                    Some(surface)
+                    Some(surface),
+                    &world.terrain,
                 ));
                 let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
                 assert_eq!(qdot, data.qdot);

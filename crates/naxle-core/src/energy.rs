@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::dynamics::{evaluate, Data};
 use crate::error::{check_vec, Result};
 use crate::model::Model;
-use crate::traction::Surface;
+use crate::terrain::{check_terrain, Terrain, World};
 
 fn rotation(q: &[f64]) -> (Matrix3<f64>, Matrix3<f64>) {
     let (sf, cf) = q[3].sin_cos();
@@ -46,9 +46,9 @@ pub fn kinetic_energy_full(model: &Model, q: &[f64], qdot: &[f64]) -> f64 {
     t
 }
 
-/// Potential energy `U(q)`: gravity, the suspension springs and the motor joints (MODEL.md §5).
-/// `q`: size `nq`.
-pub fn potential_energy(model: &Model, q: &[f64]) -> f64 {
+/// Potential energy `U(q)`: gravity (with the wheels' weight carried up the terrain), the
+/// suspension springs and the motor joints (MODEL.md §5). `q`: size `nq`.
+pub fn potential_energy(model: &Model, q: &[f64], terrain: &Terrain) -> f64 {
     let (rot, _) = rotation(q);
     let g = model.gravity;
     let l = model.q_layout;
@@ -56,10 +56,13 @@ pub fn potential_energy(model: &Model, q: &[f64]) -> f64 {
     for (j, p) in model.wheels.iter().enumerate() {
         let h = q[l.height + j];
         let mount_z = q[2] + (rot * p.mount).z;
+        let c = rot * p.contact;
+        let ground = terrain.height(q[0] + c.x, q[1] + c.y);
         let du = p.upper_free_length - (mount_z - h);
-        let dl = p.lower_free_length - (h - model.wheel_radius);
+        let dl = p.lower_free_length - (h - model.wheel_radius - ground);
         let joint = model.dead_zone(q[l.spin + j] - q[l.motor + j]);
         u += p.particle_mass * g * h
+            + model.wheel_mass * g * ground
             + 0.5 * p.upper_stiffness * du * du
             + 0.5 * p.lower_stiffness * dl * dl
             + 0.5 * model.motor_stiffness * joint * joint;
@@ -67,8 +70,9 @@ pub fn potential_energy(model: &Model, q: &[f64]) -> f64 {
     u
 }
 
-/// Rayleigh dissipation `D(q, q')` (MODEL.md §5) of the full velocity `q'` (size `nq`).
-pub fn dissipation_full(model: &Model, q: &[f64], qdot: &[f64]) -> f64 {
+/// Rayleigh dissipation `D(q, q')` (MODEL.md §5) of the full velocity `q'` (size `nq`); the
+/// lower stage's rate `δ_l' = −h' + ∇f(C_j) · C_j'` follows the terrain under the contact point.
+pub fn dissipation_full(model: &Model, q: &[f64], qdot: &[f64], terrain: &Terrain) -> f64 {
     let (rot, e) = rotation(q);
     let omega = e * Vector3::new(qdot[3], qdot[4], qdot[5]);
     let l = model.q_layout;
@@ -77,7 +81,10 @@ pub fn dissipation_full(model: &Model, q: &[f64], qdot: &[f64]) -> f64 {
         let mount_z_rate = qdot[2] + (rot * omega.cross(&p.mount)).z;
         let h_dot = qdot[l.height + j];
         let du = -(mount_z_rate - h_dot);
-        let dl = -h_dot;
+        let c = rot * p.contact;
+        let c_vel = rot * omega.cross(&p.contact);
+        let (_, grad) = terrain.height_gradient(q[0] + c.x, q[1] + c.y);
+        let dl = -h_dot + grad[0] * (qdot[0] + c_vel.x) + grad[1] * (qdot[1] + c_vel.y);
         let de = qdot[l.spin + j] - qdot[l.motor + j];
         d += 0.5
             * (p.upper_damping * du * du
@@ -113,28 +120,36 @@ pub struct Power {
     pub total: f64,
 }
 
-/// `T`, `U` and `D` at `(q, v)` (sizes `nq`, `nv`).
-pub fn energy(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<Energy> {
+/// `T`, `U` and `D` at `(q, v)` (sizes `nq`, `nv`) over `terrain` (a rigid robot needs flat
+/// terrain).
+pub fn energy(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    terrain: &Terrain,
+) -> Result<Energy> {
+    check_terrain(model, terrain)?;
     let qdot = crate::dynamics::velocity(model, data, q, v)?;
     Ok(Energy {
         kinetic: kinetic_energy_full(model, q, qdot),
-        potential: potential_energy(model, q),
-        dissipation: dissipation_full(model, q, qdot),
+        potential: potential_energy(model, q, terrain),
+        dissipation: dissipation_full(model, q, qdot, terrain),
     })
 }
 
-/// The power balance terms at `(q, v)` with torques `tau` (sizes `nq`, `nv`, `W`) on `surface`.
+/// The power balance terms at `(q, v)` with torques `tau` (sizes `nq`, `nv`, `W`) in `world`.
 pub fn power(
     model: &Model,
     data: &mut Data,
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
 ) -> Result<Power> {
-    let e = energy(model, data, q, v)?;
+    let e = energy(model, data, q, v, &world.terrain)?;
     check_vec("tau", tau, model.n_wheels)?;
-    Ok(power_terms(model, data, q, v, tau, surface, e.dissipation))
+    Ok(power_terms(model, data, q, v, tau, world, e.dissipation))
 }
 
 /// Power terms with the wheel outputs freshly evaluated (inputs unchecked).
@@ -144,10 +159,18 @@ pub(crate) fn power_terms(
     q: &[f64],
     v: &[f64],
     tau: &[f64],
-    surface: &Surface,
+    world: &World,
     dissipation: f64,
 ) -> Power {
-    evaluate(model, data, q, v, None, Some(surface));
+    evaluate(
+        model,
+        data,
+        q,
+        v,
+        None,
+        Some(&world.surface),
+        &world.terrain,
+    );
     let vl = model.v_layout;
     let r = model.wheel_radius;
     let wh = &data.wheels;

@@ -77,7 +77,8 @@ impl BodyKinematics {
     }
 }
 
-/// Kinematics of one wheel's mount.
+/// Kinematics of a body-fixed point of one wheel: its suspension mount `P_j`, or its contact
+/// point `C_j` (MODEL.md v2 §3).
 #[derive(Clone, Copy, Debug)]
 pub struct MountKinematics {
     /// World-frame offset `R a_j` of the mount from `G`.
@@ -86,6 +87,8 @@ pub struct MountKinematics {
     pub rho_dot: f64,
     /// Lateral rate `η'_j`.
     pub eta_dot: f64,
+    /// Horizontal world velocity of the point `(x', y')`.
+    pub velocity: [f64; 2],
     /// World height of the mount `P_j.z`.
     pub height: f64,
     /// Its rate `P_j.z'`.
@@ -123,6 +126,7 @@ impl MountKinematics {
             offset: p,
             rho_dot: bk.cos_yaw * vx + bk.sin_yaw * vy,
             eta_dot: -bk.sin_yaw * vx + bk.cos_yaw * vy,
+            velocity: [vx, vy],
             height: q[2] + p.z,
             height_rate: bk.vb[2] + dphi * bk.vb[3] + dtheta * bk.vb[4],
             height_grad: [dphi, dtheta],

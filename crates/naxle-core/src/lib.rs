@@ -1,18 +1,21 @@
 //! naxle-core: dynamics of a skid-steered mobile robot with N parallel axles.
 //!
-//! The physics contract is `MODEL.md` (shared with the project): `N` axles, `2N` driven wheels with
-//! longitudinal and lateral slip, a two-stage suspension per wheel, flexible-joint motors, and the
-//! reduced Euler–Lagrange equations on the null space of the nonholonomic constraints.
+//! The physics contract is `MODEL.md` v2 (shared with the project): `N` axles, `2N` driven wheels
+//! with longitudinal and lateral slip at a contact point under each wheel, a two-stage suspension
+//! per wheel over a terrain, flexible-joint motors, and the reduced Euler–Lagrange equations on
+//! the null space of the nonholonomic constraints. A [`World`] (surface + terrain) travels beside
+//! the [`Model`] into every state function and the simulation.
 //!
 //! ```
-//! use naxle_core::{Model, Data, Surface, forward_dynamics, equilibrium};
+//! use naxle_core::{Model, Data, Surface, Terrain, TerrainConfig, World, forward_dynamics, equilibrium};
 //! let model = Model::preset("paper").unwrap();
-//! let surface = Surface::preset("loose_gravel").unwrap();
+//! let bump = TerrainConfig::Ridge { position: 0.5, width: 0.3, height: 0.03, direction_deg: 0.0 };
+//! let world = World::new(Surface::preset("loose_gravel").unwrap(), Terrain::new(&[bump], None).unwrap());
 //! let mut data = Data::new(&model);
-//! let q = equilibrium(&model, 0.0, 0.0, 0.0).unwrap();
+//! let q = equilibrium(&model, &world.terrain, 0.0, 0.0, 0.0).unwrap();
 //! let v = vec![0.0; model.nv];
 //! let tau = vec![1.0; model.n_wheels];
-//! let vdot = forward_dynamics(&model, &mut data, &q, &v, &tau, &surface).unwrap();
+//! let vdot = forward_dynamics(&model, &mut data, &q, &v, &tau, &world).unwrap();
 //! assert_eq!(vdot.len(), model.nv);
 //! ```
 #![warn(missing_docs)]
@@ -34,9 +37,10 @@ pub mod model;
 pub mod scenario;
 pub mod simulate;
 pub mod sweep;
+pub mod terrain;
 pub mod traction;
 
-pub use config::{RobotConfig, SurfaceConfig, SurfaceTable, SuspensionKind};
+pub use config::{RobotConfig, SurfaceConfig, SurfaceTable, SuspensionKind, TractionPoint};
 pub use dynamics::{forward_dynamics, velocity, wheel_state, Data, WheelOutputs};
 pub use energy::{energy, power, Energy, Power};
 pub use equilibrium::equilibrium;
@@ -47,4 +51,5 @@ pub use simulate::{
     run, simulate, Controller, Method, RunSummary, Sample, SampleObserver, SimOptions, SimOutput,
     SolverSettings, TorqueConfig, TorqueInput, TorqueSchedule, Trajectory,
 };
+pub use terrain::{Terrain, TerrainConfig, World};
 pub use traction::{Surface, TractionModel};

@@ -2,7 +2,7 @@
 
 use nalgebra::Vector3;
 
-use crate::config::{PerWheel, RobotConfig, StageConfig, SuspensionKind};
+use crate::config::{PerWheel, RobotConfig, StageConfig, SuspensionKind, TractionPoint};
 use crate::error::{invalid, NaxleError, Result};
 
 /// Offsets of the coordinate groups inside `q` (size `nq = 6 + 10n`, MODEL.md §2).
@@ -38,6 +38,11 @@ pub struct VLayout {
 pub struct WheelParams {
     /// Body-frame suspension mount `a_j = (x_i, y_j, m_z)` [m].
     pub mount: Vector3<f64>,
+    /// Body-frame contact point `c_j = (x_i, y_j, m_z − d_j)` where the traction acts (MODEL.md
+    /// v2 §3); equal to `mount` with `traction_point = "mount"`.
+    pub contact: Vector3<f64>,
+    /// Contact depth `d_j = r + l̄_l + l̄_u` below the mount [m] (0 with `traction_point = "mount"`).
+    pub contact_depth: f64,
     /// Particle mass `m_L` [kg] (0 for a rigid robot without particles).
     pub particle_mass: f64,
     /// Upper stiffness `K_u`.
@@ -72,6 +77,9 @@ pub struct Model {
     pub rigid: bool,
     /// Whether spring tables are present (always for two-stage).
     pub has_springs: bool,
+    /// Whether the traction acts at the mounts (`traction_point = "mount"`, v1): then every
+    /// contact point is its mount.
+    pub traction_at_mount: bool,
     /// Layout of `q`.
     pub q_layout: QLayout,
     /// Layout of `v`.
@@ -326,8 +334,17 @@ impl Model {
                 }
                 None => (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
             };
+            // d_j = r + l̄_l + l̄_u with l̄ = L − F_static / K (0 for an omitted stage).
+            let rest = |l: f64, f: f64, k: f64| if k > 0.0 { l - f / k } else { 0.0 };
+            let depth = wheel_radius + rest(ll, f_u + m_l * gravity, kl) + rest(lu, f_u, ku);
+            let (contact, contact_depth) = match config.traction_point {
+                TractionPoint::Contact => (mount - Vector3::new(0.0, 0.0, depth), depth),
+                TractionPoint::Mount => (mount, 0.0),
+            };
             wheels.push(WheelParams {
                 mount,
+                contact,
+                contact_depth,
                 particle_mass: m_l,
                 upper_stiffness: ku,
                 upper_damping: cu,
@@ -371,6 +388,7 @@ impl Model {
             nv: if rigid { 3 + 2 * w } else { 6 + 3 * w },
             rigid,
             has_springs: springs.is_some(),
+            traction_at_mount: config.traction_point == TractionPoint::Mount,
             q_layout,
             v_layout,
             half_width,

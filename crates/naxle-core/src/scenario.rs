@@ -2,6 +2,7 @@
 //! four cases of MODEL.md §11 as presets, and the scenario file format of the CLI.
 
 use std::fmt;
+use std::path::PathBuf;
 
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
@@ -10,6 +11,7 @@ use crate::config::{unknown, RobotConfig, StageConfig, SurfaceConfig, Suspension
 use crate::error::{NaxleError, Result};
 use crate::model::Model;
 use crate::simulate::{SimOptions, SolverSettings, TorqueConfig, TorqueSchedule};
+use crate::terrain::{Terrain, TerrainConfig, World};
 use crate::traction::Surface;
 
 /// A robot as written in a scenario: a preset name or a full configuration table.
@@ -92,6 +94,9 @@ pub struct ScenarioConfig {
     pub robot: RobotSpec,
     /// The surface.
     pub surface: SurfaceConfig,
+    /// The terrain components (`[[terrain]]` tables; none: flat ground).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub terrain: Vec<TerrainConfig>,
     /// The torque schedule.
     pub torque: TorqueConfig,
     /// Solver settings.
@@ -102,6 +107,10 @@ pub struct ScenarioConfig {
     /// Initial state (default: equilibrium at the origin, at rest).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial: Option<InitialState>,
+    /// The folder relative grid files are read from (the scenario file's folder; not part of the
+    /// file format).
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
 }
 
 /// A scenario with every part validated and ready to run.
@@ -111,8 +120,8 @@ pub struct Scenario {
     pub config: ScenarioConfig,
     /// The robot.
     pub model: Model,
-    /// The surface.
-    pub surface: Surface,
+    /// The world: surface and terrain.
+    pub world: World,
     /// The torque schedule.
     pub torque: TorqueSchedule,
     /// Run options (end time, solver, initial state).
@@ -137,13 +146,42 @@ pub const SCENARIO_PRESETS: &[(&str, &str)] = &[
         "paper-case4",
         "paper Table 2 case 4: loose gravel, rigid suspension (no suspension), 4 s",
     ),
+    (
+        "ridge",
+        "paper_stiff robot crossing a 3 cm speed bump (ridge 0.3 m wide at x = 1 m) at about 1 m/s on dry asphalt, 3 s",
+    ),
+    (
+        "grade",
+        "paper_stiff robot climbing a 10 % grade from rest on dry asphalt, 3 s",
+    ),
+    (
+        "washboard",
+        "paper_stiff robot on a washboard track (waves of 5 mm, 0.25 m wavelength) at about 1 m/s on dry asphalt, 3 s",
+    ),
+    (
+        "uneven-turn",
+        "paper_stiff robot turning left on uneven gravel (crossed waves and two bumps) under the paper's torques, 4 s",
+    ),
 ];
+
+/// A torque schedule that brings the paper's robot to about 1 m/s on dry asphalt in 0.4 s and
+/// then holds a torque that balances the rolling resistance.
+fn cruise(torque: f64) -> TorqueConfig {
+    TorqueConfig::Table(crate::simulate::TorqueTable {
+        preset: None,
+        schedule: Some(vec![(0.0, vec![torque; 4]), (0.4, vec![0.02; 4])]),
+    })
+}
 
 impl ScenarioConfig {
     /// A scenario preset.
     pub fn preset(name: &str) -> Result<ScenarioConfig> {
         let mut robot = RobotConfig::preset("paper")?;
         let mut surface = "loose_gravel";
+        let mut terrain = Vec::new();
+        let mut torque = TorqueConfig::Preset("paper".into());
+        let mut t_end = 4.0;
+        let mut solver = SolverSettings::default();
         match name {
             "paper-case1" => {}
             "paper-case2" => surface = "ice",
@@ -157,15 +195,81 @@ impl ScenarioConfig {
                 set(&mut robot.lower, 55.0);
             }
             "paper-case4" => robot.suspension = SuspensionKind::Rigid,
+            "ridge" | "grade" | "washboard" | "uneven-turn" => {
+                robot = RobotConfig::preset("paper_stiff")?;
+                surface = "dry_asphalt";
+                t_end = 3.0;
+                solver.dt_out = 0.002;
+                match name {
+                    "ridge" => {
+                        terrain.push(TerrainConfig::Ridge {
+                            position: 1.0,
+                            width: 0.3,
+                            height: 0.03,
+                            direction_deg: 0.0,
+                        });
+                        torque = cruise(0.3);
+                    }
+                    "grade" => {
+                        terrain.push(TerrainConfig::Plane {
+                            slope: [0.1, 0.0],
+                            height: 0.0,
+                        });
+                        torque = TorqueConfig::Table(crate::simulate::TorqueTable {
+                            preset: None,
+                            schedule: Some(vec![(0.0, vec![0.3; 4])]),
+                        });
+                    }
+                    "washboard" => {
+                        terrain.push(TerrainConfig::Waves {
+                            amplitude: 0.005,
+                            wavelength: 0.25,
+                            direction_deg: 0.0,
+                            phase: 0.0,
+                        });
+                        torque = cruise(0.3);
+                    }
+                    _ => {
+                        surface = "loose_gravel";
+                        t_end = 4.0;
+                        terrain.extend([
+                            TerrainConfig::Waves {
+                                amplitude: 0.008,
+                                wavelength: 0.9,
+                                direction_deg: 30.0,
+                                phase: 0.0,
+                            },
+                            TerrainConfig::Waves {
+                                amplitude: 0.006,
+                                wavelength: 0.6,
+                                direction_deg: -60.0,
+                                phase: 1.0,
+                            },
+                            TerrainConfig::Bump {
+                                center: [0.6, 0.1],
+                                radius: 0.25,
+                                height: 0.025,
+                            },
+                            TerrainConfig::Bump {
+                                center: [0.9, 0.5],
+                                radius: 0.2,
+                                height: -0.02,
+                            },
+                        ]);
+                    }
+                }
+            }
             _ => return Err(unknown("scenario preset", name, SCENARIO_PRESETS)),
         }
         Ok(ScenarioConfig {
             robot: RobotSpec::Config(Box::new(robot)),
             surface: SurfaceConfig::Preset(surface.into()),
-            torque: TorqueConfig::Preset("paper".into()),
-            solver: SolverSettings::default(),
-            t_end: 4.0,
+            terrain,
+            torque,
+            solver,
+            t_end,
             initial: None,
+            base_dir: None,
         })
     }
 
@@ -189,6 +293,9 @@ impl ScenarioConfig {
     pub fn build(&self) -> Result<Scenario> {
         let model = Model::new(&self.robot.resolve()?)?;
         let surface = Surface::new(&self.surface)?;
+        let terrain = Terrain::new(&self.terrain, self.base_dir.as_deref())?;
+        let world = World::new(surface, terrain);
+        world.check_model(&model)?;
         let torque = self.torque.resolve(model.n_wheels)?;
         let mut options = SimOptions {
             t_end: self.t_end,
@@ -199,7 +306,13 @@ impl ScenarioConfig {
         if let Some(init) = &self.initial {
             options.q0 = Some(match &init.q {
                 Some(q) => q.clone(),
-                None => crate::equilibrium::equilibrium(&model, init.x, init.y, init.yaw)?,
+                None => crate::equilibrium::equilibrium(
+                    &model,
+                    &world.terrain,
+                    init.x,
+                    init.y,
+                    init.yaw,
+                )?,
             });
             options.v0 = init.v.clone();
         }
@@ -213,7 +326,7 @@ impl ScenarioConfig {
         Ok(Scenario {
             config: self.clone(),
             model,
-            surface,
+            world,
             torque,
             options,
         })

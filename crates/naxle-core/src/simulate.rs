@@ -23,7 +23,7 @@ use crate::integrate::{
     Tolerance,
 };
 use crate::model::Model;
-use crate::traction::Surface;
+use crate::terrain::World;
 
 /// A validated piecewise-constant torque schedule: `(t_start, τ)` pairs, `t_start` strictly
 /// increasing; `τ` (size `W`) holds from its `t_start` to the next one. Before the first
@@ -427,8 +427,8 @@ pub struct RunSummary {
 /// The ODE of the robot, with the held torques.
 struct RobotOde<'a> {
     model: &'a Model,
-    surface: &'a Surface,
-    /// `tan α_p` of the surface's table model (see [`Surface::table_tan_peak`]).
+    world: &'a World,
+    /// `tan α_p` of the surface's table model (see [`crate::Surface::table_tan_peak`]).
     tan_peak: f64,
     tau: Vec<f64>,
 }
@@ -451,7 +451,7 @@ impl OdeSystem for RobotOde<'_> {
             q,
             v,
             &self.tau,
-            self.surface,
+            self.world,
             self.tan_peak,
         );
         energy[0] = p.input;
@@ -462,7 +462,7 @@ impl OdeSystem for RobotOde<'_> {
 /// Emits samples on the output grid from accepted steps.
 struct Sampler<'a, 'o> {
     model: &'a Model,
-    surface: &'a Surface,
+    world: &'a World,
     data: Data,
     buf: Vec<f64>,
     tau: Vec<f64>,
@@ -504,11 +504,12 @@ impl Sampler<'_, '_> {
             q,
             v,
             Some(&self.tau),
-            Some(self.surface),
+            Some(&self.world.surface),
+            &self.world.terrain,
         );
         let energy = Energy {
             kinetic: kinetic_energy_full(self.model, q, &self.data.qdot),
-            potential: potential_energy(self.model, q),
+            potential: potential_energy(self.model, q, &self.world.terrain),
             dissipation: 0.5 * self.data.power.damping,
         };
         let sample = Sample {
@@ -566,7 +567,7 @@ impl Observer for Sampler<'_, '_> {
 /// [`RunSummary::error`] (the samples until then were delivered).
 pub fn run(
     model: &Model,
-    surface: &Surface,
+    world: &World,
     mut input: TorqueInput<'_>,
     options: &SimOptions,
     observer: &mut dyn SampleObserver,
@@ -578,6 +579,7 @@ pub fn run(
     }
     let settings = &options.solver;
     settings.validate()?;
+    world.check_model(model)?;
     if let TorqueInput::Controller { period, .. } = &input {
         if !(period.is_finite() && *period > 0.0) {
             return Err(invalid("control_period", period, "must be finite and > 0"));
@@ -589,7 +591,13 @@ pub fn run(
             check_vec("q0", q0, nq)?;
             y[..nq].copy_from_slice(q0);
         }
-        None => y[..nq].copy_from_slice(&crate::equilibrium::equilibrium(model, 0.0, 0.0, 0.0)?),
+        None => y[..nq].copy_from_slice(&crate::equilibrium::equilibrium(
+            model,
+            &world.terrain,
+            0.0,
+            0.0,
+            0.0,
+        )?),
     }
     if let Some(v0) = &options.v0 {
         check_vec("v0", v0, nv)?;
@@ -597,8 +605,8 @@ pub fn run(
     }
     let mut ode = RobotOde {
         model,
-        surface,
-        tan_peak: surface.table_tan_peak(),
+        world,
+        tan_peak: world.surface.table_tan_peak(),
         tau: vec![0.0; w],
     };
     let dim = ode.dim();
@@ -694,7 +702,7 @@ fn drive<I: Integrator>(
     set_torques(input, 0.0, y, nq, nv, &mut ode.tau)?;
     let mut sampler = Sampler {
         model,
-        surface: ode.surface,
+        world: ode.world,
         data: Data::new(model),
         buf: vec![0.0; y.len()],
         tau: ode.tau.clone(),
@@ -709,8 +717,9 @@ fn drive<I: Integrator>(
     let initial_energy = {
         let q = &y[..nq];
         let mut data = Data::new(model);
-        evaluate(model, &mut data, q, &y[nq..nq + nv], None, None);
-        kinetic_energy_full(model, q, &data.qdot) + potential_energy(model, q)
+        let terrain = &ode.world.terrain;
+        evaluate(model, &mut data, q, &y[nq..nq + nv], None, None, terrain);
+        kinetic_energy_full(model, q, &data.qdot) + potential_energy(model, q, terrain)
     };
     let summary =
         |sampler: &Sampler<'_, '_>, integrator: &I, t: f64, error: Option<NaxleError>| RunSummary {
@@ -836,6 +845,7 @@ impl Trajectory {
                 eta_dot: per_wheel(),
                 upper_compression: per_wheel(),
                 lower_compression: per_wheel(),
+                terrain_height: per_wheel(),
             },
             kinetic: Vec::with_capacity(k),
             potential: Vec::with_capacity(k),
@@ -896,6 +906,7 @@ impl SampleObserver for Trajectory {
             .extend_from_slice(&src.upper_compression);
         dst.lower_compression
             .extend_from_slice(&src.lower_compression);
+        dst.terrain_height.extend_from_slice(&src.terrain_height);
         self.kinetic.push(s.energy.kinetic);
         self.potential.push(s.energy.potential);
         self.input_work.push(s.input_work);
@@ -917,12 +928,12 @@ pub struct SimOutput {
 /// Runs a simulation into memory. See [`run`].
 pub fn simulate(
     model: &Model,
-    surface: &Surface,
+    world: &World,
     input: TorqueInput<'_>,
     options: &SimOptions,
 ) -> Result<SimOutput> {
     let mut trajectory = Trajectory::with_capacity(model, options.expected_samples());
-    let summary = run(model, surface, input, options, &mut trajectory)?;
+    let summary = run(model, world, input, options, &mut trajectory)?;
     Ok(SimOutput {
         trajectory,
         summary,

@@ -47,7 +47,7 @@ use crate::simulate::{
     run, RunSummary, Sample, SampleObserver, SimOptions, Tee, TorqueInput, TorqueSchedule,
     Trajectory,
 };
-use crate::traction::Surface;
+use crate::terrain::World;
 
 /// One variation: overrides `(dotted path, value)`, applied in order.
 pub type Variation = Vec<(String, Value)>;
@@ -453,8 +453,8 @@ pub struct SweepRun {
     pub config: ScenarioConfig,
     /// The robot.
     pub model: Model,
-    /// The surface.
-    pub surface: Surface,
+    /// The world: surface and terrain.
+    pub world: World,
     /// The torque schedule.
     pub torque: TorqueSchedule,
     /// The run options (end time, solver settings, initial state).
@@ -505,7 +505,7 @@ fn run_one(config: &Value, keep: bool) -> RunOutcome {
             let mut trajectory = Trajectory::new(&sc.model);
             let summary = {
                 let mut tee = Tee(&mut metrics, &mut trajectory);
-                run(&sc.model, &sc.surface, input, &sc.options, &mut tee)?
+                run(&sc.model, &sc.world, input, &sc.options, &mut tee)?
             };
             let m = metrics.finish(&summary, start.elapsed().as_secs_f64());
             Ok((
@@ -513,7 +513,7 @@ fn run_one(config: &Value, keep: bool) -> RunOutcome {
                 Some(Box::new(SweepRun {
                     config,
                     model: sc.model,
-                    surface: sc.surface,
+                    world: sc.world,
                     torque: sc.torque,
                     options: sc.options,
                     trajectory,
@@ -521,7 +521,7 @@ fn run_one(config: &Value, keep: bool) -> RunOutcome {
                 })),
             ))
         } else {
-            let summary = run(&sc.model, &sc.surface, input, &sc.options, &mut metrics)?;
+            let summary = run(&sc.model, &sc.world, input, &sc.options, &mut metrics)?;
             Ok((
                 metrics.finish(&summary, start.elapsed().as_secs_f64()),
                 None,

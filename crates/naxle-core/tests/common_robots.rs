@@ -3,9 +3,11 @@
 #![allow(dead_code, missing_docs)]
 
 use naxle_core::config::{
-    BodyConfig, MotorConfig, ParticleConfig, PerWheel, StageConfig, WheelConfig,
+    BodyConfig, MotorConfig, ParticleConfig, PerWheel, StageConfig, TractionPoint, WheelConfig,
 };
-use naxle_core::{equilibrium, Model, RobotConfig, Surface, SurfaceConfig, SuspensionKind};
+use naxle_core::{
+    equilibrium, Model, RobotConfig, Surface, SurfaceConfig, SuspensionKind, Terrain, World,
+};
 
 /// xorshift64* generator: deterministic and good enough for test inputs.
 pub struct Rng(u64);
@@ -202,6 +204,11 @@ pub fn random_robot(
         particle,
         upper,
         lower,
+        traction_point: if rng.coin() {
+            TractionPoint::Contact
+        } else {
+            TractionPoint::Mount
+        },
     }
 }
 
@@ -211,7 +218,7 @@ pub fn random_state(rng: &mut Rng, model: &Model) -> (Vec<f64>, Vec<f64>) {
     let w = model.n_wheels;
     let ql = model.q_layout;
     let mut q = equilibrium(
-        model,
+        model, &naxle_core::Terrain::flat(),
         rng.range(-5.0, 5.0),
         rng.range(-5.0, 5.0),
         rng.range(-3.2, 3.2),
@@ -264,6 +271,47 @@ pub fn surface_json(value: serde_json::Value) -> Surface {
 
 /// One surface of every traction model: table without and with reference load, Magic Formula,
 /// Dugoff, linear.
+/// A terrain of every kind (plane, waves, ridge, bump, grid) around the origin, for the identity
+/// and energy tests; the random states lie within `±5 m`.
+pub fn test_terrain() -> Terrain {
+    let heights: Vec<Vec<f64>> = (0..12)
+        .map(|k| {
+            (0..12)
+                .map(|i| 0.01 * ((i as f64 * 0.9).sin() + (k as f64 * 0.7).cos()))
+                .collect()
+        })
+        .collect();
+    Terrain::from_json_value(
+        serde_json::json!([
+            {"kind": "plane", "slope": [0.04, -0.03], "height": 0.01},
+            {"kind": "waves", "amplitude": 0.008, "wavelength": 0.7, "direction_deg": 20.0, "phase": 0.3},
+            {"kind": "ridge", "position": 0.3, "width": 0.8, "height": 0.02, "direction_deg": 5.0},
+            {"kind": "bump", "center": [0.2, -0.1], "radius": 1.5, "height": 0.015},
+            {"kind": "grid", "origin": [-5.5, -5.5], "spacing": [1.0, 1.0], "heights": heights}
+        ]),
+        None,
+    )
+    .unwrap()
+}
+
+/// The terrain a state of `model` is tested on: flat for a rigid robot (it needs flat ground),
+/// else flat or [`test_terrain`] by the parity of `k`.
+pub fn terrain_for(model: &Model, k: usize) -> Terrain {
+    if model.rigid || k % 2 == 0 {
+        Terrain::flat()
+    } else {
+        test_terrain()
+    }
+}
+
+/// [`test_surfaces`] as worlds over `terrain`.
+pub fn test_worlds(terrain: &Terrain) -> Vec<(&'static str, World)> {
+    test_surfaces()
+        .into_iter()
+        .map(|(n, s)| (n, World::new(s, terrain.clone())))
+        .collect()
+}
+
 pub fn test_surfaces() -> Vec<(&'static str, Surface)> {
     vec![
         ("loose_gravel", Surface::preset("loose_gravel").unwrap()),

@@ -1,13 +1,28 @@
-//! Loads `shared/vectors/paper_robot.json` (the copy in tests/data when shared/ is not beside the
-//! checkout).
+//! Loads `shared/vectors/paper_robot.json` (v1) and `paper_robot_v2.json` (the copies in
+//! tests/data when shared/ is not beside the checkout).
 #![allow(dead_code, missing_docs)]
 
 use serde_json::Value;
 
+/// The v1 records, with `traction_point = "mount"` added to each robot (MODEL.md v2: v1 is v2
+/// with the traction at the mounts, on flat ground).
 pub fn load() -> Vec<Value> {
+    let mut records = load_file("paper_robot.json");
+    for r in &mut records {
+        r["robot"]["traction_point"] = Value::from("mount");
+    }
+    records
+}
+
+/// The v2 records (each with a `terrain` list).
+pub fn load_v2() -> Vec<Value> {
+    load_file("paper_robot_v2.json")
+}
+
+fn load_file(name: &str) -> Vec<Value> {
     let dir = env!("CARGO_MANIFEST_DIR");
-    let shared = format!("{dir}/../../../shared/vectors/paper_robot.json");
-    let local = format!("{dir}/tests/data/paper_robot.json");
+    let shared = format!("{dir}/../../../shared/vectors/{name}");
+    let local = format!("{dir}/tests/data/{name}");
     let text = std::fs::read_to_string(&shared)
         .or_else(|_| std::fs::read_to_string(&local))
         .expect("reference vectors");

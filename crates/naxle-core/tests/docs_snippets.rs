@@ -77,7 +77,7 @@ fn check_scenario(body: &str) -> Result<(), String> {
     options.t_end = options.t_end.min(2e-3);
     let out = simulate(
         &scenario.model,
-        &scenario.surface,
+        &scenario.world,
         TorqueInput::Schedule(&scenario.torque),
         &options,
     )
@@ -396,7 +396,7 @@ fn model_doc_numbers_match_the_code() {
             "model.md states {prefix}{stated}, the code gives {value}"
         );
     }
-    let q = naxle_core::equilibrium(&m, 0.0, 0.0, 0.0).unwrap();
+    let q = naxle_core::equilibrium(&m, &naxle_core::Terrain::flat(), 0.0, 0.0, 0.0).unwrap();
     assert!((q[2] - 0.10).abs() < 1e-12, "z at rest = {}", q[2]);
     assert!((q[m.q_layout.height] - 0.07).abs() < 1e-12);
 }

@@ -6,7 +6,7 @@ mod common_robots;
 use common_robots::*;
 use faer::Mat;
 use nalgebra::DMatrix;
-use naxle_core::{dense, energy, forward_dynamics, velocity, Data, Model};
+use naxle_core::{dense, energy, forward_dynamics, velocity, Data, Model, Terrain, World};
 
 const SEED: u64 = 0x5eed_0001;
 const STATES_PER_MODEL: usize = 3;
@@ -29,25 +29,32 @@ fn mat_t_vec(m: &Mat<f64>, x: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Every (name, model, config, q, v, tau) case of the identity tests.
+/// Every (name, model, config, q, v, tau, terrain) case of the identity tests: suspended robots
+/// alternate between flat ground and a terrain of every kind.
 fn for_each_state(
-    mut f: impl FnMut(&str, &naxle_core::RobotConfig, &Model, &[f64], &[f64], &[f64]),
+    mut f: impl FnMut(&str, &naxle_core::RobotConfig, &Model, &[f64], &[f64], &[f64], &Terrain),
 ) {
     let mut rng = Rng::new(SEED ^ 0xabc);
     let models = random_models(SEED);
     assert!(models.len() > 20);
-    for (name, cfg, model) in &models {
+    let mut on_terrain = 0;
+    for (m, (name, cfg, model)) in models.iter().enumerate() {
         for s in 0..STATES_PER_MODEL {
             let (q, v) = random_state(&mut rng, model);
             let tau = random_tau(&mut rng, model);
-            f(&format!("{name} state {s}"), cfg, model, &q, &v, &tau);
+            let terrain = terrain_for(model, m + s);
+            on_terrain += usize::from(!terrain.is_flat());
+            let name = format!("{name} state {s} ({cfg:?})", cfg = cfg.traction_point);
+            let name = if terrain.is_flat() { name } else { format!("{name} on terrain") };
+            f(&name, cfg, model, &q, &v, &tau, &terrain);
         }
     }
+    assert!(on_terrain > 10, "{on_terrain} states on a terrain");
 }
 
 #[test]
 fn constraint_matrix_annihilates_null_space() {
-    for_each_state(|name, _, model, q, _, _| {
+    for_each_state(|name, _, model, q, _, _, _terrain| {
         let a = dense::constraint_matrix(model, q).unwrap();
         let s = dense::null_space(model, q).unwrap();
         assert_eq!(
@@ -103,7 +110,7 @@ fn constraint_matrix_annihilates_null_space() {
 #[test]
 fn reduced_mass_matrix_is_spd_and_matches_structured_blocks() {
     let tau_surface = naxle_core::Surface::preset("loose_gravel").unwrap();
-    for_each_state(|name, cfg, model, q, v, tau| {
+    for_each_state(|name, cfg, model, q, v, tau, terrain| {
         let hbar = dense::reduced_mass_matrix(model, q).unwrap();
         let nv = model.nv;
         assert_eq!((hbar.nrows(), hbar.ncols()), (nv, nv));
@@ -130,7 +137,7 @@ fn reduced_mass_matrix_is_spd_and_matches_structured_blocks() {
 
         // Structured body block.
         let mut data = Data::new(model);
-        forward_dynamics(model, &mut data, q, v, tau, &tau_surface).unwrap();
+        forward_dynamics(model, &mut data, q, v, tau, &World::new(tau_surface.clone(), terrain.clone())).unwrap();
         let dofs = model.body_dofs();
         let nb = dofs.len();
         assert_eq!(
@@ -181,7 +188,7 @@ fn reduced_mass_matrix_is_spd_and_matches_structured_blocks() {
 #[test]
 fn mass_matrix_is_hessian_of_kinetic_energy() {
     let mut rng = Rng::new(SEED ^ 0x77);
-    for_each_state(|name, _, model, q, _, _| {
+    for_each_state(|name, _, model, q, _, _, _terrain| {
         let nq = model.nq;
         let h = dense::mass_matrix(model, q).unwrap();
         let qd0: Vec<f64> = (0..nq).map(|_| rng.range(-1.0, 1.0)).collect();
@@ -216,7 +223,7 @@ fn mass_matrix_is_hessian_of_kinetic_energy() {
 
 #[test]
 fn coriolis_matches_its_definition() {
-    for_each_state(|name, _, model, q, v, _| {
+    for_each_state(|name, _, model, q, v, _, _terrain| {
         let nq = model.nq;
         let c = dense::coriolis(model, q, v).unwrap();
         let qd = dense::velocity_dense(model, q, v).unwrap();
@@ -251,17 +258,17 @@ fn coriolis_matches_its_definition() {
 
 #[test]
 fn potential_and_damping_forces_are_gradients() {
-    for_each_state(|name, _, model, q, v, _| {
+    for_each_state(|name, _, model, q, v, _, terrain| {
         let nq = model.nq;
-        let (g, d) = dense::potential_and_damping_forces(model, q, v).unwrap();
+        let (g, d) = dense::potential_and_damping_forces(model, q, v, terrain).unwrap();
         let eps = 1e-6;
         let mut qs = q.to_vec();
         let mut grad = vec![0.0; nq];
         for k in 0..nq {
             qs[k] = q[k] + eps;
-            let up = energy::potential_energy(model, &qs);
+            let up = energy::potential_energy(model, &qs, terrain);
             qs[k] = q[k] - eps;
-            let um = energy::potential_energy(model, &qs);
+            let um = energy::potential_energy(model, &qs, terrain);
             qs[k] = q[k];
             grad[k] = (up - um) / (2.0 * eps);
         }
@@ -274,9 +281,9 @@ fn potential_and_damping_forces_are_gradients() {
         let h = 1e-3;
         for k in 0..nq {
             x[k] = qd[k] + h;
-            let dp = energy::dissipation_full(model, q, &x);
+            let dp = energy::dissipation_full(model, q, &x, terrain);
             x[k] = qd[k] - h;
-            let dm = energy::dissipation_full(model, q, &x);
+            let dm = energy::dissipation_full(model, q, &x, terrain);
             x[k] = qd[k];
             dgrad[k] = (dp - dm) / (2.0 * h);
         }
@@ -287,8 +294,8 @@ fn potential_and_damping_forces_are_gradients() {
 
 #[test]
 fn structured_forward_dynamics_matches_dense_and_multiplier_forms() {
-    let surfaces = test_surfaces();
-    for_each_state(|name, _, model, q, v, tau| {
+    for_each_state(|name, _, model, q, v, tau, terrain| {
+        let surfaces = test_worlds(terrain);
         let mut data = Data::new(model);
         for (sname, surface) in &surfaces {
             let what = format!("{name} on {sname}");
@@ -323,7 +330,7 @@ fn structured_forward_dynamics_matches_dense_and_multiplier_forms() {
             let qdd: Vec<f64> = (0..model.nq).map(|i| sv[i] + sdv[i]).collect();
             let hq = mat_vec(&dense::mass_matrix(model, q).unwrap(), &qdd);
             let c = dense::coriolis(model, q, v).unwrap();
-            let (g, d) = dense::potential_and_damping_forces(model, q, v).unwrap();
+            let (g, d) = dense::potential_and_damping_forces(model, q, v, terrain).unwrap();
             let qf = dense::applied_forces(model, q, v, tau, surface).unwrap();
             let r: Vec<f64> = (0..model.nq)
                 .map(|i| hq[i] + c[i] + g[i] + d[i] - qf[i])
@@ -362,12 +369,12 @@ fn structured_forward_dynamics_matches_dense_and_multiplier_forms() {
 #[test]
 fn velocity_matches_dense_null_space() {
     let surface = naxle_core::Surface::preset("dry_asphalt").unwrap();
-    for_each_state(|name, _, model, q, v, tau| {
+    for_each_state(|name, _, model, q, v, tau, terrain| {
         let mut data = Data::new(model);
         let qdot = velocity(model, &mut data, q, v).unwrap().to_vec();
         let want = dense::velocity_dense(model, q, v).unwrap();
         assert_vec_near(&format!("{name}: velocity"), &qdot, &want, 1e-13, 1e-14);
-        forward_dynamics(model, &mut data, q, v, tau, &surface).unwrap();
+        forward_dynamics(model, &mut data, q, v, tau, &World::new(surface.clone(), terrain.clone())).unwrap();
         assert_vec_near(
             &format!("{name}: data.qdot after forward_dynamics"),
             &data.qdot,
@@ -388,8 +395,8 @@ fn velocity_matches_dense_null_space() {
 
 #[test]
 fn reduced_mass_matrix_times_acceleration_is_reduced_rhs() {
-    let surfaces = test_surfaces();
-    for_each_state(|name, _, model, q, v, tau| {
+    for_each_state(|name, _, model, q, v, tau, terrain| {
+        let surfaces = test_worlds(terrain);
         let mut data = Data::new(model);
         let hbar = dense::reduced_mass_matrix(model, q).unwrap();
         for (sname, surface) in &surfaces {

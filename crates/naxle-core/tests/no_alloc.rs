@@ -100,7 +100,7 @@ fn forward_dynamics_allocates_nothing() {
                 (q, v, random_tau(&mut rng, &model))
             })
             .collect();
-        for (sname, surface) in test_surfaces() {
+        for (sname, surface) in test_worlds(&terrain_for(&model, 1)) {
             let mut data = Data::new(&model);
             let (count, sum) = allocations(|| {
                 let mut sum = 0.0;
@@ -126,7 +126,7 @@ fn other_evaluations_allocate_nothing() {
     for (name, model) in robots() {
         let (q, v) = random_state(&mut rng, &model);
         let tau = random_tau(&mut rng, &model);
-        for (sname, surface) in test_surfaces() {
+        for (sname, surface) in test_worlds(&terrain_for(&model, 1)) {
             let mut data = Data::new(&model);
             let (count, sum) = allocations(|| {
                 let mut sum = 0.0;
@@ -134,7 +134,7 @@ fn other_evaluations_allocate_nothing() {
                     sum += black_box(velocity(&model, &mut data, &q, &v).unwrap())[0];
                     sum += black_box(wheel_state(&model, &mut data, &q, &v, &surface).unwrap())
                         .normal_load[0];
-                    sum += black_box(energy(&model, &mut data, &q, &v).unwrap()).kinetic;
+                    sum += black_box(energy(&model, &mut data, &q, &v, &surface.terrain).unwrap()).kinetic;
                     sum +=
                         black_box(power(&model, &mut data, &q, &v, &tau, &surface).unwrap()).total;
                 }

@@ -6,6 +6,7 @@ use common_robots::*;
 use naxle_core::config::PerWheel;
 use naxle_core::{
     energy, equilibrium, forward_dynamics, power, wheel_state, Data, Model, RobotConfig, Surface,
+    Terrain, World,
 };
 
 /// The ODE right-hand side `(q, v)' = (S v, v')`, optionally with the integral of
@@ -14,7 +15,7 @@ fn dynamics_rhs<'a>(
     model: &'a Model,
     data: &'a mut Data,
     tau: &'a [f64],
-    surface: &'a Surface,
+    surface: &'a World,
     with_power: bool,
 ) -> impl FnMut(&[f64], &mut [f64]) + 'a {
     let (nq, nv) = (model.nq, model.nv);
@@ -29,12 +30,13 @@ fn dynamics_rhs<'a>(
     }
 }
 
-fn total_energy(model: &Model, data: &mut Data, y: &[f64]) -> f64 {
+fn total_energy(model: &Model, data: &mut Data, y: &[f64], terrain: &Terrain) -> f64 {
     let e = energy(
         model,
         data,
         &y[..model.nq],
         &y[model.nq..model.nq + model.nv],
+        terrain,
     )
     .unwrap();
     e.kinetic + e.potential
@@ -136,7 +138,7 @@ fn assert_at_rest(what: &str, model: &Model, q: &[f64]) {
     let mut data = Data::new(model);
     let v = vec![0.0; model.nv];
     let tau = vec![0.0; model.n_wheels];
-    for (sname, surface) in test_surfaces() {
+    for (sname, surface) in test_worlds(&Terrain::flat()) {
         let vdot = forward_dynamics(model, &mut data, q, &v, &tau, &surface).unwrap();
         let worst = max_abs(vdot);
         assert!(
@@ -150,7 +152,7 @@ fn assert_at_rest(what: &str, model: &Model, q: &[f64]) {
 fn equilibrium_is_at_rest_for_presets() {
     for name in ["paper", "paper_rigid", "six_wheel"] {
         let model = Model::preset(name).unwrap();
-        let q = equilibrium(&model, 1.5, -2.0, 0.7).unwrap();
+        let q = equilibrium(&model, &naxle_core::Terrain::flat(), 1.5, -2.0, 0.7).unwrap();
         assert_eq!((q[0], q[1], q[5]), (1.5, -2.0, 0.7));
         assert_at_rest(name, &model, &q);
     }
@@ -174,7 +176,7 @@ fn equilibrium_with_installed_lengths_is_the_installed_configuration() {
             rng.range(-3.0, 3.0),
             rng.range(-3.0, 3.0),
         );
-        let q = equilibrium(&model, x, y, yaw).unwrap();
+        let q = equilibrium(&model, &naxle_core::Terrain::flat(), x, y, yaw).unwrap();
         let l = model.q_layout;
         let w = model.n_wheels;
         let r = cfg.wheel_radius;
@@ -226,7 +228,7 @@ fn equilibrium_with_free_lengths_matches_independent_newton() {
     for n in 2..=8 {
         let cfg = random_robot(&mut rng, n, false, true, Lengths::Free);
         let model = Model::new(&cfg).unwrap();
-        let q = equilibrium(&model, 0.3, 0.2, rng.range(-3.0, 3.0)).unwrap();
+        let q = equilibrium(&model, &naxle_core::Terrain::flat(), 0.3, 0.2, rng.range(-3.0, 3.0)).unwrap();
         let u = newton_equilibrium(&cfg);
         let l = model.q_layout;
         let got: Vec<f64> = [q[2], q[3], q[4]]
@@ -260,10 +262,13 @@ fn undamped(mut cfg: RobotConfig) -> RobotConfig {
     cfg
 }
 
-fn conserved_run(name: &str, cfg: RobotConfig, seed: u64, dt: f64) {
+fn conserved_run(name: &str, cfg: RobotConfig, seed: u64, dt: f64, terrain: &Terrain) {
     let model = Model::new(&cfg).unwrap();
-    let surface = surface_json(
-        serde_json::json!({"model": "linear", "Cx": 0.0, "Cy": 0.0, "rolling_resistance": 0.0}),
+    let surface = World::new(
+        surface_json(
+            serde_json::json!({"model": "linear", "Cx": 0.0, "Cy": 0.0, "rolling_resistance": 0.0}),
+        ),
+        terrain.clone(),
     );
     let mut rng = Rng::new(seed);
     let (q, v) = random_state(&mut rng, &model);
@@ -271,19 +276,19 @@ fn conserved_run(name: &str, cfg: RobotConfig, seed: u64, dt: f64) {
     let mut y: Vec<f64> = q.iter().chain(&v).copied().collect();
     let mut data = Data::new(&model);
     let mut edata = Data::new(&model);
-    let e0 = total_energy(&model, &mut edata, &y);
-    let t0 = energy(&model, &mut edata, &q, &v).unwrap().kinetic;
+    let e0 = total_energy(&model, &mut edata, &y, &surface.terrain);
+    let t0 = energy(&model, &mut edata, &q, &v, terrain).unwrap().kinetic;
     assert!(t0 > 0.1, "{name}: the initial state should move");
     let steps = (0.5 / dt).round() as usize;
     let mut worst: f64 = 0.0;
     let mut f = dynamics_rhs(&model, &mut data, &tau, &surface, false);
     for _ in 0..steps {
         rk4_step(&mut f, &mut y, dt);
-        let e = total_energy(&model, &mut edata, &y);
+        let e = total_energy(&model, &mut edata, &y, &surface.terrain);
         worst = worst.max((e - e0).abs());
     }
     // The motion was not trivial: the kinetic energy changed a lot.
-    let t_end = energy(&model, &mut edata, &y[..model.nq], &y[model.nq..])
+    let t_end = energy(&model, &mut edata, &y[..model.nq], &y[model.nq..], terrain)
         .unwrap()
         .kinetic;
     assert!(
@@ -304,7 +309,7 @@ fn energy_is_conserved_without_damping_traction_and_torque() {
     // A softer motor joint keeps the fixed step reasonable.
     paper.motor.stiffness = 50.0;
     paper.motor.inertia = 1e-3;
-    conserved_run("paper (soft joint)", paper, 1, 5e-5);
+    conserved_run("paper (soft joint)", paper.clone(), 1, 5e-5, &Terrain::flat());
     let mut rng = Rng::new(2);
     for (n, lengths) in [
         (2, Lengths::Free),
@@ -320,16 +325,51 @@ fn energy_is_conserved_without_damping_traction_and_torque() {
             cfg,
             3 + n as u64,
             5e-5,
+            &Terrain::flat(),
         );
     }
     // The paper's own stiff motor joint with a smaller step.
     let cfg = undamped(RobotConfig::preset("paper").unwrap());
-    conserved_run("paper (stiff joint)", cfg, 7, 5e-6);
+    conserved_run("paper (stiff joint)", cfg, 7, 5e-6, &Terrain::flat());
+}
+
+/// MODEL.md §13: `E` is conserved on every terrain kind (each alone, and all together), for
+/// both traction points.
+#[test]
+fn energy_is_conserved_on_every_terrain_kind() {
+    let kinds = [
+        serde_json::json!([{"kind": "plane", "slope": [0.08, -0.05], "height": 0.02}]),
+        serde_json::json!([{"kind": "waves", "amplitude": 0.01, "wavelength": 0.6, "direction_deg": 30.0}]),
+        serde_json::json!([{"kind": "ridge", "position": 0.0, "width": 3.0, "height": 0.03}]),
+        serde_json::json!([{"kind": "bump", "center": [0.1, 0.0], "radius": 2.0, "height": 0.03}]),
+    ];
+    let mut stiff = RobotConfig::preset("paper_stiff").unwrap();
+    stiff.motor.stiffness = 50.0;
+    stiff.motor.inertia = 1e-3;
+    let stiff = undamped(stiff);
+    let mut mount = stiff.clone();
+    mount.traction_point = naxle_core::TractionPoint::Mount;
+    for (k, t) in kinds.into_iter().enumerate() {
+        let terrain = Terrain::from_json_value(t, None).unwrap();
+        conserved_run(&format!("paper_stiff on terrain kind {k}"), stiff.clone(), 11 + k as u64, 5e-6, &terrain);
+    }
+    conserved_run("paper_stiff on every kind", stiff, 17, 5e-6, &test_terrain());
+    conserved_run("paper_stiff (mount) on every kind", mount, 18, 5e-6, &test_terrain());
+}
+
+/// MODEL.md §13: the power balance holds on every terrain kind.
+#[test]
+fn power_balance_holds_on_terrain() {
+    let cfg = RobotConfig::preset("paper_stiff").unwrap();
+    let tau = [0.3, 0.5, 0.35, 0.6];
+    for (sname, surface) in test_worlds(&test_terrain()) {
+        power_balance_run(&format!("{sname} on terrain"), &surface, &cfg, &tau, 5e-6, 0.1);
+    }
 }
 
 fn power_balance_run(
     sname: &str,
-    surface: &Surface,
+    surface: &World,
     cfg: &RobotConfig,
     tau: &[f64],
     dt: f64,
@@ -337,14 +377,14 @@ fn power_balance_run(
 ) {
     let model = Model::new(cfg).unwrap();
     let (nq, nv) = (model.nq, model.nv);
-    let q = equilibrium(&model, 0.0, 0.0, 0.3).unwrap();
+    let q = equilibrium(&model, &surface.terrain, 0.0, 0.0, 0.3).unwrap();
     let mut v = vec![0.0; nv];
     v[0] = 0.2; // moving forward a little
     let mut y: Vec<f64> = q.iter().chain(&v).copied().collect();
     y.push(0.0);
     let mut data = Data::new(&model);
     let mut edata = Data::new(&model);
-    let e0 = total_energy(&model, &mut edata, &y);
+    let e0 = total_energy(&model, &mut edata, &y, &surface.terrain);
     let steps = (duration / dt).round() as usize;
     let mut abs_terms = 0.0; // ∫ (|input| + |traction| + |rolling| + |damping|) dt (rectangle rule)
     let (mut input, mut traction, mut damping) = (0.0, 0.0, 0.0);
@@ -361,7 +401,7 @@ fn power_balance_run(
         damping += dt * p.damping;
 
         // The decomposition, with every term recomputed here from its definition.
-        let e = energy(&model, &mut edata, qq, vv).unwrap();
+        let e = energy(&model, &mut edata, qq, vv, &surface.terrain).unwrap();
         let wh = wheel_state(&model, &mut edata, qq, vv, surface).unwrap();
         let vl = model.v_layout;
         let r = model.wheel_radius;
@@ -406,7 +446,7 @@ fn power_balance_run(
             "{sname}: {p:?}"
         );
     }
-    let e1 = total_energy(&model, &mut edata, &y);
+    let e1 = total_energy(&model, &mut edata, &y, &surface.terrain);
     let integral = y[nq + nv];
     assert!(
         input > 0.0 && traction < 0.0 && damping > 0.0,
@@ -432,7 +472,7 @@ fn power_balance_run(
 fn power_balance_holds_along_driven_runs() {
     let cfg = RobotConfig::preset("paper").unwrap();
     let tau = [0.6, 1.2, 0.8, 1.5];
-    for (sname, surface) in test_surfaces() {
+    for (sname, surface) in test_worlds(&Terrain::flat()) {
         power_balance_run(sname, &surface, &cfg, &tau, 1e-5, 0.3);
     }
     // A random six-axle robot with per-wheel lists and backlash.
@@ -440,7 +480,7 @@ fn power_balance_holds_along_driven_runs() {
     let mut cfg = random_robot(&mut rng, 6, false, true, Lengths::Free);
     cfg.motor.backlash = 0.01;
     let tau: Vec<f64> = (0..12).map(|_| rng.range(0.2, 1.5)).collect();
-    let surface = Surface::preset("loose_gravel").unwrap();
+    let surface = World::from(Surface::preset("loose_gravel").unwrap());
     power_balance_run("six axles on loose_gravel", &surface, &cfg, &tau, 1e-5, 0.3);
 }
 
@@ -454,8 +494,8 @@ fn equal_torques_keep_a_level_robot_straight() {
     let l = model.q_layout;
     let tau = [1.0; 4];
     for sname in ["loose_gravel", "ice"] {
-        let surface = Surface::preset(sname).unwrap();
-        let q = equilibrium(&model, 0.0, 0.0, 0.0).unwrap();
+        let surface = World::from(Surface::preset(sname).unwrap());
+        let q = equilibrium(&model, &naxle_core::Terrain::flat(), 0.0, 0.0, 0.0).unwrap();
         let mut y: Vec<f64> = q
             .iter()
             .copied()

@@ -6,7 +6,7 @@ use std::ops::ControlFlow;
 use naxle_core::config::{PerWheel, StageConfig};
 use naxle_core::{
     run, simulate, Method, Model, NaxleError, RobotConfig, Sample, SampleObserver, ScenarioConfig,
-    SimOptions, Surface, SurfaceConfig, SurfaceTable, TorqueInput, TorqueSchedule, Trajectory,
+    SimOptions, Surface, SurfaceConfig, SurfaceTable, TorqueInput, TorqueSchedule, Trajectory, World,
 };
 
 fn frictionless() -> Surface {
@@ -31,8 +31,8 @@ fn undamped_paper() -> Model {
 #[test]
 fn conservative_run_conserves_energy_over_two_seconds() {
     let model = undamped_paper();
-    let surface = frictionless();
-    let mut q0 = naxle_core::equilibrium(&model, 0.0, 0.0, 0.3).unwrap();
+    let surface = World::from(frictionless());
+    let mut q0 = naxle_core::equilibrium(&model, &naxle_core::Terrain::flat(), 0.0, 0.0, 0.3).unwrap();
     q0[2] += 0.004;
     q0[3] = 0.02;
     q0[4] = -0.03;
@@ -77,7 +77,7 @@ fn power_balance_holds_over_paper_case1() {
     let sc = sc.build().unwrap();
     let out = simulate(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &sc.options,
     )
@@ -108,7 +108,7 @@ fn all_paper_cases_run_four_seconds_from_rest() {
         let sc = ScenarioConfig::preset(name).unwrap().build().unwrap();
         let out = simulate(
             &sc.model,
-            &sc.surface,
+            &sc.world,
             TorqueInput::Schedule(&sc.torque),
             &sc.options,
         )
@@ -161,7 +161,7 @@ impl SampleObserver for Steps {
 #[test]
 fn no_step_straddles_a_schedule_breakpoint() {
     let model = Model::preset("paper").unwrap();
-    let surface = Surface::preset("ice").unwrap();
+    let surface = World::from(Surface::preset("ice").unwrap());
     let breaks = [0.0, 0.0123, 0.05, 0.0777];
     let schedule = TorqueSchedule::new(
         breaks
@@ -205,7 +205,7 @@ fn no_step_straddles_a_schedule_breakpoint() {
 #[test]
 fn controller_is_sampled_at_its_period_and_held() {
     let model = Model::preset("paper").unwrap();
-    let surface = Surface::preset("loose_gravel").unwrap();
+    let surface = World::from(Surface::preset("loose_gravel").unwrap());
     let mut ticks = Vec::new();
     let mut controller = |t: f64, _q: &[f64], v: &[f64], tau: &mut [f64]| -> Result<(), String> {
         ticks.push(t);
@@ -248,7 +248,7 @@ fn controller_is_sampled_at_its_period_and_held() {
 #[test]
 fn controller_error_ends_the_run_with_its_message() {
     let model = Model::preset("paper").unwrap();
-    let surface = Surface::preset("ice").unwrap();
+    let surface = World::from(Surface::preset("ice").unwrap());
     let mut controller = |t: f64, _q: &[f64], _v: &[f64], tau: &mut [f64]| -> Result<(), String> {
         tau.fill(0.1);
         if t > 0.05 {
@@ -291,7 +291,7 @@ fn solver_failure_returns_the_trajectory_so_far() {
     options.solver.max_steps = 200;
     let out = simulate(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &options,
     )
@@ -320,7 +320,7 @@ fn rk4_method_agrees_with_rk45() {
     options.solver.dt_out = 0.1;
     let a = simulate(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &options,
     )
@@ -329,7 +329,7 @@ fn rk4_method_agrees_with_rk45() {
     options.solver.dt = 1e-4;
     let b = simulate(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &options,
     )
@@ -350,7 +350,7 @@ fn rk4_method_agrees_with_rk45() {
 #[test]
 fn bad_inputs_are_rejected_before_running() {
     let model = Model::preset("paper").unwrap();
-    let surface = Surface::preset("ice").unwrap();
+    let surface = World::from(Surface::preset("ice").unwrap());
     let schedule = TorqueSchedule::paper(4);
     let go = |o: &SimOptions| {
         simulate(&model, &surface, TorqueInput::Schedule(&schedule), o)
@@ -389,7 +389,7 @@ fn equal_torques_drive_straight_and_turn_schedule_turns_right() {
     options.t_end = 1.5;
     let out = simulate(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &options,
     )

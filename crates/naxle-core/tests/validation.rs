@@ -572,10 +572,10 @@ fn preset_with_override_changes_only_that_parameter() {
 #[test]
 fn wrong_sizes_rejected_with_expected_and_found() {
     let model = Model::preset("paper").unwrap();
-    let s = Surface::preset("loose_gravel").unwrap();
+    let s = naxle_core::World::from(Surface::preset("loose_gravel").unwrap());
     let mut data = Data::new(&model);
     let (nq, nv, w) = (model.nq, model.nv, model.n_wheels);
-    let q = naxle_core::equilibrium(&model, 0.0, 0.0, 0.0).unwrap();
+    let q = naxle_core::equilibrium(&model, &naxle_core::Terrain::flat(), 0.0, 0.0, 0.0).unwrap();
     let v = vec![0.0; nv];
     let tau = vec![0.0; w];
     let check = |err: NaxleError, what: &str, expected: usize, found: usize| {
@@ -632,7 +632,7 @@ fn wrong_sizes_rejected_with_expected_and_found() {
         nq,
         5,
     );
-    check(energy(&model, &mut data, &[], &v).unwrap_err(), "q", nq, 0);
+    check(energy(&model, &mut data, &[], &v, &s.terrain).unwrap_err(), "q", nq, 0);
     check(
         power(&model, &mut data, &q, &v, &[1.0], &s).unwrap_err(),
         "tau",
@@ -666,9 +666,9 @@ fn wrong_sizes_rejected_with_expected_and_found() {
 #[test]
 fn non_finite_inputs_rejected() {
     let model = Model::preset("paper").unwrap();
-    let s = Surface::preset("loose_gravel").unwrap();
+    let s = naxle_core::World::from(Surface::preset("loose_gravel").unwrap());
     let mut data = Data::new(&model);
-    let q = naxle_core::equilibrium(&model, 0.0, 0.0, 0.0).unwrap();
+    let q = naxle_core::equilibrium(&model, &naxle_core::Terrain::flat(), 0.0, 0.0, 0.0).unwrap();
     let v = vec![0.0; model.nv];
     let tau = vec![0.0; model.n_wheels];
     let mut bad_q = q.clone();
@@ -706,7 +706,7 @@ fn non_finite_inputs_rejected() {
         }
     );
     assert!(err.to_string().contains("`tau` at index 2: -inf"), "{err}");
-    let err = naxle_core::equilibrium(&model, f64::NAN, 0.0, 0.0).unwrap_err();
+    let err = naxle_core::equilibrium(&model, &naxle_core::Terrain::flat(), f64::NAN, 0.0, 0.0).unwrap_err();
     assert!(
         matches!(err, NaxleError::NonFiniteInput { index: 0, .. }),
         "{err:?}"
