@@ -428,10 +428,24 @@ fn evaluate_impl<const FULL: bool>(
             // One point carries both horizontal masses.
             let m_h = params.particle_mass + m_w;
             let [ax, ay] = mk.accel_vp;
-            add_point(&mut m, &mut f, m_h, &mk.jac_angular, gx - m_h * ax, gy - m_h * ay);
+            add_point(
+                &mut m,
+                &mut f,
+                m_h,
+                &mk.jac_angular,
+                gx - m_h * ax,
+                gy - m_h * ay,
+            );
         } else {
             let [ax, ay] = ck.accel_vp;
-            add_point(&mut m, &mut f, m_w, &ck.jac_angular, gx - m_w * ax, gy - m_w * ay);
+            add_point(
+                &mut m,
+                &mut f,
+                m_w,
+                &ck.jac_angular,
+                gx - m_w * ax,
+                gy - m_w * ay,
+            );
             let m_l = params.particle_mass;
             let [ax, ay] = mk.accel_vp;
             add_point(&mut m, &mut f, m_l, &mk.jac_angular, -m_l * ax, -m_l * ay);
@@ -800,9 +814,8 @@ mod tests {
             for surface in &surfaces {
                 let tan_peak = surface.table_tan_peak();
                 let world = World::new(surface.clone(), terrain.clone());
-                let (ok, p) = evaluate_rhs(
-                    &model, &mut qdot, &mut vdot, &q, &v, &tau, &world, tan_peak,
-                );
+                let (ok, p) =
+                    evaluate_rhs(&model, &mut qdot, &mut vdot, &q, &v, &tau, &world, tan_peak);
                 assert!(ok);
                 assert!(evaluate(
                     &model,

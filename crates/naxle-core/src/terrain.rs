@@ -7,6 +7,7 @@
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -121,8 +122,9 @@ pub struct HeightGrid {
     pub nx: usize,
     /// Rows `n_y` (along `y`).
     pub ny: usize,
-    /// Row-major heights, `heights[k * nx + i]` at `(x_0 + i Δx, y_0 + k Δy)`.
-    pub heights: Vec<f64>,
+    /// Row-major heights, `heights[k * nx + i]` at `(x_0 + i Δx, y_0 + k Δy)` (shared: cloning a
+    /// terrain does not copy its grids).
+    pub heights: Arc<[f64]>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -284,7 +286,7 @@ impl Terrain {
                         spacing,
                         nx,
                         ny,
-                        heights: values,
+                        heights: values.into(),
                     }))
                 }
             };
@@ -309,18 +311,24 @@ impl Terrain {
         };
         let mut configs = Vec::with_capacity(items.len().min(MAX_COMPONENTS + 1));
         for (k, item) in items.into_iter().enumerate() {
-            configs.push(
-                serde_json::from_value::<TerrainConfig>(item).map_err(|e| NaxleError::Parse {
+            configs.push(serde_json::from_value::<TerrainConfig>(item).map_err(|e| {
+                NaxleError::Parse {
                     source_name: format!("terrain[{k}]"),
                     message: e.to_string(),
-                })?,
-            );
+                }
+            })?);
         }
         Terrain::new(&configs, base_dir)
     }
 
     /// A height map from row-major heights (`ny` rows of `nx`), validated like a `grid` component.
-    pub fn grid(origin: [f64; 2], spacing: [f64; 2], nx: usize, ny: usize, heights: Vec<f64>) -> Result<Terrain> {
+    pub fn grid(
+        origin: [f64; 2],
+        spacing: [f64; 2],
+        nx: usize,
+        ny: usize,
+        heights: Vec<f64>,
+    ) -> Result<Terrain> {
         if heights.len() != nx.saturating_mul(ny) {
             return Err(NaxleError::DimensionMismatch {
                 what: "terrain grid heights".into(),
@@ -583,8 +591,7 @@ fn parse_npy(bytes: &[u8]) -> std::result::Result<(usize, usize, Vec<f64>), Stri
         .checked_add(hlen)
         .filter(|&e| e <= bytes.len() && hlen <= 65_536)
         .ok_or_else(|| err("header length beyond the file"))?;
-    let header =
-        std::str::from_utf8(&bytes[start..end]).map_err(|_| err("header is not text"))?;
+    let header = std::str::from_utf8(&bytes[start..end]).map_err(|_| err("header is not text"))?;
     let descr = dict_value(header, "descr").ok_or_else(|| err("no 'descr'"))?;
     let width = match descr.trim_matches(|c| c == '\'' || c == '"') {
         "<f8" => 8,
@@ -745,6 +752,70 @@ impl HeightGrid {
     }
 }
 
+/// Reads terrain components from a file: TOML with `[[terrain]]` tables, or JSON (a list of
+/// components, or an object with a `terrain` list). Relative grid files in it are relative to
+/// the file's folder: the returned folder is the one to pass to [`Terrain::new`].
+pub fn read_terrain_file(path: &Path) -> Result<(Vec<TerrainConfig>, PathBuf)> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct File {
+        #[serde(default)]
+        terrain: Vec<TerrainConfig>,
+    }
+    let name = path.display().to_string();
+    let meta = std::fs::metadata(path).map_err(|e| NaxleError::Parse {
+        source_name: name.clone(),
+        message: format!("cannot read the terrain file: {e}"),
+    })?;
+    if meta.len() > 256 << 20 {
+        return Err(NaxleError::Parse {
+            source_name: name,
+            message: format!("{} bytes: a terrain file may have at most 256 MiB (put large grids in an .npy file)", meta.len()),
+        });
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| NaxleError::Parse {
+        source_name: name.clone(),
+        message: format!("cannot read the terrain file: {e}"),
+    })?;
+    let parse_err = |message: String| NaxleError::Parse {
+        source_name: name.clone(),
+        message,
+    };
+    let configs = if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
+        let value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| parse_err(e.to_string()))?;
+        let list = match value {
+            serde_json::Value::Object(mut m) if m.contains_key("terrain") => {
+                m.remove("terrain").unwrap_or_default()
+            }
+            other => other,
+        };
+        let items = match list {
+            serde_json::Value::Array(items) => items,
+            other => vec![other],
+        };
+        items
+            .into_iter()
+            .enumerate()
+            .map(|(k, item)| {
+                serde_json::from_value(item).map_err(|e| parse_err(format!("terrain[{k}]: {e}")))
+            })
+            .collect::<Result<Vec<_>>>()?
+    } else {
+        toml::from_str::<File>(&text)
+            .map_err(|e| parse_err(e.to_string()))?
+            .terrain
+    };
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    Ok((configs, dir))
+}
+
 /// Everything outside the robot: the ground's shape and its surface (MODEL.md §3.1, §8). The
 /// one value that travels beside a [`crate::Model`] into the dynamics, the energy, the
 /// equilibrium and the simulation.
@@ -809,7 +880,11 @@ mod tests {
     #[test]
     fn gradients_match_finite_differences() {
         let rows: Vec<Vec<f64>> = (0..6)
-            .map(|k| (0..7).map(|i| ((i * 7 + k * 3) % 5) as f64 * 0.01).collect())
+            .map(|k| {
+                (0..7)
+                    .map(|i| ((i * 7 + k * 3) % 5) as f64 * 0.01)
+                    .collect()
+            })
             .collect();
         let t = Terrain::new(
             &[
@@ -849,7 +924,10 @@ mod tests {
             let y = -0.5 + 0.0053 * ((k * 37) % 200) as f64;
             let (_, g) = t.height_gradient(x, y);
             let n = fd(&t, x, y);
-            assert!((g[0] - n[0]).abs() < 1e-6 && (g[1] - n[1]).abs() < 1e-6, "{x} {y}: {g:?} {n:?}");
+            assert!(
+                (g[0] - n[0]).abs() < 1e-6 && (g[1] - n[1]).abs() < 1e-6,
+                "{x} {y}: {g:?} {n:?}"
+            );
         }
     }
 
@@ -882,13 +960,18 @@ mod tests {
         .unwrap_err();
         assert!(e.to_string().contains("terrain[2].wavelength"), "{e}");
         let e = Terrain::from_json_value(serde_json::json!([{"kind": "hill"}]), None).unwrap_err();
-        assert!(e.to_string().contains("terrain[0]") && e.to_string().contains("hill"), "{e}");
-        let ragged = serde_json::json!({"kind": "grid", "spacing": [1, 1], "heights": [[0, 1], [0]]});
+        assert!(
+            e.to_string().contains("terrain[0]") && e.to_string().contains("hill"),
+            "{e}"
+        );
+        let ragged =
+            serde_json::json!({"kind": "grid", "spacing": [1, 1], "heights": [[0, 1], [0]]});
         let e = Terrain::from_json_value(ragged, None).unwrap_err();
         assert!(e.to_string().contains("terrain[0].heights[1]"), "{e}");
         let small = serde_json::json!({"kind": "grid", "spacing": [1, 1], "heights": [[0, 1]]});
         assert!(Terrain::from_json_value(small, None).is_err());
-        let missing = serde_json::json!({"kind": "grid", "spacing": [1, 1], "file": "/nonexistent/g.csv"});
+        let missing =
+            serde_json::json!({"kind": "grid", "spacing": [1, 1], "file": "/nonexistent/g.csv"});
         let e = Terrain::from_json_value(missing, None).unwrap_err();
         assert!(e.to_string().contains("terrain[0].file"), "{e}");
     }
@@ -923,12 +1006,19 @@ mod tests {
         };
         let a = load("g.csv").unwrap();
         let b = load("g.npy").unwrap();
-        assert_eq!(a.grids().next().unwrap().heights, b.grids().next().unwrap().heights);
+        assert_eq!(
+            a.grids().next().unwrap().heights,
+            b.grids().next().unwrap().heights
+        );
+        assert_eq!(a.grids().next().unwrap().heights.len(), 6);
         assert!((a.height(1.0, 1.0) - 0.4).abs() < 1e-15);
         std::fs::write(dir.join("bad.csv"), "0 1 2\n0 1\n").unwrap();
         assert!(load("bad.csv").unwrap_err().to_string().contains("ragged"));
         std::fs::write(dir.join("bad.npy"), &npy[..npy.len() - 3]).unwrap();
-        assert!(load("bad.npy").unwrap_err().to_string().contains("malformed"));
+        assert!(load("bad.npy")
+            .unwrap_err()
+            .to_string()
+            .contains("malformed"));
         std::fs::remove_dir_all(&dir).ok();
     }
 }

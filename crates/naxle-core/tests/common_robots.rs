@@ -218,7 +218,8 @@ pub fn random_state(rng: &mut Rng, model: &Model) -> (Vec<f64>, Vec<f64>) {
     let w = model.n_wheels;
     let ql = model.q_layout;
     let mut q = equilibrium(
-        model, &naxle_core::Terrain::flat(),
+        model,
+        &naxle_core::Terrain::flat(),
         rng.range(-5.0, 5.0),
         rng.range(-5.0, 5.0),
         rng.range(-3.2, 3.2),

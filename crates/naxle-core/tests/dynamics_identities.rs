@@ -45,7 +45,11 @@ fn for_each_state(
             let terrain = terrain_for(model, m + s);
             on_terrain += usize::from(!terrain.is_flat());
             let name = format!("{name} state {s} ({cfg:?})", cfg = cfg.traction_point);
-            let name = if terrain.is_flat() { name } else { format!("{name} on terrain") };
+            let name = if terrain.is_flat() {
+                name
+            } else {
+                format!("{name} on terrain")
+            };
             f(&name, cfg, model, &q, &v, &tau, &terrain);
         }
     }
@@ -137,7 +141,15 @@ fn reduced_mass_matrix_is_spd_and_matches_structured_blocks() {
 
         // Structured body block.
         let mut data = Data::new(model);
-        forward_dynamics(model, &mut data, q, v, tau, &World::new(tau_surface.clone(), terrain.clone())).unwrap();
+        forward_dynamics(
+            model,
+            &mut data,
+            q,
+            v,
+            tau,
+            &World::new(tau_surface.clone(), terrain.clone()),
+        )
+        .unwrap();
         let dofs = model.body_dofs();
         let nb = dofs.len();
         assert_eq!(
@@ -374,7 +386,15 @@ fn velocity_matches_dense_null_space() {
         let qdot = velocity(model, &mut data, q, v).unwrap().to_vec();
         let want = dense::velocity_dense(model, q, v).unwrap();
         assert_vec_near(&format!("{name}: velocity"), &qdot, &want, 1e-13, 1e-14);
-        forward_dynamics(model, &mut data, q, v, tau, &World::new(surface.clone(), terrain.clone())).unwrap();
+        forward_dynamics(
+            model,
+            &mut data,
+            q,
+            v,
+            tau,
+            &World::new(surface.clone(), terrain.clone()),
+        )
+        .unwrap();
         assert_vec_near(
             &format!("{name}: data.qdot after forward_dynamics"),
             &data.qdot,

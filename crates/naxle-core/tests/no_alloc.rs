@@ -134,7 +134,8 @@ fn other_evaluations_allocate_nothing() {
                     sum += black_box(velocity(&model, &mut data, &q, &v).unwrap())[0];
                     sum += black_box(wheel_state(&model, &mut data, &q, &v, &surface).unwrap())
                         .normal_load[0];
-                    sum += black_box(energy(&model, &mut data, &q, &v, &surface.terrain).unwrap()).kinetic;
+                    sum += black_box(energy(&model, &mut data, &q, &v, &surface.terrain).unwrap())
+                        .kinetic;
                     sum +=
                         black_box(power(&model, &mut data, &q, &v, &tau, &surface).unwrap()).total;
                 }

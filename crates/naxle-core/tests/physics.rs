@@ -228,7 +228,14 @@ fn equilibrium_with_free_lengths_matches_independent_newton() {
     for n in 2..=8 {
         let cfg = random_robot(&mut rng, n, false, true, Lengths::Free);
         let model = Model::new(&cfg).unwrap();
-        let q = equilibrium(&model, &naxle_core::Terrain::flat(), 0.3, 0.2, rng.range(-3.0, 3.0)).unwrap();
+        let q = equilibrium(
+            &model,
+            &naxle_core::Terrain::flat(),
+            0.3,
+            0.2,
+            rng.range(-3.0, 3.0),
+        )
+        .unwrap();
         let u = newton_equilibrium(&cfg);
         let l = model.q_layout;
         let got: Vec<f64> = [q[2], q[3], q[4]]
@@ -309,7 +316,13 @@ fn energy_is_conserved_without_damping_traction_and_torque() {
     // A softer motor joint keeps the fixed step reasonable.
     paper.motor.stiffness = 50.0;
     paper.motor.inertia = 1e-3;
-    conserved_run("paper (soft joint)", paper.clone(), 1, 5e-5, &Terrain::flat());
+    conserved_run(
+        "paper (soft joint)",
+        paper.clone(),
+        1,
+        5e-5,
+        &Terrain::flat(),
+    );
     let mut rng = Rng::new(2);
     for (n, lengths) in [
         (2, Lengths::Free),
@@ -351,10 +364,28 @@ fn energy_is_conserved_on_every_terrain_kind() {
     mount.traction_point = naxle_core::TractionPoint::Mount;
     for (k, t) in kinds.into_iter().enumerate() {
         let terrain = Terrain::from_json_value(t, None).unwrap();
-        conserved_run(&format!("paper_stiff on terrain kind {k}"), stiff.clone(), 11 + k as u64, 5e-6, &terrain);
+        conserved_run(
+            &format!("paper_stiff on terrain kind {k}"),
+            stiff.clone(),
+            11 + k as u64,
+            5e-6,
+            &terrain,
+        );
     }
-    conserved_run("paper_stiff on every kind", stiff, 17, 5e-6, &test_terrain());
-    conserved_run("paper_stiff (mount) on every kind", mount, 18, 5e-6, &test_terrain());
+    conserved_run(
+        "paper_stiff on every kind",
+        stiff,
+        17,
+        5e-6,
+        &test_terrain(),
+    );
+    conserved_run(
+        "paper_stiff (mount) on every kind",
+        mount,
+        18,
+        5e-6,
+        &test_terrain(),
+    );
 }
 
 /// MODEL.md §13: the power balance holds on every terrain kind.
@@ -363,7 +394,14 @@ fn power_balance_holds_on_terrain() {
     let cfg = RobotConfig::preset("paper_stiff").unwrap();
     let tau = [0.3, 0.5, 0.35, 0.6];
     for (sname, surface) in test_worlds(&test_terrain()) {
-        power_balance_run(&format!("{sname} on terrain"), &surface, &cfg, &tau, 5e-6, 0.1);
+        power_balance_run(
+            &format!("{sname} on terrain"),
+            &surface,
+            &cfg,
+            &tau,
+            5e-6,
+            0.1,
+        );
     }
 }
 

@@ -6,7 +6,8 @@ use std::ops::ControlFlow;
 use naxle_core::config::{PerWheel, StageConfig};
 use naxle_core::{
     run, simulate, Method, Model, NaxleError, RobotConfig, Sample, SampleObserver, ScenarioConfig,
-    SimOptions, Surface, SurfaceConfig, SurfaceTable, TorqueInput, TorqueSchedule, Trajectory, World,
+    SimOptions, Surface, SurfaceConfig, SurfaceTable, TorqueInput, TorqueSchedule, Trajectory,
+    World,
 };
 
 fn frictionless() -> Surface {
@@ -32,7 +33,8 @@ fn undamped_paper() -> Model {
 fn conservative_run_conserves_energy_over_two_seconds() {
     let model = undamped_paper();
     let surface = World::from(frictionless());
-    let mut q0 = naxle_core::equilibrium(&model, &naxle_core::Terrain::flat(), 0.0, 0.0, 0.3).unwrap();
+    let mut q0 =
+        naxle_core::equilibrium(&model, &naxle_core::Terrain::flat(), 0.0, 0.0, 0.3).unwrap();
     q0[2] += 0.004;
     q0[3] = 0.02;
     q0[4] = -0.03;

@@ -632,7 +632,12 @@ fn wrong_sizes_rejected_with_expected_and_found() {
         nq,
         5,
     );
-    check(energy(&model, &mut data, &[], &v, &s.terrain).unwrap_err(), "q", nq, 0);
+    check(
+        energy(&model, &mut data, &[], &v, &s.terrain).unwrap_err(),
+        "q",
+        nq,
+        0,
+    );
     check(
         power(&model, &mut data, &q, &v, &[1.0], &s).unwrap_err(),
         "tau",
@@ -706,7 +711,8 @@ fn non_finite_inputs_rejected() {
         }
     );
     assert!(err.to_string().contains("`tau` at index 2: -inf"), "{err}");
-    let err = naxle_core::equilibrium(&model, &naxle_core::Terrain::flat(), f64::NAN, 0.0, 0.0).unwrap_err();
+    let err = naxle_core::equilibrium(&model, &naxle_core::Terrain::flat(), f64::NAN, 0.0, 0.0)
+        .unwrap_err();
     assert!(
         matches!(err, NaxleError::NonFiniteInput { index: 0, .. }),
         "{err:?}"
