@@ -1,18 +1,75 @@
 //! One right-hand-side evaluation (`forward_dynamics`, state and torques fixed) of the paper's
-//! robot and of robots of n = 1 … 64 axles, structured against the dense (faer) reference.
+//! robot and of robots of n = 1 … 64 axles, structured against the dense (faer) reference; and
+//! the same evaluation on terrain (analytic components, a height-map grid) against flat ground.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use naxle_benches::{moving_state, robot, AXLE_COUNTS};
 use naxle_core::dense::forward_dynamics_dense;
-use naxle_core::{forward_dynamics, Data, Model, Surface};
+use naxle_core::{forward_dynamics, Data, Model, Surface, Terrain, World};
 
 /// Largest axle count of the dense reference (its cost grows like n³).
 const DENSE_MAX_AXLES: usize = 32;
 
-fn surface() -> Surface {
-    Surface::preset("loose_gravel").expect("a surface preset")
+fn surface() -> World {
+    World::from(Surface::preset("loose_gravel").expect("a surface preset"))
+}
+
+/// Waves + ridge + bump, the analytic terrain of the cost target (≤ 1.3× flat).
+fn analytic_terrain() -> Terrain {
+    Terrain::from_json_value(
+        serde_json::json!([
+            {"kind": "waves", "amplitude": 0.005, "wavelength": 0.5, "direction_deg": 10.0},
+            {"kind": "ridge", "position": 0.3, "width": 1.0, "height": 0.02},
+            {"kind": "bump", "center": [0.3, -0.2], "radius": 2.0, "height": 0.02}
+        ]),
+        None,
+    )
+    .expect("a terrain")
+}
+
+/// A 200 × 200 height map at 5 cm over the state's neighbourhood (target ≤ 1.5× flat).
+fn grid_terrain() -> Terrain {
+    let n = 200;
+    let heights: Vec<f64> = (0..n * n)
+        .map(|k| 0.01 * ((k % n) as f64 * 0.3).sin() * ((k / n) as f64 * 0.2).cos())
+        .collect();
+    Terrain::grid([-5.0, -5.0], [0.05, 0.05], n, n, heights).expect("a grid")
+}
+
+fn terrain(c: &mut Criterion) {
+    let base = Surface::preset("loose_gravel").expect("a surface preset");
+    let cases = [
+        ("flat", Terrain::flat()),
+        ("analytic", analytic_terrain()),
+        ("grid", grid_terrain()),
+    ];
+    let mut group = c.benchmark_group("forward_dynamics/terrain");
+    for n in [2usize, 8, 64] {
+        let model = robot(n, false);
+        let (q, v, tau) = moving_state(&model);
+        let mut data = Data::new(&model);
+        for (name, t) in &cases {
+            let world = World::new(base.clone(), t.clone());
+            group.throughput(Throughput::Elements(n as u64));
+            group.bench_with_input(BenchmarkId::new(*name, n), &n, |b, _| {
+                b.iter(|| {
+                    let vdot = forward_dynamics(
+                        &model,
+                        &mut data,
+                        black_box(&q),
+                        black_box(&v),
+                        black_box(&tau),
+                        &world,
+                    )
+                    .expect("forward dynamics");
+                    black_box(vdot[0])
+                })
+            });
+        }
+    }
+    group.finish();
 }
 
 fn paper(c: &mut Criterion) {
@@ -20,6 +77,25 @@ fn paper(c: &mut Criterion) {
     let surface = surface();
     let (q, v, tau) = moving_state(&model);
     let mut data = Data::new(&model);
+    // The v1 reading (traction at the mounts): one kinematics per wheel instead of two.
+    let mut v1 = model.config().clone();
+    v1.traction_point = naxle_core::TractionPoint::Mount;
+    let mount = Model::new(&v1).expect("the paper robot, v1");
+    let mut mount_data = Data::new(&mount);
+    c.bench_function("forward_dynamics/paper_mount", |b| {
+        b.iter(|| {
+            let vdot = forward_dynamics(
+                &mount,
+                &mut mount_data,
+                black_box(&q),
+                black_box(&v),
+                black_box(&tau),
+                &surface,
+            )
+            .expect("forward dynamics");
+            black_box(vdot[0])
+        })
+    });
     c.bench_function("forward_dynamics/paper", |b| {
         b.iter(|| {
             let vdot = forward_dynamics(
@@ -86,6 +162,6 @@ fn scaling(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = naxle_benches::criterion();
-    targets = paper, scaling
+    targets = paper, scaling, terrain
 }
 criterion_main!(benches);

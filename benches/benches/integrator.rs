@@ -37,7 +37,8 @@ fn steps<S: OdeSystem>(sys: &mut S, y0: &[f64], iters: u64) -> Duration {
 
 fn rk45_step(c: &mut Criterion) {
     let model = Model::preset("paper").expect("the paper preset");
-    let surface = Surface::preset("loose_gravel").expect("a surface preset");
+    let surface =
+        naxle_core::World::from(Surface::preset("loose_gravel").expect("a surface preset"));
     let (q, v, tau) = moving_state(&model);
     let mut y0 = q.clone();
     y0.extend_from_slice(&v);

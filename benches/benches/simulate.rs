@@ -35,7 +35,7 @@ fn case1(c: &mut Criterion) {
         b.iter(|| {
             let summary = run(
                 &sc.model,
-                &sc.surface,
+                &sc.world,
                 TorqueInput::Schedule(&sc.torque),
                 &sc.options,
                 &mut NoOp,
@@ -49,7 +49,7 @@ fn case1(c: &mut Criterion) {
         b.iter(|| {
             let out = simulate(
                 &sc.model,
-                &sc.surface,
+                &sc.world,
                 TorqueInput::Schedule(&sc.torque),
                 &sc.options,
             )
@@ -64,10 +64,11 @@ fn case1(c: &mut Criterion) {
     group.bench_function("mcap_1ms", |b| {
         b.iter(|| {
             let info = RunInfo::from_scenario("paper-case1", &config).expect("run info");
-            let mut rec = McapRecorder::create(&path, &sc.model, info).expect("an MCAP file");
+            let mut rec = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info)
+                .expect("an MCAP file");
             let summary = run(
                 &sc.model,
-                &sc.surface,
+                &sc.world,
                 TorqueInput::Schedule(&sc.torque),
                 &sc.options,
                 &mut rec,

@@ -25,7 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let t0 = Instant::now();
             let summary = run(
                 &sc.model,
-                &sc.surface,
+                &sc.world,
                 TorqueInput::Schedule(&sc.torque),
                 &sc.options,
                 &mut NoOp,

@@ -9,9 +9,7 @@ use std::time::Duration;
 
 use criterion::Criterion;
 use naxle_core::integrate::OdeSystem;
-use naxle_core::{
-    equilibrium, forward_dynamics, Data, Model, RobotConfig, Surface, SuspensionKind,
-};
+use naxle_core::{equilibrium, forward_dynamics, Data, Model, RobotConfig, SuspensionKind, World};
 
 /// The axle counts of the scaling benchmarks.
 pub const AXLE_COUNTS: [usize; 7] = [1, 2, 4, 8, 16, 32, 64];
@@ -72,7 +70,8 @@ pub fn moving_state(model: &Model) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let w = model.n_wheels;
     let ql = model.q_layout;
     let vl = model.v_layout;
-    let mut q = equilibrium(model, 0.3, -0.2, 0.4).expect("an equilibrium");
+    let mut q =
+        equilibrium(model, &naxle_core::Terrain::flat(), 0.3, -0.2, 0.4).expect("an equilibrium");
     if !model.rigid {
         q[2] += 0.002;
         q[3] += 0.01;
@@ -107,8 +106,8 @@ pub fn moving_state(model: &Model) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 pub struct RobotSystem<'a> {
     /// The robot.
     pub model: &'a Model,
-    /// The ground.
-    pub surface: &'a Surface,
+    /// The ground: surface and terrain.
+    pub surface: &'a World,
     /// Work space.
     pub data: Data,
     /// Held torques (size `W`).

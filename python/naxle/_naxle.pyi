@@ -8,7 +8,7 @@ accept any array-like (``numpy.asarray`` semantics) and raise ``ConfigError`` ("
 `q`: expected 26, got 3") on a wrong length or a NaN/infinite entry. Units are SI.
 """
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from os import PathLike
 from typing import Any, ClassVar, TypeAlias, TypedDict, final
 
@@ -25,9 +25,11 @@ __all__ = [
     "Recording",
     "RecordingError",
     "Robot",
+    "Scenario",
     "SolverError",
     "StepSizeTooSmall",
     "Surface",
+    "Terrain",
     "TooManySteps",
     "TorqueSchedule",
     "Trajectory",
@@ -45,6 +47,8 @@ __version__: str
 
 _Array: TypeAlias = npt.NDArray[np.float64]
 _SurfaceLike: TypeAlias = Surface | str | Mapping[str, Any]
+_TerrainLike: TypeAlias = Terrain | Mapping[str, Any] | Sequence[Mapping[str, Any]] | None
+_FloatOrArray: TypeAlias = float | _Array
 _Controller: TypeAlias = Callable[[float, _Array, _Array], npt.ArrayLike]
 _TorqueLike: TypeAlias = (
     str | TorqueSchedule | Sequence[tuple[float, npt.ArrayLike]] | _Controller
@@ -152,15 +156,24 @@ class Robot:
     def v_names(self) -> list[str]:
         """Names of the entries of ``v``."""
 
-    def equilibrium(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> _Array:
+    def equilibrium(
+        self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0, *, terrain: _TerrainLike = None
+    ) -> _Array:
         """The static equilibrium configuration ``q`` (nq,) at planar position ``(x, y)`` and
-        heading ``yaw``. ``NumericalError`` if the search fails."""
+        heading ``yaw``, on ``terrain`` (default flat: the rest state of the suspension there;
+        ``x, y, yaw`` are not solved for). ``NumericalError`` if the search fails;
+        ``ConfigError`` for a rigid robot on a non-flat terrain."""
 
     def forward_dynamics(
-        self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, surface: _SurfaceLike
+        self,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        surface: _SurfaceLike,
+        terrain: _TerrainLike = None,
     ) -> _Array:
         """The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
-        ``tau`` (W,) on ``surface`` (MODEL.md §7)."""
+        ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7)."""
 
     def velocity(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Array:
         """``q' = S(q) v`` (nq,) for ``q`` (nq,) and ``v`` (nv,)."""
@@ -178,31 +191,49 @@ class Robot:
         """The constraint matrix ``A(q)`` (rows, nq) of the nonholonomic constraints
         ``A q' = 0``."""
 
-    def energy(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Energy:
-        """Energies at ``(q, v)`` as floats: ``kinetic`` ``T``, ``potential`` ``U`` (springs,
-        gravity, motor joints) and ``dissipation`` (the Rayleigh function ``D``)."""
+    def energy(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, terrain: _TerrainLike = None
+    ) -> _Energy:
+        """Energies at ``(q, v)`` over ``terrain`` (default flat) as floats: ``kinetic`` ``T``,
+        ``potential`` ``U`` (springs, gravity, motor joints) and ``dissipation`` (the Rayleigh
+        function ``D``)."""
 
     def power(
-        self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, surface: _SurfaceLike
+        self,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        surface: _SurfaceLike,
+        terrain: _TerrainLike = None,
     ) -> float:
         """``dE/dt`` of MODEL.md §10 (``E = T + U``) at ``(q, v)`` with torques ``tau``:
         ``input + traction + rolling - damping``. The terms are in ``power_terms``."""
 
     def power_terms(
-        self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, surface: _SurfaceLike
+        self,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        surface: _SurfaceLike,
+        terrain: _TerrainLike = None,
     ) -> _Power:
         """The power balance terms as floats [W]: ``input`` (``Σ τ θm'``), ``traction``
         (``≤ 0``), ``rolling`` (rolling resistance), ``damping`` (``2D``) and ``total``
         (``= power(...)``)."""
 
     def wheel_state(
-        self, q: npt.ArrayLike, v: npt.ArrayLike, surface: _SurfaceLike
+        self,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        surface: _SurfaceLike,
+        terrain: _TerrainLike = None,
     ) -> dict[str, _Array]:
         """Per-wheel quantities at ``(q, v)``, each a (W,) array: ``normal_load`` [N],
         ``slip_ratio``, ``slip_angle`` [rad], ``slip_velocity`` [m/s], ``longitudinal_slip``
         (``r θw − ρ`` [m], from ``q``), ``lateral_slip`` (``η`` [m], from ``q``), ``force_x``,
         ``force_y`` [N], ``rolling_moment`` [N·m], ``upper_compression``,
-        ``lower_compression`` [m]."""
+        ``lower_compression`` [m], ``terrain_height`` (the terrain under the contact point
+        [m])."""
 
     def __reduce__(self) -> tuple[type[Robot], tuple[dict[str, Any]]]:
         """Pickles by configuration."""
@@ -246,6 +277,70 @@ class Surface:
 
     def __eq__(self, value: object, /) -> bool:
         """Equal when the configurations are equal."""
+
+@final
+class Terrain:
+    """The ground's shape ``z = f(x, y)`` (MODEL.md v2 §3.1): the sum of terrain components
+    (none: flat ground).
+
+    ``Terrain(spec)`` takes a component dict (``{"kind": "ridge", "position": 1.0, "width": 0.3,
+    "height": 0.03}``), a list of them, or ``None`` (flat). Kinds: ``flat``, ``plane``
+    (``slope``, ``height``), ``waves`` (``amplitude``, ``wavelength``, ``direction_deg``,
+    ``phase``), ``ridge`` (``position``, ``width``, ``height``, ``direction_deg``), ``bump``
+    (``center``, ``radius``, ``height``) and ``grid`` (``origin``, ``spacing``, ``heights`` rows
+    along y, or ``file``: a CSV or .npy path). Height maps from NumPy:
+    ``Terrain.grid(heights, origin=(x0, y0), spacing=(dx, dy))``. Invalid input raises
+    ``ConfigError`` naming the field (``terrain[2].wavelength``). Terrains compare equal, and
+    pickle, by their components.
+    """
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+    def __new__(
+        cls, spec: Mapping[str, Any] | Sequence[Mapping[str, Any]] | Terrain | None = None
+    ) -> Terrain:
+        """Builds and validates a terrain."""
+
+    @classmethod
+    def grid(
+        cls,
+        heights: npt.ArrayLike,
+        origin: tuple[float, float] | Sequence[float] | None = None,
+        spacing: tuple[float, float] | Sequence[float] | None = None,
+    ) -> Terrain:
+        """A height map from a 2-D array (``n_y`` rows along y of ``n_x`` heights, at least
+        2 × 2): row ``k`` at ``y0 + k dy``, column ``i`` at ``x0 + i dx`` (defaults: origin
+        ``(0, 0)``, spacing ``(1, 1)``). Bicubic Catmull–Rom between samples; clamped outside."""
+
+    @staticmethod
+    def kinds() -> list[tuple[str, str]]:
+        """The component kinds with a one-line description each."""
+
+    def height(self, x: npt.ArrayLike, y: npt.ArrayLike) -> _FloatOrArray:
+        """Height ``f(x, y)`` [m]; vectorised: arrays broadcast like NumPy, two numbers give a
+        float."""
+
+    def gradient(
+        self, x: npt.ArrayLike, y: npt.ArrayLike
+    ) -> tuple[_FloatOrArray, _FloatOrArray]:
+        """The gradient ``(∂f/∂x, ∂f/∂y)``; vectorised like ``height``."""
+
+    @property
+    def is_flat(self) -> bool:
+        """Whether the terrain is flat ground ``z = 0``."""
+
+    @property
+    def config(self) -> list[dict[str, Any]]:
+        """The components as a list of dicts (the scenario-file schema)."""
+
+    def __len__(self) -> int:
+        """Number of components."""
+
+    def __reduce__(self) -> tuple[type[Terrain], tuple[list[dict[str, Any]]]]:
+        """Pickles by components."""
+
+    def __eq__(self, value: object, /) -> bool:
+        """Equal when the components are equal."""
 
 @final
 class TorqueSchedule:
@@ -310,7 +405,7 @@ class Trajectory:
         """Per-wheel outputs, each (T, W): the keys of ``Robot.wheel_state`` (``normal_load``,
         ``slip_ratio``, ``slip_angle``, ``slip_velocity``, ``longitudinal_slip``,
         ``lateral_slip``, ``force_x``, ``force_y``, ``rolling_moment``, ``upper_compression``,
-        ``lower_compression``)."""
+        ``lower_compression``, ``terrain_height``)."""
 
     @property
     def energy(self) -> dict[str, _Array]:
@@ -338,6 +433,10 @@ class Trajectory:
     @property
     def surface(self) -> Surface:
         """The surface simulated."""
+
+    @property
+    def terrain(self) -> Terrain:
+        """The terrain simulated."""
 
     @property
     def q_names(self) -> list[str]:
@@ -505,6 +604,7 @@ def simulate(
     torque: _TorqueLike,
     t_end: float,
     *,
+    terrain: _TerrainLike = None,
     q0: npt.ArrayLike | None = None,
     v0: npt.ArrayLike | None = None,
     dt_out: float = 1e-3,
@@ -514,7 +614,8 @@ def simulate(
     max_steps: int = 10_000_000,
     control_period: float | None = None,
 ) -> Trajectory:
-    """Simulates ``robot`` on ``surface`` from ``t = 0`` to ``t_end`` [s].
+    """Simulates ``robot`` on ``surface`` over ``terrain`` (a ``Terrain``, a component dict or
+    list of them; default flat) from ``t = 0`` to ``t_end`` [s].
 
     ``torque``: ``"paper"`` (the paper's schedule), a ``TorqueSchedule``, a list of
     ``(t_start, tau)`` pairs, or a controller: a callable ``(t, q, v) -> tau`` (W,) called every
@@ -522,7 +623,8 @@ def simulate(
     ``control_period`` is required for a callable and rejected otherwise. The integrator
     restarts at every breakpoint and control tick.
 
-    ``q0`` (nq,): initial configuration (default: ``robot.equilibrium()``); ``v0`` (nv,):
+    ``q0`` (nq,): initial configuration (default: ``robot.equilibrium(terrain=terrain)``);
+    ``v0`` (nv,):
     initial velocity (default zero). ``method``: ``"rk45"`` (adaptive Dormand–Prince,
     tolerances ``rtol``/``atol``) or ``"rk4"`` (fixed step 1e-4 s). ``max_steps`` bounds the
     number of steps. Output is sampled every ``dt_out`` seconds (dense output).
@@ -552,9 +654,59 @@ def simulate_many(
     finished; with ``True`` its entry in the list is the exception instance instead.
     """
 
-def scenario(name: str) -> tuple[Robot, Surface, TorqueSchedule, float]:
-    """A scenario preset (MODEL.md §11, ``scenarios()``) as ``(robot, surface, torque,
-    t_end)``, ready for ``simulate(*naxle.scenario("paper-case1"))``."""
+@final
+class Scenario:
+    """A scenario preset: unpacks as ``robot, surface, torque, t_end =
+    naxle.scenario(name)`` (as in naxle 0.1), and also carries its ``terrain`` and solver
+    ``options``; ``scenario.run()`` simulates all of it."""
+
+    @property
+    def name(self) -> str:
+        """The preset's name."""
+
+    @property
+    def robot(self) -> Robot:
+        """The robot."""
+
+    @property
+    def surface(self) -> Surface:
+        """The surface."""
+
+    @property
+    def torque(self) -> TorqueSchedule:
+        """The torque schedule."""
+
+    @property
+    def t_end(self) -> float:
+        """End time [s]."""
+
+    @property
+    def terrain(self) -> Terrain:
+        """The terrain (flat for the paper's cases)."""
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """The keyword arguments of ``simulate`` the scenario sets: ``terrain``, ``dt_out``,
+        ``rtol``, ``atol``, ``method``, ``max_steps``."""
+
+    def run(self, **kwargs: Any) -> Trajectory:
+        """``simulate(robot, surface, torque, t_end, **options)``; keyword arguments given here
+        (``t_end=1.0``, ``rtol=1e-8``, ``terrain=...``) replace those of the scenario."""
+
+    def __len__(self) -> int:
+        """4: a scenario unpacks as ``(robot, surface, torque, t_end)``."""
+
+    def __getitem__(self, index: int, /) -> Robot | Surface | TorqueSchedule | float:
+        """``(robot, surface, torque, t_end)[index]``."""
+
+    def __iter__(self) -> Iterator[Robot | Surface | TorqueSchedule | float]:
+        """Iterates over ``robot, surface, torque, t_end``."""
+
+def scenario(name: str) -> Scenario:
+    """A scenario preset (``scenarios()``): unpacks as ``(robot, surface, torque, t_end)``,
+    ready for ``simulate(*naxle.scenario("paper-case1"))``; a terrain preset runs with its
+    terrain by ``naxle.scenario("ridge").run()``."""
 
 def scenarios() -> list[str]:
-    """Names of the scenario presets (``paper-case1`` … ``paper-case4``)."""
+    """Names of the scenario presets (``paper-case1`` … ``paper-case4``, and the terrain presets
+    ``ridge``, ``grade``, ``washboard``, ``uneven-turn``)."""

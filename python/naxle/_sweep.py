@@ -30,6 +30,7 @@ METRICS: tuple[str, ...] = FLOAT_METRICS + INT_METRICS + ("error",)
 _JOB_KEYS = (
     "robot",
     "surface",
+    "terrain",
     "torque",
     "t_end",
     "q0",
@@ -146,6 +147,17 @@ def base_config(base: Mapping[str, Any] | str) -> dict[str, Any]:
         "solver": solver,
         "t_end": base["t_end"],
     }
+    terrain = base.get("terrain")
+    if isinstance(terrain, _naxle.Terrain):
+        terrain = terrain.config
+    elif isinstance(terrain, Mapping):
+        terrain = [dict(terrain)]
+    elif terrain is not None and not isinstance(terrain, (list, tuple)):
+        raise _naxle.ConfigError(
+            "sweep base: `terrain` must be a naxle.Terrain, a component dict or a list of them"
+        )
+    if terrain:
+        config["terrain"] = [dict(c) for c in terrain]
     initial: dict[str, Any] = dict(base.get("initial") or {})
     for key, name in (("q0", "q"), ("v0", "v")):
         if base.get(key) is not None:

@@ -21,8 +21,13 @@ def vectors_path() -> Path:
 
 @pytest.fixture(scope="session")
 def records() -> list[dict[str, Any]]:
+    """The v1 records, with ``traction_point = "mount"`` added to their robots: MODEL.md v2 is
+    v1 with the traction at the mounts, on flat ground."""
     with open(vectors_path()) as f:
-        return json.load(f)
+        records: list[dict[str, Any]] = json.load(f)
+    for r in records:
+        r["robot"]["traction_point"] = "mount"
+    return records
 
 
 @pytest.fixture(scope="session")

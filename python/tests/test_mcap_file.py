@@ -29,6 +29,8 @@ TOPICS = {
     "/tf": ("foxglove.FrameTransform", 1 + N_WHEELS),
     "/scene": ("foxglove.SceneUpdate", 1),
 }
+# The terrain mesh: one message per run (not per sample).
+RUN_TOPICS = {"/terrain": ("foxglove.SceneUpdate", 1)}
 
 
 def naxle_binary() -> Path:
@@ -97,8 +99,8 @@ def check_schema(value: Any, schema: dict[str, Any], where: str) -> None:
 def test_every_topic_is_present_with_one_message_per_grid_point(recording: Path) -> None:
     summary, messages, _, _ = read_all(recording)
     topics = {c.topic: c for c in summary.channels.values()}
-    assert set(topics) == set(TOPICS)
-    for topic, (schema_name, _) in TOPICS.items():
+    assert set(topics) == set(TOPICS) | set(RUN_TOPICS)
+    for topic, (schema_name, _) in {**TOPICS, **RUN_TOPICS}.items():
         channel = topics[topic]
         assert channel.message_encoding == "json"
         schema = summary.schemas[channel.schema_id]
@@ -106,14 +108,20 @@ def test_every_topic_is_present_with_one_message_per_grid_point(recording: Path)
     counts = Counter(channel.topic for _, channel, _ in messages)
     for topic, (_, per_sample) in TOPICS.items():
         assert counts[topic] == N_SAMPLES * per_sample, topic
+    for topic, (_, per_run) in RUN_TOPICS.items():
+        assert counts[topic] == per_run, topic
     assert summary.statistics.message_count == len(messages)
     assert summary.statistics.chunk_count >= 1
 
 
 def test_timestamps_are_simulated_time_and_monotonic(recording: Path) -> None:
     _, messages, _, _ = read_all(recording)
-    times = [m.log_time for _, _, m in messages]
+    # In file order, the per-sample topics are in non-decreasing log_time; the terrain mesh
+    # (covering the whole path) is written at the end with the first sample's time.
+    times = [m.log_time for _, c, m in messages if c.topic not in RUN_TOPICS]
     assert times == sorted(times), "messages in non-decreasing log_time"
+    terrain = [m.log_time for _, c, m in messages if c.topic == "/terrain"]
+    assert terrain == [0]
     state = [(m, json.loads(m.data)) for _, c, m in messages if c.topic == "/naxle/state"]
     for k, (m, data) in enumerate(state):
         assert m.log_time == m.publish_time

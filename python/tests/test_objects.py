@@ -18,7 +18,7 @@ def test_robot_sizes_and_names() -> None:
     assert (six.n_axles, six.n_wheels, six.nq, six.nv) == (3, 6, 36, 24)
     rigid = naxle.Robot("paper_rigid")
     assert rigid.nv == 3 + 4 * 2
-    assert naxle.Robot.presets() == ["paper", "paper_rigid", "six_wheel"]
+    assert naxle.Robot.presets() == ["paper", "paper_rigid", "six_wheel", "paper_stiff"]
 
 
 def test_to_dict_round_trip() -> None:
@@ -96,7 +96,8 @@ def test_scenario_tuple() -> None:
     assert robot == naxle.Robot() and surface == naxle.Surface("ice")
     assert torque == naxle.TorqueSchedule.paper(4) and t_end == 4.0
     assert naxle.scenario("paper-case4")[0].nv == 11
-    assert naxle.scenarios() == ["paper-case1", "paper-case2", "paper-case3", "paper-case4"]
+    assert naxle.scenarios() == ["paper-case1", "paper-case2", "paper-case3", "paper-case4",
+                                 "ridge", "grade", "washboard", "uneven-turn"]
 
 
 def test_equilibrium_is_static(robot, gravel) -> None:

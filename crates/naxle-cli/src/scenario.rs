@@ -78,6 +78,13 @@ pub fn load(source: Source) -> Result<Loaded> {
                 ScenarioConfig::from_toml_str(&text, &label)
             }
             .map_err(|e| anyhow!("{e}"))?;
+            // Grid files of the terrain are relative to the scenario file.
+            let mut config = config;
+            config.base_dir = Some(
+                path.parent()
+                    .filter(|d| !d.as_os_str().is_empty())
+                    .map_or_else(|| PathBuf::from("."), Path::to_path_buf),
+            );
             Ok(Loaded {
                 source,
                 config,
@@ -97,6 +104,8 @@ fn is_json(path: &Path) -> bool {
 pub struct Overrides {
     /// Surface preset.
     pub surface: Option<String>,
+    /// A terrain file (TOML `[[terrain]]` tables or JSON), replacing the scenario's terrain.
+    pub terrain: Option<PathBuf>,
     /// End time [s].
     pub t_end: Option<f64>,
     /// RK45 relative tolerance.
@@ -114,10 +123,16 @@ pub struct Overrides {
 }
 
 impl Overrides {
-    /// Applies the overrides to `config`.
-    pub fn apply(&self, config: &mut ScenarioConfig) {
+    /// Applies the overrides to `config`; fails if the terrain file cannot be read.
+    pub fn apply(&self, config: &mut ScenarioConfig) -> Result<()> {
         if let Some(s) = &self.surface {
             config.surface = SurfaceConfig::Preset(s.clone());
+        }
+        if let Some(path) = &self.terrain {
+            let (terrain, dir) = naxle_core::terrain::read_terrain_file(path)
+                .map_err(|e| anyhow!("--terrain: {e}"))?;
+            config.terrain = terrain;
+            config.base_dir = Some(dir);
         }
         if let Some(t) = self.t_end {
             config.t_end = t;
@@ -141,6 +156,7 @@ impl Overrides {
         if let Some(n) = self.max_steps {
             solver.max_steps = n;
         }
+        Ok(())
     }
 }
 

@@ -407,3 +407,138 @@ fn invalid_inputs_exit_2_with_one_clear_message_and_no_file() {
         mcap_files(d)
     );
 }
+
+#[test]
+fn terrain_presets_and_terrain_files_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = naxle(dir.path(), &["presets"]);
+    for name in ["ridge", "grade", "washboard", "uneven-turn", "paper_stiff"] {
+        assert!(stdout(&o).contains(name), "{name} in {}", stdout(&o));
+    }
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "ridge",
+            "--t-end",
+            "0.3",
+            "-o",
+            "ridge.mcap",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(dir.path().join("ridge.mcap").is_file());
+    // A terrain file replaces the scenario's terrain; its grid file is relative to it.
+    let sub = dir.path().join("maps");
+    std::fs::create_dir_all(&sub).unwrap();
+    std::fs::write(sub.join("hm.csv"), "0 0 0\n0 0.02 0\n0 0 0\n").unwrap();
+    std::fs::write(
+        sub.join("ground.toml"),
+        "[[terrain]]\nkind = \"grid\"\norigin = [-0.5, -0.5]\nspacing = [0.5, 0.5]\nfile = \"hm.csv\"\n\n[[terrain]]\nkind = \"plane\"\nslope = [0.02, 0.0]\n",
+    )
+    .unwrap();
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case1",
+            "--terrain",
+            "maps/ground.toml",
+            "--t-end",
+            "0.1",
+            "-o",
+            "grid.mcap",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let info = naxle(dir.path(), &["info", "grid.mcap"]);
+    assert_eq!(info.status.code(), Some(0), "{}", stderr(&info));
+    // `check` shows the terrain of the scenario.
+    let o = naxle(dir.path(), &["check", "--preset", "washboard"]);
+    assert!(
+        stdout(&o).contains("[[terrain]]") && stdout(&o).contains("waves"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn bad_terrain_exits_2_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "bad.toml",
+        "[[terrain]]\nkind = \"plane\"\nslope = [0.0, 0.0]\n\n[[terrain]]\nkind = \"waves\"\namplitude = 0.01\nwavelength = 0.0\n",
+    );
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case1",
+            "--terrain",
+            "bad.toml",
+            "-o",
+            "x.mcap",
+        ],
+    );
+    assert_usage_error(&o, &["terrain[1].wavelength"]);
+    assert!(mcap_files(dir.path()).is_empty());
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case1",
+            "--terrain",
+            "missing.toml",
+            "-o",
+            "x.mcap",
+        ],
+    );
+    assert_usage_error(&o, &["missing.toml"]);
+    write(dir.path(), "hill.toml", "[[terrain]]\nkind = \"hill\"\n");
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case1",
+            "--terrain",
+            "hill.toml",
+            "-o",
+            "x.mcap",
+        ],
+    );
+    assert_usage_error(&o, &["hill"]);
+    // A rigid robot on a slope.
+    write(
+        dir.path(),
+        "slope.toml",
+        "[[terrain]]\nkind = \"plane\"\nslope = [0.1, 0.0]\n",
+    );
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case4",
+            "--terrain",
+            "slope.toml",
+            "-o",
+            "x.mcap",
+        ],
+    );
+    assert_usage_error(&o, &["terrain", "rigid"]);
+    // A scenario whose grid file is missing, relative to the scenario file.
+    write(
+        dir.path(),
+        "scn.toml",
+        "robot = \"paper_stiff\"\nsurface = \"ice\"\ntorque = \"paper\"\nt_end = 0.1\n\n[[terrain]]\nkind = \"grid\"\nspacing = [1.0, 1.0]\nfile = \"nothere.npy\"\n",
+    );
+    let o = naxle(dir.path(), &["run", "scn.toml", "-o", "x.mcap"]);
+    assert_usage_error(&o, &["terrain[0].file", "nothere.npy"]);
+    assert!(mcap_files(dir.path()).is_empty());
+}

@@ -178,17 +178,45 @@ pub(crate) fn wheel_geometry(
     h_dot: f64,
     terrain: &Terrain,
 ) -> WheelGeometry {
+    let ground = ground_under(model, j, q, bk, terrain);
+    wheel_geometry_on(model, j, q, bk, h, h_dot, ground)
+}
+
+/// `(f, ∇f)` of the terrain under the contact point of wheel `j` (the same arithmetic as the
+/// contact point of [`MountKinematics`], so the result is bit-identical).
+#[inline(always)]
+pub(crate) fn ground_under(
+    model: &Model,
+    j: usize,
+    q: &[f64],
+    bk: &BodyKinematics,
+    terrain: &Terrain,
+) -> (f64, [f64; 2]) {
+    if terrain.is_flat() {
+        return (0.0, [0.0; 2]);
+    }
+    let c = bk.rot * model.wheels[j].contact;
+    terrain.height_gradient(q[0] + c.x, q[1] + c.y)
+}
+
+/// [`wheel_geometry`] with the terrain under the contact point already evaluated.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn wheel_geometry_on(
+    model: &Model,
+    j: usize,
+    q: &[f64],
+    bk: &BodyKinematics,
+    h: f64,
+    h_dot: f64,
+    (ground, ground_grad): (f64, [f64; 2]),
+) -> WheelGeometry {
     let params = &model.wheels[j];
     let mount = MountKinematics::new(q, bk, &params.mount);
     let contact = if model.traction_at_mount {
         mount
     } else {
         MountKinematics::new(q, bk, &params.contact)
-    };
-    let (ground, ground_grad) = if terrain.is_flat() {
-        (0.0, [0.0; 2])
-    } else {
-        terrain.height_gradient(q[0] + contact.offset.x, q[1] + contact.offset.y)
     };
     let ground_rate = ground_grad[0] * contact.velocity[0] + ground_grad[1] * contact.velocity[1];
     let springs = spring_state(model, j, &mount, h, h_dot, ground, ground_rate);
@@ -377,101 +405,117 @@ fn evaluate_impl<const FULL: bool>(
     let inv_motor = 1.0 / model.motor_inertia;
 
     let m_w = model.wheel_mass;
-    for j in 0..w {
-        let params = &params[j];
-        let h = q_height[j];
-        let h_dot = v_height.map_or(0.0, |vh| vh[j]);
-        let geo = wheel_geometry(model, j, q, &bk, h, h_dot, terrain);
-        let (mk, ck, springs) = (&geo.mount, &geo.contact, &geo.springs);
-        let load = normal_load(model, j, springs);
-        let spin_rate = v_spin[j];
-        let contact = surface.map_or_else(Contact::default, |s| {
-            if FULL {
-                s.contact(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
-            } else {
-                s.contact_rhs(ck.rho_dot, ck.eta_dot, spin_rate, r, load, tan_peak)
+    // The terrain under the wheels is evaluated a chunk of wheels at a time, ahead of the
+    // wheels' long dependency chains, so that the evaluations overlap instead of adding their
+    // latencies (no allocation: a fixed-size buffer).
+    const CHUNK: usize = 8;
+    let mut grounds = [(0.0, [0.0; 2]); CHUNK];
+    let mut j0 = 0;
+    while j0 < w {
+        let j1 = (j0 + CHUNK).min(w);
+        if !terrain.is_flat() {
+            for j in j0..j1 {
+                grounds[j - j0] = ground_under(model, j, q, &bk, terrain);
             }
-        });
-
-        if let Some(out) = out.as_deref_mut() {
-            out.normal_load[j] = load;
-            out.slip_ratio[j] = contact.slip_ratio;
-            out.slip_angle[j] = contact.slip_angle;
-            out.slip_velocity[j] = r * spin_rate - ck.rho_dot;
-            out.force_x[j] = contact.force_x;
-            out.force_y[j] = contact.force_y;
-            out.rolling_moment[j] = contact.rolling_moment;
-            out.rho_dot[j] = ck.rho_dot;
-            out.eta_dot[j] = ck.eta_dot;
-            out.upper_compression[j] = springs.upper_compression;
-            out.lower_compression[j] = springs.lower_compression;
-            out.terrain_height[j] = geo.ground;
         }
-        qdot[ql.eta + j] = ck.eta_dot;
-        qdot[ql.rho + j] = ck.rho_dot;
+        for j in j0..j1 {
+            let params = &params[j];
+            let h = q_height[j];
+            let h_dot = v_height.map_or(0.0, |vh| vh[j]);
+            let geo = wheel_geometry_on(model, j, q, &bk, h, h_dot, grounds[j - j0]);
+            let (mk, ck, springs) = (&geo.mount, &geo.contact, &geo.springs);
+            let load = normal_load(model, j, springs);
+            let spin_rate = v_spin[j];
+            let contact = surface.map_or_else(Contact::default, |s| {
+                if FULL {
+                    s.contact(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
+                } else {
+                    s.contact_rhs(ck.rho_dot, ck.eta_dot, spin_rate, r, load, tan_peak)
+                }
+            });
 
-        let Some(tau) = tau else { continue };
-        // Generalized forces on the body: traction through the constraint rows
-        // `gρ = [c, s, 0, c jx + s jy]`, `gη = [−s, c, 0, −s jx + c jy]` of the contact point,
-        // with the wheel's ψ'(η' gρ − ρ' gη) from Sᵀ H S' v (MODEL.md §7), i.e. the world-frame
-        // horizontal force `g` through `[I₂ 0 | jac]`, less the velocity-product terms
-        // m J_hᵀ a_vp of the horizontal masses (the particle moves with the mount, the wheel
-        // with the contact point); on a terrain, the lower stage and the wheel's weight push
-        // along −∇f at the contact point: −(F_l + m_w g) ∇f (from ∂U/∂q and ∂D/∂q'). The upper
-        // spring-damper acts through ∂P_z/∂q.
-        let along = contact.force_x - gyro * ck.eta_dot;
-        let across = contact.force_y + gyro * ck.rho_dot;
-        let lift = springs.lower_force + m_w * g;
-        let gx = c * along - s * across - lift * geo.ground_grad[0];
-        let gy = s * along + c * across - lift * geo.ground_grad[1];
-        if model.traction_at_mount {
-            // One point carries both horizontal masses.
-            let m_h = params.particle_mass + m_w;
-            let [ax, ay] = mk.accel_vp;
-            add_point(
-                &mut m,
-                &mut f,
-                m_h,
-                &mk.jac_angular,
-                gx - m_h * ax,
-                gy - m_h * ay,
-            );
-        } else {
-            let [ax, ay] = ck.accel_vp;
-            add_point(
-                &mut m,
-                &mut f,
-                m_w,
-                &ck.jac_angular,
-                gx - m_w * ax,
-                gy - m_w * ay,
-            );
-            let m_l = params.particle_mass;
-            let [ax, ay] = mk.accel_vp;
-            add_point(&mut m, &mut f, m_l, &mk.jac_angular, -m_l * ax, -m_l * ay);
-        }
-        f[2] += springs.upper_force;
-        f[3] += springs.upper_force * mk.height_grad[0];
-        f[4] += springs.upper_force * mk.height_grad[1];
+            if let Some(out) = out.as_deref_mut() {
+                out.normal_load[j] = load;
+                out.slip_ratio[j] = contact.slip_ratio;
+                out.slip_angle[j] = contact.slip_angle;
+                out.slip_velocity[j] = r * spin_rate - ck.rho_dot;
+                out.force_x[j] = contact.force_x;
+                out.force_y[j] = contact.force_y;
+                out.rolling_moment[j] = contact.rolling_moment;
+                out.rho_dot[j] = ck.rho_dot;
+                out.eta_dot[j] = ck.eta_dot;
+                out.upper_compression[j] = springs.upper_compression;
+                out.lower_compression[j] = springs.lower_compression;
+                out.terrain_height[j] = geo.ground;
+            }
+            qdot[ql.eta + j] = ck.eta_dot;
+            qdot[ql.rho + j] = ck.rho_dot;
 
-        // Uncoupled coordinates: wheel spin, motor, particle.
-        let motor_rate = v_motor[j];
-        let e = q_spin[j] - q_motor[j];
-        let e_dot = spin_rate - motor_rate;
-        let joint = model.motor_stiffness * model.dead_zone(e) + model.motor_damping * e_dot;
-        power.input += tau[j] * motor_rate;
-        power.traction +=
-            contact.force_x * (ck.rho_dot - r * spin_rate) + contact.force_y * ck.eta_dot;
-        power.rolling += contact.rolling_moment * spin_rate;
-        power.damping += params.upper_damping * springs.upper_rate * springs.upper_rate
-            + params.lower_damping * springs.lower_rate * springs.lower_rate
-            + model.motor_damping * e_dot * e_dot;
-        vdot[vl.spin + j] = (-r * contact.force_x + contact.rolling_moment - joint) * inv_spin;
-        vdot[vl.motor + j] = (tau[j] + joint) * inv_motor;
-        if let Some(off) = vl.height {
-            vdot[off + j] = (-params.particle_mass * g - springs.upper_force + springs.lower_force)
-                / params.particle_mass;
+            let Some(tau) = tau else { continue };
+            // Generalized forces on the body: traction through the constraint rows
+            // `gρ = [c, s, 0, c jx + s jy]`, `gη = [−s, c, 0, −s jx + c jy]` of the contact point,
+            // with the wheel's ψ'(η' gρ − ρ' gη) from Sᵀ H S' v (MODEL.md §7), i.e. the world-frame
+            // horizontal force `g` through `[I₂ 0 | jac]`, less the velocity-product terms
+            // m J_hᵀ a_vp of the horizontal masses (the particle moves with the mount, the wheel
+            // with the contact point); on a terrain, the lower stage and the wheel's weight push
+            // along −∇f at the contact point: −(F_l + m_w g) ∇f (from ∂U/∂q and ∂D/∂q'). The upper
+            // spring-damper acts through ∂P_z/∂q.
+            let along = contact.force_x - gyro * ck.eta_dot;
+            let across = contact.force_y + gyro * ck.rho_dot;
+            let lift = springs.lower_force + m_w * g;
+            let gx = c * along - s * across - lift * geo.ground_grad[0];
+            let gy = s * along + c * across - lift * geo.ground_grad[1];
+            if model.traction_at_mount {
+                // One point carries both horizontal masses.
+                let m_h = params.particle_mass + m_w;
+                let [ax, ay] = mk.accel_vp;
+                add_point(
+                    &mut m,
+                    &mut f,
+                    m_h,
+                    &mk.jac_angular,
+                    gx - m_h * ax,
+                    gy - m_h * ay,
+                );
+            } else {
+                let [ax, ay] = ck.accel_vp;
+                add_point(
+                    &mut m,
+                    &mut f,
+                    m_w,
+                    &ck.jac_angular,
+                    gx - m_w * ax,
+                    gy - m_w * ay,
+                );
+                let m_l = params.particle_mass;
+                let [ax, ay] = mk.accel_vp;
+                add_point(&mut m, &mut f, m_l, &mk.jac_angular, -m_l * ax, -m_l * ay);
+            }
+            f[2] += springs.upper_force;
+            f[3] += springs.upper_force * mk.height_grad[0];
+            f[4] += springs.upper_force * mk.height_grad[1];
+
+            // Uncoupled coordinates: wheel spin, motor, particle.
+            let motor_rate = v_motor[j];
+            let e = q_spin[j] - q_motor[j];
+            let e_dot = spin_rate - motor_rate;
+            let joint = model.motor_stiffness * model.dead_zone(e) + model.motor_damping * e_dot;
+            power.input += tau[j] * motor_rate;
+            power.traction +=
+                contact.force_x * (ck.rho_dot - r * spin_rate) + contact.force_y * ck.eta_dot;
+            power.rolling += contact.rolling_moment * spin_rate;
+            power.damping += params.upper_damping * springs.upper_rate * springs.upper_rate
+                + params.lower_damping * springs.lower_rate * springs.lower_rate
+                + model.motor_damping * e_dot * e_dot;
+            vdot[vl.spin + j] = (-r * contact.force_x + contact.rolling_moment - joint) * inv_spin;
+            vdot[vl.motor + j] = (tau[j] + joint) * inv_motor;
+            if let Some(off) = vl.height {
+                vdot[off + j] = (-params.particle_mass * g - springs.upper_force
+                    + springs.lower_force)
+                    / params.particle_mass;
+            }
         }
+        j0 = j1;
     }
 
     // q' = S v for the coordinates that are in v.

@@ -148,7 +148,7 @@ pub const SCENARIO_PRESETS: &[(&str, &str)] = &[
     ),
     (
         "ridge",
-        "paper_stiff robot crossing a 3 cm speed bump (ridge 0.3 m wide at x = 1 m) at about 1 m/s on dry asphalt, 3 s",
+        "paper_stiff robot crossing a 3 cm speed bump (ridge 0.4 m wide at x = 1 m, steepest slope 13°) at about 1 m/s on dry asphalt, 3 s",
     ),
     (
         "grade",
@@ -160,7 +160,7 @@ pub const SCENARIO_PRESETS: &[(&str, &str)] = &[
     ),
     (
         "uneven-turn",
-        "paper_stiff robot turning left on uneven gravel (crossed waves and two bumps) under the paper's torques, 4 s",
+        "paper_stiff robot on uneven gravel (crossed waves, a bump and a dip) under the paper's torques: straight, then spinning to the right, 4 s",
     ),
 ];
 
@@ -204,7 +204,7 @@ impl ScenarioConfig {
                     "ridge" => {
                         terrain.push(TerrainConfig::Ridge {
                             position: 1.0,
-                            width: 0.3,
+                            width: 0.4,
                             height: 0.03,
                             direction_deg: 0.0,
                         });

@@ -125,6 +125,8 @@ pub struct HeightGrid {
     /// Row-major heights, `heights[k * nx + i]` at `(x_0 + i Δx, y_0 + k Δy)` (shared: cloning a
     /// terrain does not copy its grids).
     pub heights: Arc<[f64]>,
+    /// `[1/Δx, 1/Δy]`.
+    inv_spacing: [f64; 2],
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -287,6 +289,7 @@ impl Terrain {
                         nx,
                         ny,
                         heights: values.into(),
+                        inv_spacing: [1.0 / spacing[0], 1.0 / spacing[1]],
                     }))
                 }
             };
@@ -311,6 +314,21 @@ impl Terrain {
         };
         let mut configs = Vec::with_capacity(items.len().min(MAX_COMPONENTS + 1));
         for (k, item) in items.into_iter().enumerate() {
+            // NaN and infinities have no JSON form (Python's float("nan") arrives as null):
+            // name the height rather than failing on a type.
+            if let Some(rows) = item.get("heights").and_then(|h| h.as_array()) {
+                for (r, row) in rows.iter().enumerate() {
+                    if let Some(cols) = row.as_array() {
+                        if let Some(c) = cols.iter().position(|v| v.is_null()) {
+                            return Err(invalid(
+                                format!("terrain[{k}].heights[{r}][{c}]"),
+                                "NaN (null)",
+                                "heights must be finite",
+                            ));
+                        }
+                    }
+                }
+            }
             configs.push(serde_json::from_value::<TerrainConfig>(item).map_err(|e| {
                 NaxleError::Parse {
                     source_name: format!("terrain[{k}]"),
@@ -396,7 +414,7 @@ impl Terrain {
                     phase,
                 } => {
                     let s = x * dir[0] + y * dir[1];
-                    let (sn, cs) = (k * s + phase).sin_cos();
+                    let (sn, cs) = sin_cos(k * s + phase);
                     h += amplitude * sn;
                     let d = amplitude * k * cs;
                     g[0] += d * dir[0];
@@ -411,7 +429,7 @@ impl Terrain {
                 } => {
                     let s = x * dir[0] + y * dir[1] - position;
                     if s.abs() < *half_width {
-                        let (sn, cs) = (k * s).sin_cos();
+                        let (sn, cs) = sin_cos(k * s);
                         h += height * cs * cs;
                         // d/ds H cos²(ks) = −H k sin(2ks)
                         let d = -height * k * 2.0 * sn * cs;
@@ -425,10 +443,11 @@ impl Terrain {
                     height,
                 } => {
                     let (dx, dy) = (x - center[0], y - center[1]);
-                    let d = dx.hypot(dy);
-                    if d < *radius {
+                    let d2 = dx * dx + dy * dy;
+                    if d2 < radius * radius {
+                        let d = d2.sqrt();
                         let a = PI / radius;
-                        let (sn, cs) = (a * d).sin_cos();
+                        let (sn, cs) = sin_cos(a * d);
                         h += 0.5 * height * (1.0 + cs);
                         if d > 0.0 {
                             let dd = -0.5 * height * a * sn / d;
@@ -664,6 +683,49 @@ fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
     Some(rest.trim())
 }
 
+/// `(sin x, cos x)` with one range reduction and the fdlibm kernels (within 1–2 ulp of `std`
+/// for `|x| < 8·10⁵`; `std`'s pair beyond): the terrain's waves, ridges and bumps need both and
+/// `f64::sin_cos` computes them separately, which doubled the terrain's cost per wheel.
+#[inline(always)]
+pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
+    const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
+    // π/2 in three parts with trailing zero bits, so that n · P1 and n · P2 are exact for
+    // |n| < 2^20 (fdlibm's `pio2_1`, `pio2_2`, `pio2_3`).
+    const P1: f64 = 1.570_796_326_734_125_614_17e0;
+    const P2: f64 = 6.077_100_506_303_965_976_6e-11;
+    const P3: f64 = 2.022_266_248_711_166_455_8e-21;
+    if !(x.abs() < 8.0e5) {
+        return x.sin_cos();
+    }
+    // Round to nearest by the 1.5·2^52 trick (`f64::round` is a libm call on baseline x86-64).
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let n = (x * FRAC_2_PI + SHIFT) - SHIFT;
+    let r = ((x - n * P1) - n * P2) - n * P3;
+    let z = r * r;
+    // fdlibm __kernel_sin and __kernel_cos on [−π/4, π/4].
+    let sr = 8.333_333_333_322_489_461_24e-3
+        + z * (-1.984_126_982_985_794_931_34e-4
+            + z * (2.755_731_370_707_006_767_89e-6
+                + z * (-2.505_076_025_340_686_341_95e-8 + z * 1.589_690_995_211_550_102_21e-10)));
+    let sin_r = r + z * r * (-1.666_666_666_666_663_243_48e-1 + z * sr);
+    let cr = z
+        * (4.166_666_666_666_660_190_37e-2
+            + z * (-1.388_888_888_887_410_957_49e-3
+                + z * (2.480_158_728_947_672_941_78e-5
+                    + z * (-2.755_731_435_139_066_330_35e-7
+                        + z * (2.087_572_321_298_174_827_90e-9
+                            + z * -1.135_964_755_778_819_482_65e-11)))));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let cos_r = w + (((1.0 - w) - hz) + z * cr);
+    match (n as i64) & 3 {
+        0 => (sin_r, cos_r),
+        1 => (cos_r, -sin_r),
+        2 => (-sin_r, -cos_r),
+        _ => (-cos_r, sin_r),
+    }
+}
+
 /// Catmull–Rom weights and their derivatives at `t ∈ [0, 1]` for the points `p₋₁, p₀, p₁, p₂`.
 #[inline(always)]
 fn catmull_rom(t: f64) -> ([f64; 4], [f64; 4]) {
@@ -699,7 +761,8 @@ impl HeightGrid {
         } else {
             (u, false)
         };
-        let i = (u.floor() as usize).min(n - 2);
+        // u ≥ 0 here: truncation is the floor (`f64::floor` is a libm call on baseline x86-64).
+        let i = (u as usize).min(n - 2);
         (i, u - i as f64, clamped)
     }
 
@@ -729,25 +792,37 @@ impl HeightGrid {
     /// Height and gradient (bicubic Catmull–Rom; clamped outside the grid).
     #[inline]
     pub fn height_gradient(&self, x: f64, y: f64) -> (f64, [f64; 2]) {
-        let (i, tx, cx) = Self::locate((x - self.origin[0]) / self.spacing[0], self.nx);
-        let (k, ty, cy) = Self::locate((y - self.origin[1]) / self.spacing[1], self.ny);
+        let [ix, iy] = self.inv_spacing;
+        let (i, tx, cx) = Self::locate((x - self.origin[0]) * ix, self.nx);
+        let (k, ty, cy) = Self::locate((y - self.origin[1]) * iy, self.ny);
         let (wx, dwx) = catmull_rom(tx);
         let (wy, dwy) = catmull_rom(ty);
         let (mut h, mut hx, mut hy) = (0.0, 0.0, 0.0);
+        let interior = i >= 1 && i + 2 < self.nx && k >= 1 && k + 2 < self.ny;
         for b in 0..4 {
-            let kk = k as isize + b as isize - 1;
             let (mut row, mut drow) = (0.0, 0.0);
-            for a in 0..4 {
-                let v = self.at(i as isize + a as isize - 1, kk);
-                row += wx[a] * v;
-                drow += dwx[a] * v;
+            if interior {
+                // The 4 × 4 neighbourhood lies inside: no ghost values.
+                let start = (k + b - 1) * self.nx + i - 1;
+                let v = &self.heights[start..start + 4];
+                for a in 0..4 {
+                    row += wx[a] * v[a];
+                    drow += dwx[a] * v[a];
+                }
+            } else {
+                let kk = k as isize + b as isize - 1;
+                for a in 0..4 {
+                    let v = self.at(i as isize + a as isize - 1, kk);
+                    row += wx[a] * v;
+                    drow += dwx[a] * v;
+                }
             }
             h += wy[b] * row;
             hx += wy[b] * drow;
             hy += dwy[b] * row;
         }
-        let gx = if cx { 0.0 } else { hx / self.spacing[0] };
-        let gy = if cy { 0.0 } else { hy / self.spacing[1] };
+        let gx = if cx { 0.0 } else { hx * ix };
+        let gy = if cy { 0.0 } else { hy * iy };
         (h, [gx, gy])
     }
 }
@@ -927,6 +1002,28 @@ mod tests {
             assert!(
                 (g[0] - n[0]).abs() < 1e-6 && (g[1] - n[1]).abs() < 1e-6,
                 "{x} {y}: {g:?} {n:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn fast_sin_cos_matches_std() {
+        let mut worst: f64 = 0.0;
+        for k in 0..200_001 {
+            let x = -7.0e5 + 7.0 * k as f64 + 0.123 * (k % 7) as f64;
+            for x in [x, x * 1e-5, x * 1e-3] {
+                let (s, c) = sin_cos(x);
+                let (ws, wc) = x.sin_cos();
+                worst = worst.max((s - ws).abs()).max((c - wc).abs());
+            }
+        }
+        assert!(worst < 1e-15, "worst |error| {worst:e}");
+        for x in [f64::NAN, f64::INFINITY, 1e300, -9e5] {
+            let (s, c) = sin_cos(x);
+            let (ws, wc) = x.sin_cos();
+            assert!(
+                s.to_bits() == ws.to_bits() && c.to_bits() == wc.to_bits(),
+                "{x}"
             );
         }
     }

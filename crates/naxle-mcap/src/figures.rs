@@ -27,6 +27,15 @@ pub struct Figures {
     /// Yaw of the first sample [rad].
     #[serde(default)]
     pub initial_yaw: f64,
+    /// Lowest and highest `z` of `G` over the samples [m].
+    #[serde(default)]
+    pub z_range: [f64; 2],
+    /// Largest `|roll|` and `|pitch|` over the samples [rad].
+    #[serde(default)]
+    pub max_abs_roll_pitch: [f64; 2],
+    /// Smallest and largest normal load over all wheels and samples [N].
+    #[serde(default)]
+    pub normal_load_range: [f64; 2],
 }
 
 impl Figures {
@@ -36,6 +45,8 @@ impl Figures {
         if self.samples == 0 {
             self.initial_energy = s.energy.kinetic + s.energy.potential;
             self.initial_yaw = q[5];
+            self.z_range = [q[2], q[2]];
+            self.normal_load_range = [f64::INFINITY, f64::NEG_INFINITY];
         } else {
             self.distance += (q[0] - self.final_pose[0]).hypot(q[1] - self.final_pose[1]);
         }
@@ -43,6 +54,17 @@ impl Figures {
         self.t_final = s.t;
         self.final_pose.copy_from_slice(&q[..6]);
         self.heading_change = q[5] - self.initial_yaw;
+        self.z_range = [self.z_range[0].min(q[2]), self.z_range[1].max(q[2])];
+        self.max_abs_roll_pitch = [
+            self.max_abs_roll_pitch[0].max(q[3].abs()),
+            self.max_abs_roll_pitch[1].max(q[4].abs()),
+        ];
+        for &n in &s.wheels.normal_load {
+            self.normal_load_range = [
+                self.normal_load_range[0].min(n),
+                self.normal_load_range[1].max(n),
+            ];
+        }
         for k in &s.wheels.slip_ratio {
             if k.abs() > self.max_abs_slip_ratio || k.is_nan() {
                 self.max_abs_slip_ratio = k.abs();

@@ -2,8 +2,8 @@
 
 use naxle_core::config::{SurfaceTable, ROBOT_PRESETS};
 use naxle_core::{
-    Model, NaxleError, RobotConfig, ScenarioConfig, SimOptions, SurfaceConfig, TorqueConfig,
-    TorqueSchedule,
+    Model, NaxleError, RobotConfig, ScenarioConfig, SimOptions, SurfaceConfig, Terrain,
+    TorqueConfig, TorqueSchedule,
 };
 use serde_json::{json, Value};
 
@@ -27,6 +27,8 @@ pub struct RunInfo {
     pub robot: Value,
     /// The surface: as given, plus the preset's full table when it is a preset name.
     pub surface: Value,
+    /// The terrain: the JSON list of its components (`TerrainConfig`s; `[]` for flat ground).
+    pub terrain: Value,
     /// The torque input (a preset name, a schedule, or a description of a controller).
     pub torque: Value,
     /// Solver settings (`SolverSettings` as JSON).
@@ -78,6 +80,7 @@ impl RunInfo {
             name: name.into(),
             robot: robot_json,
             surface: surface_json(&config.surface),
+            terrain: json_of(&config.terrain),
             torque: torque_json(&config.torque),
             solver: json_of(&config.solver),
             t_end: config.t_end,
@@ -86,12 +89,14 @@ impl RunInfo {
         })
     }
 
-    /// The information of a run set up in code: a model, a surface, a torque description
-    /// (e.g. [`schedule_json`], or `{"controller": "..."}`) and the options.
+    /// The information of a run set up in code: a model, a surface, a terrain (its components
+    /// as configured, [`Terrain::config`]), a torque description (e.g. [`schedule_json`], or
+    /// `{"controller": "..."}`) and the options.
     pub fn from_parts(
         name: &str,
         model: &Model,
         surface: &SurfaceConfig,
+        terrain: &Terrain,
         torque: Value,
         options: &SimOptions,
     ) -> RunInfo {
@@ -99,6 +104,7 @@ impl RunInfo {
             name: name.into(),
             robot: model.config().to_json_value(),
             surface: surface_json(surface),
+            terrain: json_of(&terrain.config()),
             torque,
             solver: json_of(&options.solver),
             t_end: options.t_end,

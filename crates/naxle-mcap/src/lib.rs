@@ -1,10 +1,10 @@
 //! naxle-mcap: MCAP recordings of naxle runs.
 //!
 //! [`McapRecorder`] is a [`naxle_core::SampleObserver`]: attach it to [`naxle_core::run`] and every
-//! output sample is written to the topics below; [`McapRecorder::finish`] then writes the `naxle`
-//! metadata record (configuration, solver statistics, summary figures), the scenario file as an
-//! attachment when there is one, and an error record when the run failed, and moves the file into
-//! place. [`write_trajectory`] does the same from a finished in-memory [`naxle_core::Trajectory`];
+//! output sample is written to the topics below; [`McapRecorder::finish`] then writes the terrain
+//! under the path (`/terrain`), the `naxle` metadata record (configuration, solver statistics,
+//! summary figures), the scenario file as an attachment when there is one, and an error record
+//! when the run failed, and moves the file into place. [`write_trajectory`] does the same from a finished in-memory [`naxle_core::Trajectory`];
 //! [`read_recording`] reads a file back.
 //!
 //! Layout (JSON messages with `jsonschema` schemas; `log_time = publish_time` = simulated time in
@@ -18,8 +18,21 @@
 //! | `/naxle/energy` | `naxle.Energy`            | 1                        |
 //! | `/tf`           | `foxglove.FrameTransform` | `1 + W` (world→base_link, base_link→wheel_j) |
 //! | `/scene`        | `foxglove.SceneUpdate`    | 1                        |
+//! | `/terrain`      | `foxglove.SceneUpdate`    | one message per run      |
 //!
-//! Metadata records: `naxle` (always) and `naxle.error` (only when the run failed).
+//! The wheel frame `wheel_j` sits at the wheel centre of MODEL.md v2 §3: horizontally at the
+//! contact point `C_j = r_G + R c_j`, vertically at `r + f_j` in the world, `f_j` the terrain
+//! height under `C_j` (`/naxle/wheels` field `terrain_height`). `/terrain` is one entity `terrain`
+//! in the `world` frame: a triangle mesh of the terrain over the path's bounding box plus 1 m
+//! (at most 120 × 120 vertices, no finer than 0.02 m, coloured by height; a single quad at
+//! `z = 0` on flat ground), logged at the first sample's time but written at the end of the file
+//! (in a chunk of its own). Files written before v2 have no `/terrain` and no `terrain_height`
+//! (the reader takes it as 0: they were flat).
+//!
+//! Metadata records: `naxle` (always) and `naxle.error` (only when the run failed). `naxle` holds
+//! `model_version` ([`MODEL_VERSION`]; absent before v2), `traction_point` (`contact` or
+//! `mount`), `terrain` (the list of terrain components, `[]` for flat ground), the robot, surface,
+//! torque, solver and initial state, and the run's statistics and [`Figures`].
 //!
 //! ```
 //! use naxle_core::{run, ScenarioConfig, TorqueInput};
@@ -31,12 +44,13 @@
 //! let dir = tempfile::tempdir().unwrap();
 //! let path = dir.path().join("run.mcap");
 //! let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
-//! let mut rec = McapRecorder::create(&path, &sc.model, info).unwrap();
-//! let summary = run(&sc.model, &sc.surface, TorqueInput::Schedule(&sc.torque), &sc.options, &mut rec).unwrap();
+//! let mut rec = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+//! let summary = run(&sc.model, &sc.world, TorqueInput::Schedule(&sc.torque), &sc.options, &mut rec).unwrap();
 //! rec.finish(&summary).unwrap();
 //! let r = read_recording(&path).unwrap();
 //! assert_eq!(r.t, vec![0.0, 0.01, 0.02]);
 //! assert_eq!(r.q.len(), 3 * r.nq);
+//! assert_eq!(r.count("/terrain"), 1);
 //! ```
 #![warn(missing_docs)]
 
@@ -44,6 +58,7 @@ mod figures;
 mod info;
 mod messages;
 mod reader;
+mod terrain;
 mod writer;
 
 pub use figures::Figures;
@@ -51,7 +66,8 @@ pub use info::{schedule_json, RunInfo, ScenarioFile};
 pub use reader::{read_recording, visit_messages, Recording, TopicInfo};
 pub use writer::{write_trajectory, McapRecorder};
 
-/// The topics of a recording, in the order they are written for one sample.
+/// The per-sample topics of a recording, in the order they are written for one sample (the
+/// recording also has [`TERRAIN_TOPIC`], one message per run).
 pub const TOPICS: &[&str] = &[
     "/naxle/state",
     "/naxle/body",
@@ -60,6 +76,14 @@ pub const TOPICS: &[&str] = &[
     "/tf",
     "/scene",
 ];
+
+/// The topic of the terrain mesh, one `foxglove.SceneUpdate` per run.
+pub const TERRAIN_TOPIC: &str = "/terrain";
+
+/// The version of the model (`docs/model.md`) the recordings follow, written to the `naxle`
+/// metadata record as `model_version` (the text `2`; [`read_recording`] gives the number, as for
+/// every value that parses as JSON).
+pub const MODEL_VERSION: u32 = 2;
 
 /// Name of the metadata record with the configuration and statistics.
 pub const METADATA_NAME: &str = "naxle";

@@ -71,7 +71,8 @@ pub(crate) struct Geometry {
     pub q: QLayout,
     pub v: VLayout,
     pub body_dofs: &'static [usize],
-    pub mounts: Vec<[f64; 3]>,
+    /// Body-frame contact points `c_j` (MODEL.md v2 §3; the mounts when traction is at them).
+    pub contacts: Vec<[f64; 3]>,
     pub wheel_radius: f64,
     pub wheel_width: f64,
     pub body_size: [f64; 3],
@@ -79,15 +80,16 @@ pub(crate) struct Geometry {
 
 impl Geometry {
     pub fn new(model: &Model) -> Geometry {
-        let mounts: Vec<[f64; 3]> = model
+        let contacts = model
             .wheels
             .iter()
-            .map(|w| [w.mount.x, w.mount.y, w.mount.z])
+            .map(|w| [w.contact.x, w.contact.y, w.contact.z])
             .collect();
-        let (lo, hi) = mounts
+        let (lo, hi) = model
+            .wheels
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| {
-                (lo.min(m[0]), hi.max(m[0]))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), w| {
+                (lo.min(w.mount.x), hi.max(w.mount.x))
             });
         let r = model.wheel_radius;
         let wheel_width = (0.6 * r).min(0.5 * model.half_width).max(1e-3);
@@ -98,7 +100,7 @@ impl Geometry {
             q: model.q_layout,
             v: model.v_layout,
             body_dofs: model.body_dofs(),
-            mounts,
+            contacts,
             wheel_radius: r,
             wheel_width,
             body_size: [
@@ -169,11 +171,21 @@ pub(crate) fn body_frame(q: &[f64]) -> (Quat, Quat) {
     (body_quat(q[3], q[4], q[5]), quat_axis(2, q[5]))
 }
 
-/// Translation and rotation of `base_link → wheel_j`.
-fn wheel_pose(g: &Geometry, q: &[f64], qb: Quat, heading: Quat, j: usize) -> ([f64; 3], Quat) {
-    // Wheel centre (MODEL.md §3): under its mount, at height r above the ground.
-    let p = rotate(qb, g.mounts[j]);
-    let centre_world_rel = [p[0], p[1], g.wheel_radius - q[2]];
+/// Translation and rotation of `base_link → wheel_j`; `terrain_height` is `f_j`, the terrain
+/// height under the wheel's contact point.
+fn wheel_pose(
+    g: &Geometry,
+    q: &[f64],
+    qb: Quat,
+    heading: Quat,
+    j: usize,
+    terrain_height: f64,
+) -> ([f64; 3], Quat) {
+    // Wheel centre (MODEL.md v2 §3): horizontally at its contact point C_j = r_G + R c_j,
+    // vertically at r + f_j (world), relative to G and then in body axes. On flat ground with
+    // the traction at the mount (c_j = a_j, f_j = 0) this is v1's `r − z` exactly.
+    let p = rotate(qb, g.contacts[j]);
+    let centre_world_rel = [p[0], p[1], (g.wheel_radius + terrain_height) - q[2]];
     let local = rotate(conj(qb), centre_world_rel);
     let spin = quat_axis(1, q[g.q.spin + j]);
     let rot = quat_mul(conj(qb), quat_mul(heading, spin));
@@ -425,6 +437,7 @@ impl Encoder {
             field(b, b",\"eta_dot\":", w.eta_dot[j]);
             field(b, b",\"upper_compression\":", w.upper_compression[j]);
             field(b, b",\"lower_compression\":", w.lower_compression[j]);
+            field(b, b",\"terrain_height\":", w.terrain_height[j]);
             b.push(b'}');
         }
         b.extend_from_slice(b"]}");
@@ -470,15 +483,17 @@ impl Encoder {
         b
     }
 
-    /// `/tf`, `base_link → wheel_j`; `qb` and `heading` from [`body_frame`].
+    /// `/tf`, `base_link → wheel_j`; `qb` and `heading` from [`body_frame`], `terrain_height`
+    /// the terrain height `f_j` under the wheel's contact point.
     pub fn wheel_transform(
         &mut self,
         g: &Geometry,
         q: &[f64],
         (qb, heading): (Quat, Quat),
         j: usize,
+        terrain_height: f64,
     ) -> &[u8] {
-        let (t, r) = wheel_pose(g, q, qb, heading, j);
+        let (t, r) = wheel_pose(g, q, qb, heading, j, terrain_height);
         self.start(false);
         let b = &mut self.buf;
         b.extend_from_slice(&self.tf_heads[1 + j]);
@@ -609,6 +624,7 @@ mod reference {
                     "rho_dot": w.rho_dot[j], "eta_dot": w.eta_dot[j],
                     "upper_compression": w.upper_compression[j],
                     "lower_compression": w.lower_compression[j],
+                    "terrain_height": w.terrain_height[j],
                 })
             })
             .collect();
@@ -639,10 +655,12 @@ mod reference {
         let mut out = Vec::with_capacity(1 + g.n_wheels);
         out.push(transform(ns, "world", "base_link", [q[0], q[1], q[2]], qb));
         let heading = quat_axis(2, q[5]);
-        for (j, a) in g.mounts.iter().enumerate() {
-            // Wheel centre (MODEL.md §3): under its mount, at height r above the ground.
-            let p = rotate(qb, *a);
-            let centre_world_rel = [p[0], p[1], g.wheel_radius - q[2]];
+        for (j, c) in g.contacts.iter().enumerate() {
+            // Wheel centre (MODEL.md v2 §3): horizontally at the contact point, vertically at
+            // r + f_j in the world.
+            let p = rotate(qb, *c);
+            let f = s.wheels.terrain_height[j];
+            let centre_world_rel = [p[0], p[1], (g.wheel_radius + f) - q[2]];
             let local = rotate(conj(qb), centre_world_rel);
             let spin = quat_axis(1, q[g.q.spin + j]);
             let rot = quat_mul(conj(qb), quat_mul(heading, spin));
@@ -723,7 +741,7 @@ mod tests {
         let v = values(seed + 1, nv);
         let tau = values(seed + 2, w);
         let vdot = vec![0.0; nv];
-        let cols: Vec<Vec<f64>> = (0..11).map(|k| values(seed + 10 + k, w)).collect();
+        let cols: Vec<Vec<f64>> = (0..12).map(|k| values(seed + 10 + k, w)).collect();
         let wheels = naxle_core::WheelOutputs {
             normal_load: cols[0].clone(),
             slip_ratio: cols[1].clone(),
@@ -736,6 +754,7 @@ mod tests {
             eta_dot: cols[8].clone(),
             upper_compression: cols[9].clone(),
             lower_compression: cols[10].clone(),
+            terrain_height: cols[11].clone(),
         };
         let e = values(seed + 30, 6);
         let s = Sample {
@@ -770,7 +789,8 @@ mod tests {
         let frame = body_frame(s.q);
         assert_eq!(parse(enc.base_transform(frame.0)), tfs[0]);
         for j in 0..w {
-            assert_eq!(parse(enc.wheel_transform(&g, s.q, frame, j)), tfs[1 + j]);
+            let f = s.wheels.terrain_height[j];
+            assert_eq!(parse(enc.wheel_transform(&g, s.q, frame, j, f)), tfs[1 + j]);
         }
         assert_eq!(parse(enc.scene()), scene(&g, ns));
         // Bit for bit, signed zeros included (`Value` equality compares -0.0 == 0.0).
@@ -791,6 +811,90 @@ mod tests {
         assert_eq!(bits("q"), expect(s.q));
         assert_eq!(bits("v"), expect(s.v));
         assert_eq!(bits("tau"), expect(s.tau));
+    }
+
+    /// `R = Rz(ψ) Ry(θ) Rx(φ)` as a matrix, written out (independent of the quaternions).
+    fn rotation(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
+        let (sf, cf) = roll.sin_cos();
+        let (st, ct) = pitch.sin_cos();
+        let (sp, cp) = yaw.sin_cos();
+        [
+            [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+            [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+            [-st, ct * sf, ct * cf],
+        ]
+    }
+
+    fn apply(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+        [0, 1, 2].map(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
+    }
+
+    fn poses(seed: u64, model: &Model) -> Vec<f64> {
+        let mut q = values(seed, model.nq);
+        let pose = values(seed + 100, 6);
+        for (k, x) in pose.iter().enumerate() {
+            // A finite pose with angles within ±0.5 rad.
+            let x = if x.is_finite() {
+                x.clamp(-1e3, 1e3)
+            } else {
+                0.1
+            };
+            q[k] = if k >= 3 { 0.5 * x.sin() } else { x };
+        }
+        q
+    }
+
+    #[test]
+    fn on_flat_ground_with_traction_at_the_mount_the_wheel_frames_are_v1s() {
+        let mut config = naxle_core::RobotConfig::preset("paper").unwrap();
+        config.traction_point = naxle_core::TractionPoint::Mount;
+        let model = Model::new(&config).unwrap();
+        let g = Geometry::new(&model);
+        for seed in 0..200 {
+            let q = poses(seed, &model);
+            let (qb, heading) = body_frame(&q);
+            for (j, w) in model.wheels.iter().enumerate() {
+                // v1: under its mount, at height r above the plane z = 0.
+                let p = rotate(qb, [w.mount.x, w.mount.y, w.mount.z]);
+                let local = rotate(conj(qb), [p[0], p[1], g.wheel_radius - q[2]]);
+                let rot = quat_mul(conj(qb), quat_mul(heading, quat_axis(1, q[g.q.spin + j])));
+                let (t, r) = wheel_pose(&g, &q, qb, heading, j, 0.0);
+                assert_eq!(t.map(f64::to_bits), local.map(f64::to_bits), "seed {seed}");
+                assert_eq!(r.map(f64::to_bits), rot.map(f64::to_bits), "seed {seed}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_wheel_centre_is_over_the_contact_point_at_r_plus_f() {
+        let config = naxle_core::RobotConfig::preset("paper").unwrap();
+        let model = Model::new(&config).unwrap();
+        assert!(!model.traction_at_mount);
+        let g = Geometry::new(&model);
+        for seed in 0..200 {
+            let q = poses(seed, &model);
+            let (qb, heading) = body_frame(&q);
+            let rm = rotation(q[3], q[4], q[5]);
+            for (j, w) in model.wheels.iter().enumerate() {
+                assert!(
+                    w.contact.z < w.mount.z,
+                    "the contact point is below the mount"
+                );
+                let f = 0.01 * (seed as f64 - 100.0) + 0.001 * j as f64;
+                let (t, _) = wheel_pose(&g, &q, qb, heading, j, f);
+                // base_link → world: r_G + R t.
+                let rt = apply(&rm, t);
+                let centre = [q[0] + rt[0], q[1] + rt[1], q[2] + rt[2]];
+                let rc = apply(&rm, [w.contact.x, w.contact.y, w.contact.z]);
+                let tol = 1e-9 * (1.0 + q[0].abs().max(q[1].abs()).max(q[2].abs()));
+                assert!((centre[0] - (q[0] + rc[0])).abs() < tol, "seed {seed}");
+                assert!((centre[1] - (q[1] + rc[1])).abs() < tol, "seed {seed}");
+                assert!(
+                    (centre[2] - (g.wheel_radius + f)).abs() < tol,
+                    "seed {seed}"
+                );
+            }
+        }
     }
 
     #[test]

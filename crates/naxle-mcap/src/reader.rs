@@ -53,7 +53,8 @@ pub struct Recording {
     pub v: Vec<f64>,
     /// Torques, `T × W`.
     pub tau: Vec<f64>,
-    /// Per-wheel outputs of `/naxle/wheels`, each `T × W`.
+    /// Per-wheel outputs of `/naxle/wheels`, each `T × W` (`terrain_height` is 0 in files
+    /// written before v2, which lack it).
     pub wheels: WheelOutputs,
     /// Kinetic energy, `T`.
     pub kinetic: Vec<f64>,
@@ -136,6 +137,14 @@ struct WheelMsg {
     eta_dot: Option<f64>,
     upper_compression: Option<f64>,
     lower_compression: Option<f64>,
+    /// Absent in files written before v2, which were all on flat ground: 0 then. (`null`, a
+    /// non-finite value, reads as NaN like every other field.)
+    #[serde(default = "flat_ground")]
+    terrain_height: Option<f64>,
+}
+
+fn flat_ground() -> Option<f64> {
+    Some(0.0)
 }
 
 #[derive(Deserialize)]
@@ -280,6 +289,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
                     o.eta_dot.push(num(x.eta_dot));
                     o.upper_compression.push(num(x.upper_compression));
                     o.lower_compression.push(num(x.lower_compression));
+                    o.terrain_height.push(num(x.terrain_height));
                 }
             }
             _ => {}

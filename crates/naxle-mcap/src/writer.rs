@@ -10,14 +10,16 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions};
 use naxle_core::{
-    Energy, Model, Power, RunSummary, Sample, SampleObserver, Trajectory, WheelOutputs,
+    Energy, Model, Power, RunSummary, Sample, SampleObserver, Terrain, TractionPoint, Trajectory,
+    WheelOutputs,
 };
 use serde_json::{json, Value};
 
 use crate::figures::Figures;
 use crate::info::RunInfo;
 use crate::messages::{self, Encoder, Geometry};
-use crate::{time_ns, McapError, ERROR_METADATA_NAME, METADATA_NAME};
+use crate::terrain::{terrain_update, PathBounds};
+use crate::{time_ns, McapError, ERROR_METADATA_NAME, METADATA_NAME, MODEL_VERSION, TERRAIN_TOPIC};
 
 const SCHEMAS: &[(&str, &str, &str)] = &[
     (
@@ -50,7 +52,33 @@ const SCHEMAS: &[(&str, &str, &str)] = &[
         "foxglove.SceneUpdate",
         include_str!("schemas/SceneUpdate.json"),
     ),
+    (
+        TERRAIN_TOPIC,
+        "foxglove.SceneUpdate",
+        include_str!("schemas/SceneUpdate.json"),
+    ),
 ];
+
+/// Index of [`TERRAIN_TOPIC`] in `SCHEMAS` (and the recorder's channels).
+const TERRAIN_CHANNEL: usize = 6;
+
+/// The 12 per-wheel columns of `w`, in the order of `/naxle/wheels`.
+fn wheel_columns(w: &WheelOutputs) -> [&Vec<f64>; 12] {
+    [
+        &w.normal_load,
+        &w.slip_ratio,
+        &w.slip_angle,
+        &w.slip_velocity,
+        &w.force_x,
+        &w.force_y,
+        &w.rolling_moment,
+        &w.rho_dot,
+        &w.eta_dot,
+        &w.upper_compression,
+        &w.lower_compression,
+        &w.terrain_height,
+    ]
+}
 
 /// Writes a run to an MCAP file as it goes (see the crate docs for the layout).
 ///
@@ -65,10 +93,16 @@ pub struct McapRecorder {
     encoder: Encoder,
     q_names: Vec<String>,
     v_names: Vec<String>,
-    channels: [u16; 6],
+    channels: [u16; 7],
     sequence: u32,
     figures: Figures,
     last_ns: u64,
+    /// Time of the first sample [ns] (the `/terrain` message's).
+    first_ns: Option<u64>,
+    /// The path of `G` so far (what `/terrain` covers).
+    bounds: PathBounds,
+    terrain: Terrain,
+    traction_point: TractionPoint,
     failure: Option<McapError>,
     info: RunInfo,
 }
@@ -82,10 +116,13 @@ fn tmp_path_for(path: &Path) -> PathBuf {
 }
 
 impl McapRecorder {
-    /// Creates the (temporary) file and writes the schemas and channels.
+    /// Creates the (temporary) file and writes the schemas and channels. `terrain` is the
+    /// ground the run drives on (the simulation's `World::terrain`): [`McapRecorder::finish`]
+    /// draws it under the path on `/terrain`.
     pub fn create(
         path: impl AsRef<Path>,
         model: &Model,
+        terrain: &Terrain,
         info: RunInfo,
     ) -> Result<McapRecorder, McapError> {
         let path = path.as_ref().to_path_buf();
@@ -107,10 +144,14 @@ impl McapRecorder {
             geometry: Geometry::new(model),
             q_names: model.q_names(),
             v_names: model.v_names(),
-            channels: [0; 6],
+            channels: [0; 7],
             sequence: 0,
             figures: Figures::default(),
             last_ns: 0,
+            first_ns: None,
+            bounds: PathBounds::new(),
+            terrain: terrain.clone(),
+            traction_point: model.config().traction_point,
             failure: None,
             info,
         };
@@ -156,15 +197,24 @@ impl McapRecorder {
         self.figures.samples
     }
 
-    /// Writes one sample to every topic.
+    /// Writes one sample to every per-sample topic (all but `/terrain`, which
+    /// [`McapRecorder::finish`] writes).
     pub fn write_sample(&mut self, s: &Sample<'_>) -> Result<(), McapError> {
         let g = &self.geometry;
-        if s.q.len() != g.nq || s.v.len() != g.nv || s.tau.len() != g.n_wheels {
+        if s.q.len() != g.nq
+            || s.v.len() != g.nv
+            || s.tau.len() != g.n_wheels
+            || wheel_columns(s.wheels)
+                .iter()
+                .any(|c| c.len() != g.n_wheels)
+        {
             return Err(McapError::Invalid(format!(
-                "sample sizes (q {}, v {}, tau {}) do not match the model (nq {}, nv {}, W {})",
+                "sample sizes (q {}, v {}, tau {}, per-wheel outputs {:?}) do not match the model \
+                 (nq {}, nv {}, W {})",
                 s.q.len(),
                 s.v.len(),
                 s.tau.len(),
+                wheel_columns(s.wheels).map(|c| c.len()),
                 g.nq,
                 g.nv,
                 g.n_wheels
@@ -173,6 +223,8 @@ impl McapRecorder {
         // Messages must be in non-decreasing time.
         let ns = time_ns(s.t).max(self.last_ns);
         self.last_ns = ns;
+        self.first_ns.get_or_insert(ns);
+        self.bounds.add(s.q[0], s.q[1]);
         self.figures.add(s);
         let e0 = self.figures.initial_energy;
         let McapRecorder {
@@ -210,19 +262,22 @@ impl McapRecorder {
         let frame = messages::body_frame(s.q);
         put(4, enc.base_transform(frame.0))?;
         for j in 0..g.n_wheels {
-            put(4, enc.wheel_transform(g, s.q, frame, j))?;
+            let f = s.wheels.terrain_height[j];
+            put(4, enc.wheel_transform(g, s.q, frame, j, f))?;
         }
         put(5, enc.scene())
     }
 
-    /// Writes the metadata record(s) and the attachment, finishes the MCAP file (checking the
-    /// result), and moves it to its final path. `summary` is how the run ended: its error, if
-    /// any, goes into a `naxle.error` metadata record. A write error met during the run is
-    /// returned here.
+    /// Writes the `/terrain` message (the terrain under the path of the samples written, stamped
+    /// with the first sample's time, in a chunk of its own), the metadata record(s) and the
+    /// attachment, finishes the MCAP file (checking the result), and moves it to its final path.
+    /// `summary` is how the run ended: its error, if any, goes into a `naxle.error` metadata
+    /// record. A write error met during the run is returned here.
     pub fn finish(mut self, summary: &RunSummary) -> Result<PathBuf, McapError> {
         if let Some(e) = self.failure.take() {
             return Err(e);
         }
+        self.write_terrain()?;
         let metadata = self.metadata(summary);
         let error_record = summary.error.as_ref().map(|e| {
             let mut m = BTreeMap::new();
@@ -281,6 +336,37 @@ impl McapRecorder {
         Ok(self.path.clone())
     }
 
+    /// Writes the one `/terrain` message, after the samples (its log time, the first sample's,
+    /// is earlier than theirs: MCAP allows that in an indexed file). It gets a chunk of its own,
+    /// so the chunks of the samples keep their own time ranges.
+    fn write_terrain(&mut self) -> Result<(), McapError> {
+        let ns = self.first_ns.unwrap_or(0);
+        let message = terrain_update(&self.terrain, self.bounds.bounds, ns);
+        let data = serde_json::to_vec(&message)
+            .map_err(|e| McapError::Invalid(format!("the /terrain message: {e}")))?;
+        let path = self.path.display().to_string();
+        let writer = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| McapError::Invalid("recorder already finished".into()))?;
+        let mcap_err = |source| McapError::Mcap {
+            path: path.clone(),
+            source,
+        };
+        writer.flush().map_err(mcap_err)?;
+        let header = MessageHeader {
+            channel_id: self.channels[TERRAIN_CHANNEL],
+            sequence: self.sequence,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        writer
+            .write_to_known_channel(&header, &data)
+            .map_err(mcap_err)?;
+        writer.flush().map_err(mcap_err)
+    }
+
     fn metadata(&self, summary: &RunSummary) -> BTreeMap<String, String> {
         let info = &self.info;
         let g = &self.geometry;
@@ -297,9 +383,15 @@ impl McapRecorder {
             "library",
             json!(format!("naxle {}", env!("CARGO_PKG_VERSION"))),
         );
+        put("model_version", json!(MODEL_VERSION));
+        put(
+            "traction_point",
+            serde_json::to_value(self.traction_point).unwrap_or(Value::Null),
+        );
         put("scenario", json!(info.name));
         put("robot", info.robot.clone());
         put("surface", info.surface.clone());
+        put("terrain", info.terrain.clone());
         put("torque", info.torque.clone());
         put("solver", info.solver.clone());
         put("t_end", json!(info.t_end));
@@ -372,11 +464,13 @@ impl SampleObserver for McapRecorder {
 }
 
 /// Writes a finished in-memory trajectory to `path`, replaying its samples through a
-/// [`McapRecorder`]. `summary` is how the run ended (statistics, error). The trajectory holds no
-/// accelerations or power terms; the recording does not need them.
+/// [`McapRecorder`]. `terrain` is the ground of the run; `summary` is how the run ended
+/// (statistics, error). The trajectory holds no accelerations or power terms; the recording does
+/// not need them.
 pub fn write_trajectory(
     path: impl AsRef<Path>,
     model: &Model,
+    terrain: &Terrain,
     info: RunInfo,
     trajectory: &Trajectory,
     summary: &RunSummary,
@@ -390,19 +484,7 @@ pub fn write_trajectory(
         )));
     }
     let tw = &trajectory.wheels;
-    let columns = [
-        &tw.normal_load,
-        &tw.slip_ratio,
-        &tw.slip_angle,
-        &tw.slip_velocity,
-        &tw.force_x,
-        &tw.force_y,
-        &tw.rolling_moment,
-        &tw.rho_dot,
-        &tw.eta_dot,
-        &tw.upper_compression,
-        &tw.lower_compression,
-    ];
+    let columns = wheel_columns(tw);
     if trajectory.q.len() != n * nq
         || trajectory.v.len() != n * nv
         || trajectory.tau.len() != n * w
@@ -420,7 +502,7 @@ pub fn write_trajectory(
             "trajectory arrays have inconsistent lengths".into(),
         ));
     }
-    let mut recorder = McapRecorder::create(path, model, info)?;
+    let mut recorder = McapRecorder::create(path, model, terrain, info)?;
     let vdot = vec![0.0; nv];
     let mut wheels = WheelOutputs::default();
     for k in 0..n {
@@ -436,6 +518,7 @@ pub fn write_trajectory(
         wheels.eta_dot = row(&tw.eta_dot);
         wheels.upper_compression = row(&tw.upper_compression);
         wheels.lower_compression = row(&tw.lower_compression);
+        wheels.terrain_height = row(&tw.terrain_height);
         let sample = Sample {
             t: trajectory.t[k],
             q: trajectory.q_at(k),

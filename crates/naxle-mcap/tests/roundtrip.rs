@@ -18,11 +18,11 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
     let dir = tempfile::tempdir().unwrap();
     let live = dir.path().join("live.mcap");
     let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
-    let mut recorder = McapRecorder::create(&live, &sc.model, info).unwrap();
+    let mut recorder = McapRecorder::create(&live, &sc.model, &sc.world.terrain, info).unwrap();
     let mut trajectory = Trajectory::new(&sc.model);
     let summary = run(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &sc.options,
         &mut Tee(&mut recorder, &mut trajectory),
@@ -48,6 +48,7 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
         };
         assert_eq!(rec.count(topic), (trajectory.len() * per) as u64, "{topic}");
     }
+    assert_eq!(rec.count(naxle_mcap::TERRAIN_TOPIC), 1);
     assert_eq!(
         rec.metadata["stats"]["accepted_steps"],
         summary.stats.accepted_steps
@@ -59,10 +60,19 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
         "replay",
         &sc.model,
         &config.surface,
+        &sc.world.terrain,
         schedule_json(&sc.torque),
         &sc.options,
     );
-    write_trajectory(&replayed, &sc.model, info, &trajectory, &summary).unwrap();
+    write_trajectory(
+        &replayed,
+        &sc.model,
+        &sc.world.terrain,
+        info,
+        &trajectory,
+        &summary,
+    )
+    .unwrap();
     let again = read_recording(&replayed).unwrap();
     assert_eq!(again.q, rec.q);
     assert_eq!(again.v, rec.v);
@@ -78,7 +88,7 @@ fn a_recorder_dropped_without_finish_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("x.mcap");
     let info = RunInfo::from_scenario("x", &config).unwrap();
-    let recorder = McapRecorder::create(&path, &sc.model, info).unwrap();
+    let recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         1,
@@ -95,10 +105,10 @@ fn a_failed_run_is_recorded_with_its_error() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("f.mcap");
     let info = RunInfo::from_scenario("f", &config).unwrap();
-    let mut recorder = McapRecorder::create(&path, &sc.model, info).unwrap();
+    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
     let summary = run(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &sc.options,
         &mut recorder,

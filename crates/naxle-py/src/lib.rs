@@ -6,12 +6,14 @@
 
 use pyo3::prelude::*;
 
+mod cli;
 mod convert;
 mod errors;
 mod mcap;
 mod robot;
 mod sim;
 mod sweep;
+mod terrain;
 
 /// The compiled part of the `naxle` Python package.
 #[pymodule]
@@ -20,8 +22,10 @@ fn _naxle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<robot::Surface>()?;
+    m.add_class::<terrain::Terrain>()?;
     m.add_class::<robot::TorqueSchedule>()?;
     m.add_class::<sim::Trajectory>()?;
+    m.add_class::<sim::Scenario>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::scenario, m)?)?;
@@ -33,6 +37,7 @@ fn _naxle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::_sweep_run, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::_sweep_check, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::_scenario_config, m)?)?;
+    cli::register(m)?;
     // The metric names of a sweep row come from the core, so that Python cannot drift from it.
     m.add("_FLOAT_METRICS", naxle_core::sweep::FLOAT_METRICS.to_vec())?;
     m.add("_INT_METRICS", naxle_core::sweep::INT_METRICS.to_vec())?;

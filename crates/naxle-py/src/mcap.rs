@@ -87,7 +87,7 @@ impl Recording {
         }
         let o = &r.wheels;
         let d = PyDict::new(py);
-        let fields: [(&str, &[f64]); 9] = [
+        let fields: [(&str, &[f64]); 10] = [
             ("normal_load", &o.normal_load),
             ("slip_ratio", &o.slip_ratio),
             ("slip_angle", &o.slip_angle),
@@ -97,6 +97,7 @@ impl Recording {
             ("rolling_moment", &o.rolling_moment),
             ("upper_compression", &o.upper_compression),
             ("lower_compression", &o.lower_compression),
+            ("terrain_height", &o.terrain_height),
         ];
         for (name, values) in fields {
             d.set_item(name, array2(py, n, w, values))?;

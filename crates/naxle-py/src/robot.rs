@@ -14,6 +14,7 @@ use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 
 use crate::convert::{from_json, matrix, robot_config, surface_config, vec1};
 use crate::errors::{config_error, core_err, guarded};
+use crate::terrain::{terrain_arg, world};
 
 /// A validated robot model (immutable).
 #[pyclass(module = "naxle._naxle", frozen, eq)]
@@ -109,17 +110,20 @@ impl Robot {
         self.model.v_names()
     }
 
-    #[pyo3(signature = (x = 0.0, y = 0.0, yaw = 0.0))]
+    #[pyo3(signature = (x = 0.0, y = 0.0, yaw = 0.0, *, terrain = None))]
     fn equilibrium<'py>(
         &self,
         py: Python<'py>,
         x: f64,
         y: f64,
         yaw: f64,
+        terrain: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(guarded(|| equilibrium(&self.model, x, y, yaw))?.into_pyarray(py))
+        let terrain = terrain_arg(terrain)?;
+        Ok(guarded(|| equilibrium(&self.model, &terrain, x, y, yaw))?.into_pyarray(py))
     }
 
+    #[pyo3(signature = (q, v, tau, surface, terrain = None))]
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
@@ -127,13 +131,14 @@ impl Robot {
         v: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
         surface: &Bound<'py, PyAny>,
+        terrain: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (q, v) = self.state(q, v)?;
         let tau = vec1(tau, "tau")?;
-        let surface = surface_arg(surface)?;
+        let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
         let mut data = Data::new(&self.model);
         let vdot = guarded(|| {
-            forward_dynamics(&self.model, &mut data, &q, &v, &tau, &surface).map(|x| x.to_vec())
+            forward_dynamics(&self.model, &mut data, &q, &v, &tau, &world).map(|x| x.to_vec())
         })?;
         Ok(vdot.into_pyarray(py))
     }
@@ -195,15 +200,18 @@ impl Robot {
         ))
     }
 
+    #[pyo3(signature = (q, v, terrain = None))]
     fn energy<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
+        terrain: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (q, v) = self.state(q, v)?;
+        let terrain = terrain_arg(terrain)?;
         let mut data = Data::new(&self.model);
-        let e = guarded(|| energy(&self.model, &mut data, &q, &v))?;
+        let e = guarded(|| energy(&self.model, &mut data, &q, &v, &terrain))?;
         let d = PyDict::new(py);
         d.set_item("kinetic", e.kinetic)?;
         d.set_item("potential", e.potential)?;
@@ -211,16 +219,19 @@ impl Robot {
         Ok(d)
     }
 
+    #[pyo3(signature = (q, v, tau, surface, terrain = None))]
     fn power(
         &self,
         q: &Bound<'_, PyAny>,
         v: &Bound<'_, PyAny>,
         tau: &Bound<'_, PyAny>,
         surface: &Bound<'_, PyAny>,
+        terrain: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<f64> {
-        Ok(self.power_struct(q, v, tau, surface)?.total)
+        Ok(self.power_struct(q, v, tau, surface, terrain)?.total)
     }
 
+    #[pyo3(signature = (q, v, tau, surface, terrain = None))]
     fn power_terms<'py>(
         &self,
         py: Python<'py>,
@@ -228,8 +239,9 @@ impl Robot {
         v: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
         surface: &Bound<'py, PyAny>,
+        terrain: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let p = self.power_struct(q, v, tau, surface)?;
+        let p = self.power_struct(q, v, tau, surface, terrain)?;
         let d = PyDict::new(py);
         d.set_item("input", p.input)?;
         d.set_item("traction", p.traction)?;
@@ -239,17 +251,19 @@ impl Robot {
         Ok(d)
     }
 
+    #[pyo3(signature = (q, v, surface, terrain = None))]
     fn wheel_state<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
         surface: &Bound<'py, PyAny>,
+        terrain: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (q, v) = self.state(q, v)?;
-        let surface = surface_arg(surface)?;
+        let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
         let mut data = Data::new(&self.model);
-        let wheels = guarded(|| wheel_state(&self.model, &mut data, &q, &v, &surface).cloned())?;
+        let wheels = guarded(|| wheel_state(&self.model, &mut data, &q, &v, &world).cloned())?;
         wheel_dict(py, &self.model, &wheels, &q, None)
     }
 
@@ -280,12 +294,13 @@ impl Robot {
         v: &Bound<'_, PyAny>,
         tau: &Bound<'_, PyAny>,
         surface: &Bound<'_, PyAny>,
+        terrain: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<naxle_core::Power> {
         let (q, v) = self.state(q, v)?;
         let tau = vec1(tau, "tau")?;
-        let surface = surface_arg(surface)?;
+        let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
         let mut data = Data::new(&self.model);
-        guarded(|| power(&self.model, &mut data, &q, &v, &tau, &surface))
+        guarded(|| power(&self.model, &mut data, &q, &v, &tau, &world))
     }
 }
 
@@ -311,7 +326,7 @@ pub(crate) fn wheel_dict<'py>(
         }
     }
     let d = PyDict::new(py);
-    let fields: [(&str, &[f64]); 11] = [
+    let fields: [(&str, &[f64]); 12] = [
         ("normal_load", &wheels.normal_load),
         ("slip_ratio", &wheels.slip_ratio),
         ("slip_angle", &wheels.slip_angle),
@@ -323,6 +338,7 @@ pub(crate) fn wheel_dict<'py>(
         ("rolling_moment", &wheels.rolling_moment),
         ("upper_compression", &wheels.upper_compression),
         ("lower_compression", &wheels.lower_compression),
+        ("terrain_height", &wheels.terrain_height),
     ];
     for (name, values) in fields {
         if single {

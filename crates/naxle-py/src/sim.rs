@@ -11,17 +11,18 @@ use std::sync::{Arc, Mutex};
 use naxle_core::simulate::TorqueConfig;
 use naxle_core::{
     simulate as core_simulate, Controller, Method, Model, NaxleError as CoreError, RunSummary,
-    ScenarioConfig, SimOptions, SimOutput, Surface as CoreSurface, TorqueInput,
-    TorqueSchedule as CoreSchedule, Trajectory as CoreTrajectory,
+    ScenarioConfig, SimOptions, SimOutput, SolverSettings, TorqueInput,
+    TorqueSchedule as CoreSchedule, Trajectory as CoreTrajectory, World,
 };
 use naxle_mcap::{write_trajectory, RunInfo};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString};
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 use crate::convert::{array2, vec1};
 use crate::errors::{config_error, core_err, guarded, new_err, panic_err, panic_message, Kind};
 use crate::robot::{surface_arg, wheel_dict, Robot, Surface, TorqueSchedule};
+use crate::terrain::{terrain_arg, world, Terrain};
 
 /// The torque input of a prepared run.
 enum Torque {
@@ -36,7 +37,7 @@ enum Torque {
 /// A run with every argument converted: it can execute without the GIL.
 struct Job {
     model: Arc<Model>,
-    surface: Arc<CoreSurface>,
+    world: Arc<World>,
     torque: Torque,
     options: SimOptions,
 }
@@ -45,6 +46,7 @@ struct Job {
 const KEYS: &[&str] = &[
     "robot",
     "surface",
+    "terrain",
     "torque",
     "t_end",
     "q0",
@@ -61,6 +63,7 @@ const KEYS: &[&str] = &[
 struct Args<'a, 'py> {
     robot: &'a Robot,
     surface: &'a Bound<'py, PyAny>,
+    terrain: Option<&'a Bound<'py, PyAny>>,
     torque: &'a Bound<'py, PyAny>,
     t_end: f64,
     q0: Option<&'a Bound<'py, PyAny>>,
@@ -119,7 +122,7 @@ fn parse_torque(
 
 fn prepare(a: &Args<'_, '_>) -> PyResult<Job> {
     let model = a.robot.model.clone();
-    let surface = surface_arg(a.surface)?;
+    let world = Arc::new(world(&*surface_arg(a.surface)?, &*terrain_arg(a.terrain)?));
     let torque = parse_torque(a.torque, model.n_wheels, a.control_period)?;
     let mut options = SimOptions::new(a.t_end);
     options.solver.method = parse_method(a.method)?;
@@ -137,7 +140,7 @@ fn prepare(a: &Args<'_, '_>) -> PyResult<Job> {
             .transpose()?;
     Ok(Job {
         model,
-        surface,
+        world,
         torque,
         options,
     })
@@ -199,7 +202,7 @@ fn execute(job: &Job) -> Outcome {
     let result = catch_unwind(AssertUnwindSafe(|| match &job.torque {
         Torque::Schedule(s) => core_simulate(
             &job.model,
-            &job.surface,
+            &job.world,
             TorqueInput::Schedule(s),
             &job.options,
         ),
@@ -211,7 +214,7 @@ fn execute(job: &Job) -> Outcome {
             };
             let r = core_simulate(
                 &job.model,
-                &job.surface,
+                &job.world,
                 TorqueInput::Controller {
                     controller: &mut controller,
                     period: *period,
@@ -265,7 +268,7 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
         py,
         Trajectory {
             model: job.model.clone(),
-            surface: job.surface.clone(),
+            world: job.world.clone(),
             trajectory: out.trajectory,
             summary: out.summary,
             torque,
@@ -284,9 +287,9 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
 
 /// Simulates a robot from `t = 0` to `t_end`.
 #[pyfunction]
-#[pyo3(signature = (robot, surface, torque, t_end, *, q0 = None, v0 = None, dt_out = 1e-3,
-                    rtol = 1e-6, atol = 1e-9, method = "rk45", max_steps = 10_000_000,
-                    control_period = None))]
+#[pyo3(signature = (robot, surface, torque, t_end, *, terrain = None, q0 = None, v0 = None,
+                    dt_out = 1e-3, rtol = 1e-6, atol = 1e-9, method = "rk45",
+                    max_steps = 10_000_000, control_period = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn simulate(
     py: Python<'_>,
@@ -294,6 +297,7 @@ pub(crate) fn simulate(
     surface: &Bound<'_, PyAny>,
     torque: &Bound<'_, PyAny>,
     t_end: f64,
+    terrain: Option<&Bound<'_, PyAny>>,
     q0: Option<&Bound<'_, PyAny>>,
     v0: Option<&Bound<'_, PyAny>>,
     dt_out: f64,
@@ -306,6 +310,7 @@ pub(crate) fn simulate(
     let job = prepare(&Args {
         robot: &robot,
         surface,
+        terrain,
         torque,
         t_end,
         q0,
@@ -354,6 +359,7 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
         .cast::<Robot>()
         .map_err(|_| config_error(format!("jobs[{index}]: `robot` must be a naxle.Robot")))?;
     let surface = required("surface")?;
+    let terrain = get("terrain")?;
     let torque = required("torque")?;
     let t_end: f64 = required("t_end")?.extract().map_err(note)?;
     let float = |k: &str, default: f64| -> PyResult<f64> {
@@ -369,6 +375,7 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
     prepare(&Args {
         robot: robot.get(),
         surface: &surface,
+        terrain: terrain.as_ref(),
         torque: &torque,
         t_end,
         q0: q0.as_ref(),
@@ -458,24 +465,178 @@ pub(crate) fn simulate_many<'py>(
     }
 }
 
-/// What `scenario` returns: `(robot, surface, torque, t_end)`.
-type ScenarioTuple = (Py<Robot>, Py<Surface>, Py<TorqueSchedule>, f64);
+/// A scenario preset: the robot, surface, torque and end time (it unpacks as the 4-tuple
+/// `robot, surface, torque, t_end = naxle.scenario(name)`), plus its terrain and solver
+/// settings. `scenario.run()` simulates it with all of them.
+#[pyclass(module = "naxle._naxle", frozen, sequence)]
+pub struct Scenario {
+    name: String,
+    robot: Py<Robot>,
+    surface: Py<Surface>,
+    torque: Py<TorqueSchedule>,
+    t_end: f64,
+    terrain: Py<Terrain>,
+    solver: SolverSettings,
+}
 
-/// A scenario preset: `(robot, surface, torque, t_end)`.
+impl Scenario {
+    fn items(&self, py: Python<'_>) -> [Py<PyAny>; 4] {
+        [
+            self.robot.clone_ref(py).into_any(),
+            self.surface.clone_ref(py).into_any(),
+            self.torque.clone_ref(py).into_any(),
+            self.t_end
+                .into_pyobject(py)
+                .map_or_else(|_| py.None(), |f| f.into_any().unbind()),
+        ]
+    }
+}
+
+#[pymethods]
+impl Scenario {
+    /// The preset's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    /// The robot.
+    #[getter]
+    fn robot(&self, py: Python<'_>) -> Py<Robot> {
+        self.robot.clone_ref(py)
+    }
+
+    /// The surface.
+    #[getter]
+    fn surface(&self, py: Python<'_>) -> Py<Surface> {
+        self.surface.clone_ref(py)
+    }
+
+    /// The torque schedule.
+    #[getter]
+    fn torque(&self, py: Python<'_>) -> Py<TorqueSchedule> {
+        self.torque.clone_ref(py)
+    }
+
+    /// End time [s].
+    #[getter]
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
+
+    /// The terrain (flat for the paper's cases).
+    #[getter]
+    fn terrain(&self, py: Python<'_>) -> Py<Terrain> {
+        self.terrain.clone_ref(py)
+    }
+
+    /// The keyword arguments of `simulate` this scenario sets: `terrain`, `dt_out`, `rtol`,
+    /// `atol`, `method`, `max_steps`.
+    #[getter]
+    fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("terrain", self.terrain.clone_ref(py))?;
+        d.set_item("dt_out", self.solver.dt_out)?;
+        d.set_item("rtol", self.solver.rtol)?;
+        d.set_item("atol", self.solver.atol)?;
+        d.set_item(
+            "method",
+            match self.solver.method {
+                Method::Rk45 => "rk45",
+                Method::Rk4 => "rk4",
+            },
+        )?;
+        d.set_item("max_steps", self.solver.max_steps)?;
+        Ok(d)
+    }
+
+    /// Simulates the scenario: `simulate(robot, surface, torque, t_end, **options)` with the
+    /// keyword arguments given here replacing those of `options` (e.g. `t_end=1.0`, `rtol=1e-8`).
+    #[pyo3(signature = (**kwargs))]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        kwargs: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let opts = self.options(py)?;
+        let mut t_end = self.t_end.into_pyobject(py)?.into_any();
+        if let Some(kw) = kwargs {
+            for (k, v) in kw.iter() {
+                if k.extract::<String>()? == "t_end" {
+                    t_end = v;
+                } else {
+                    opts.set_item(k, v)?;
+                }
+            }
+        }
+        let args = PyTuple::new(
+            py,
+            [
+                self.robot.clone_ref(py).into_any().into_bound(py),
+                self.surface.clone_ref(py).into_any().into_bound(py),
+                self.torque.clone_ref(py).into_any().into_bound(py),
+                t_end,
+            ],
+        )?;
+        py.import("naxle._naxle")?
+            .getattr("simulate")?
+            .call(args, Some(&opts))
+    }
+
+    fn __len__(&self) -> usize {
+        4
+    }
+
+    fn __getitem__(&self, py: Python<'_>, index: isize) -> PyResult<Py<PyAny>> {
+        let i = if index < 0 { index + 4 } else { index };
+        if !(0..4).contains(&i) {
+            return Err(pyo3::exceptions::PyIndexError::new_err(
+                "Scenario index out of range (it unpacks as robot, surface, torque, t_end)",
+            ));
+        }
+        Ok(self.items(py)[i as usize].clone_ref(py))
+    }
+
+    fn __iter__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        PyTuple::new(py, self.items(py))?
+            .try_iter()
+            .map(|i| i.into_any())
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scenario({:?}, t_end={}, terrain={})",
+            self.name,
+            self.t_end,
+            self.terrain.get().__repr__()
+        )
+    }
+}
+
+/// A scenario preset (see `scenarios()`): unpacks as `(robot, surface, torque, t_end)`; its
+/// terrain and solver settings are `.terrain`, `.options`, and `.run()` simulates all of it.
 #[pyfunction]
-pub(crate) fn scenario(py: Python<'_>, name: &str) -> PyResult<ScenarioTuple> {
+pub(crate) fn scenario(py: Python<'_>, name: &str) -> PyResult<Scenario> {
     let s = guarded(|| ScenarioConfig::preset(name)?.build())?;
-    Ok((
-        Py::new(py, Robot::from_model(Arc::new(s.model)))?,
-        Py::new(
+    Ok(Scenario {
+        name: name.to_owned(),
+        robot: Py::new(py, Robot::from_model(Arc::new(s.model)))?,
+        surface: Py::new(
             py,
             Surface {
-                surface: Arc::new(s.surface),
+                surface: Arc::new(s.world.surface),
             },
         )?,
-        Py::new(py, TorqueSchedule::from_core(&s.torque))?,
-        s.options.t_end,
-    ))
+        torque: Py::new(py, TorqueSchedule::from_core(&s.torque))?,
+        t_end: s.options.t_end,
+        terrain: Py::new(
+            py,
+            Terrain {
+                terrain: Arc::new(s.world.terrain),
+            },
+        )?,
+        solver: s.options.solver,
+    })
 }
 
 /// Names of the scenario presets.
@@ -492,8 +653,8 @@ pub(crate) fn scenarios() -> Vec<String> {
 pub struct Trajectory {
     /// The robot simulated (its configuration is `model.config()`).
     pub(crate) model: Arc<Model>,
-    /// The surface.
-    pub(crate) surface: Arc<CoreSurface>,
+    /// The surface and terrain.
+    pub(crate) world: Arc<World>,
     /// The samples.
     pub(crate) trajectory: CoreTrajectory,
     /// Solver statistics, final time, and the error that ended the run early.
@@ -575,7 +736,15 @@ impl Trajectory {
     #[getter]
     fn surface(&self) -> Surface {
         Surface {
-            surface: self.surface.clone(),
+            surface: Arc::new(self.world.surface.clone()),
+        }
+    }
+
+    /// The terrain of the run.
+    #[getter]
+    fn terrain(&self) -> Terrain {
+        Terrain {
+            terrain: Arc::new(self.world.terrain.clone()),
         }
     }
 
@@ -598,13 +767,21 @@ impl Trajectory {
         let info = RunInfo::from_parts(
             "python",
             &self.model,
-            self.surface.config(),
+            self.world.surface.config(),
+            &self.world.terrain,
             self.torque.clone(),
             &self.options,
         );
         py.detach(|| {
             catch_unwind(AssertUnwindSafe(|| {
-                write_trajectory(&path, &self.model, info, &self.trajectory, &self.summary)
+                write_trajectory(
+                    &path,
+                    &self.model,
+                    &self.world.terrain,
+                    info,
+                    &self.trajectory,
+                    &self.summary,
+                )
             }))
         })
         .map_err(panic_err)?

@@ -94,7 +94,7 @@ pub(crate) fn _sweep_run<'py>(
                     py,
                     Trajectory {
                         model: Arc::new(run.model),
-                        surface: Arc::new(run.surface),
+                        world: Arc::new(run.world),
                         trajectory: run.trajectory,
                         summary: run.summary,
                         torque: naxle_mcap::schedule_json(&run.torque),

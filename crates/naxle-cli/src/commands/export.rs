@@ -38,6 +38,11 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
     let mut tables: BTreeMap<String, Table> = BTreeMap::new();
     let dir = args.csv.clone();
     visit_messages(&args.file, |topic, log_time, data| {
+        // The terrain mesh (one message of thousands of vertices) is no table: its heights are
+        // in the metadata's `terrain` and, under each wheel, in `naxle_wheels.csv`.
+        if topic == naxle_mcap::TERRAIN_TOPIC {
+            return Ok(());
+        }
         let io = |e: std::io::Error| McapError::Io {
             path: dir.join(csv_name(topic)).display().to_string(),
             source: e,

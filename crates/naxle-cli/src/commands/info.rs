@@ -67,7 +67,28 @@ pub fn render_info(rec: &Recording) -> String {
         rec.nq,
         rec.nv
     ));
+    s.push_str(&format!(
+        "model      v{}, traction at the {}\n",
+        m.get("model_version").map_or("1".into(), compact),
+        match m.get("traction_point").and_then(|v| v.as_str()) {
+            Some("contact") => "contact points",
+            Some("mount") => "mounts",
+            _ => "mounts (a v1 file)",
+        }
+    ));
     s.push_str(&format!("surface    {}\n", compact(&m["surface"])));
+    let terrain = m.get("terrain").and_then(|t| t.as_array());
+    s.push_str(&format!(
+        "terrain    {}\n",
+        match terrain {
+            Some(list) if !list.is_empty() => list
+                .iter()
+                .map(|c| c["kind"].as_str().unwrap_or("?").to_string())
+                .collect::<Vec<_>>()
+                .join(" + "),
+            _ => "flat".into(),
+        }
+    ));
     s.push_str(&format!("torque     {}\n", compact(&m["torque"])));
     s.push_str(&format!("solver     {}\n", compact(&m["solver"])));
     let t0 = rec.t.first().copied().unwrap_or(0.0);

@@ -32,6 +32,9 @@ pub struct RunArgs {
     /// Surface preset, replacing the scenario's surface.
     #[arg(long, value_name = "PRESET")]
     pub surface: Option<String>,
+    /// Terrain file (TOML `[[terrain]]` tables, or JSON), replacing the scenario's terrain.
+    #[arg(long, value_name = "FILE")]
+    pub terrain: Option<PathBuf>,
     /// End time [s].
     #[arg(long, value_name = "SECONDS", value_parser = scenario::positive_f64)]
     pub t_end: Option<f64>,
@@ -62,6 +65,7 @@ impl RunArgs {
     fn overrides(&self) -> Overrides {
         Overrides {
             surface: self.surface.clone(),
+            terrain: self.terrain.clone(),
             t_end: self.t_end,
             rtol: self.rtol,
             atol: self.atol,
@@ -115,7 +119,7 @@ impl Progress {
 pub fn run(args: RunArgs) -> Result<Outcome> {
     let source = Source::new(args.scenario.clone(), args.preset.clone())?;
     let mut loaded = scenario::load(source)?;
-    args.overrides().apply(&mut loaded.config);
+    args.overrides().apply(&mut loaded.config)?;
     let sc = loaded.build()?;
     let name = loaded.source.name();
     let output = args
@@ -161,7 +165,7 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
         );
         bar
     };
-    let mut recorder = McapRecorder::create(&output, &sc.model, info)
+    let mut recorder = McapRecorder::create(&output, &sc.model, &sc.world.terrain, info)
         .with_context(|| format!("cannot create {}", output.display()))?;
     let start = Instant::now();
     let mut progress = Progress {
@@ -172,7 +176,7 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
     };
     let summary = naxle_core::run(
         &sc.model,
-        &sc.surface,
+        &sc.world,
         TorqueInput::Schedule(&sc.torque),
         &sc.options,
         &mut Tee(&mut recorder, &mut progress),
@@ -307,6 +311,17 @@ pub fn render_summary(r: &Report<'_>) -> String {
         p[4].to_degrees(),
         p[5].to_degrees()
     ));
+    s.push_str(&format!(
+        "  suspension      z in [{:.4}, {:.4}] m, max |roll| {:.3}°, max |pitch| {:.3}°\n",
+        f.z_range[0],
+        f.z_range[1],
+        f.max_abs_roll_pitch[0].to_degrees(),
+        f.max_abs_roll_pitch[1].to_degrees()
+    ));
+    s.push_str(&format!(
+        "  normal loads    {:.2} … {:.2} N\n",
+        f.normal_load_range[0], f.normal_load_range[1]
+    ));
     s.push_str(&format!("  distance        {:.4} m\n", f.distance));
     s.push_str(&format!(
         "  heading change  {:.3}°\n",
@@ -343,6 +358,9 @@ mod tests {
             max_abs_balance_residual: 2e-7,
             final_balance_residual: -1e-7,
             initial_energy: 10.0,
+            z_range: [0.098, 0.1012],
+            max_abs_roll_pitch: [0.01, 0.05],
+            normal_load_range: [20.5, 31.25],
             ..Default::default()
         }
     }
@@ -371,6 +389,11 @@ mod tests {
         assert!(text.contains("x = 1.5000 m, y = 0.2500 m"), "{text}");
         assert!(text.contains("yaw = 28.648°"), "{text}");
         assert!(text.contains("distance        1.6000 m"), "{text}");
+        assert!(
+            text.contains("z in [0.0980, 0.1012] m, max |roll| 0.573°, max |pitch| 2.865°"),
+            "{text}"
+        );
+        assert!(text.contains("normal loads    20.50 … 31.25 N"), "{text}");
         assert!(text.contains("heading change  28.648°"), "{text}");
         assert!(text.contains("max |slip ratio| 0.3000"), "{text}");
         assert!(text.contains("residual -1.000e-7 J"), "{text}");
