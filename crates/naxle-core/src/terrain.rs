@@ -687,6 +687,7 @@ fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
 /// for `|x| < 8·10⁵`; `std`'s pair beyond): the terrain's waves, ridges and bumps need both and
 /// `f64::sin_cos` computes them separately, which doubled the terrain's cost per wheel.
 #[inline(always)]
+#[allow(clippy::excessive_precision)] // fdlibm's constants, as published
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
     // π/2 in three parts with trailing zero bits, so that n · P1 and n · P2 are exact for
@@ -694,7 +695,7 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     const P1: f64 = 1.570_796_326_734_125_614_17e0;
     const P2: f64 = 6.077_100_506_303_965_976_6e-11;
     const P3: f64 = 2.022_266_248_711_166_455_8e-21;
-    if !(x.abs() < 8.0e5) {
+    if x.is_nan() || x.abs() >= 8.0e5 {
         return x.sin_cos();
     }
     // Round to nearest by the 1.5·2^52 trick (`f64::round` is a libm call on baseline x86-64).
@@ -702,19 +703,18 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     let n = (x * FRAC_2_PI + SHIFT) - SHIFT;
     let r = ((x - n * P1) - n * P2) - n * P3;
     let z = r * r;
-    // fdlibm __kernel_sin and __kernel_cos on [−π/4, π/4].
-    let sr = 8.333_333_333_322_489_461_24e-3
-        + z * (-1.984_126_982_985_794_931_34e-4
-            + z * (2.755_731_370_707_006_767_89e-6
-                + z * (-2.505_076_025_340_686_341_95e-8 + z * 1.589_690_995_211_550_102_21e-10)));
-    let sin_r = r + z * r * (-1.666_666_666_666_663_243_48e-1 + z * sr);
-    let cr = z
-        * (4.166_666_666_666_660_190_37e-2
-            + z * (-1.388_888_888_887_410_957_49e-3
-                + z * (2.480_158_728_947_672_941_78e-5
-                    + z * (-2.755_731_435_139_066_330_35e-7
-                        + z * (2.087_572_321_298_174_827_90e-9
-                            + z * -1.135_964_755_778_819_482_65e-11)))));
+    // fdlibm __kernel_sin and __kernel_cos on [−π/4, π/4], their polynomials in z evaluated by
+    // Estrin's scheme (a third of Horner's dependency chain).
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let ps = (-1.666_666_666_666_663_243_48e-1 + z * 8.333_333_333_322_489_461_24e-3)
+        + z2 * (-1.984_126_982_985_794_931_34e-4 + z * 2.755_731_370_707_006_767_89e-6)
+        + z4 * (-2.505_076_025_340_686_341_95e-8 + z * 1.589_690_995_211_550_102_21e-10);
+    let sin_r = r + z * r * ps;
+    let pc = (4.166_666_666_666_660_190_37e-2 + z * -1.388_888_888_887_410_957_49e-3)
+        + z2 * (2.480_158_728_947_672_941_78e-5 + z * -2.755_731_435_139_066_330_35e-7)
+        + z4 * (2.087_572_321_298_174_827_90e-9 + z * -1.135_964_755_778_819_482_65e-11);
+    let cr = z * pc;
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     let cos_r = w + (((1.0 - w) - hz) + z * cr);
