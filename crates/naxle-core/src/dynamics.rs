@@ -296,6 +296,19 @@ pub(crate) fn evaluate(
     body.solved
 }
 
+/// [`evaluate`] in `world` (its surface and terrain).
+#[inline]
+pub(crate) fn evaluate_in(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: Option<&[f64]>,
+    world: &World,
+) -> bool {
+    evaluate(model, data, q, v, tau, Some(&world.surface), &world.terrain)
+}
+
 /// The right-hand side of the integrator: `q' = S v` into `qdot` (size `nq`), `v'` into `vdot`
 /// (size `nv`), and the power terms returned. The same arithmetic as [`evaluate`] with `tau`,
 /// except that nothing else is stored (no `data.wheels`, no body block) and the slip angle is
@@ -722,15 +735,7 @@ pub fn forward_dynamics<'a>(
     check_state(model, data, q, v)?;
     check_vec("tau", tau, model.n_wheels)?;
     world.check_model(model)?;
-    if !evaluate(
-        model,
-        data,
-        q,
-        v,
-        Some(tau),
-        Some(&world.surface),
-        &world.terrain,
-    ) {
+    if !evaluate_in(model, data, q, v, Some(tau), world) {
         return Err(NaxleError::Numerical {
             what: "factorization of the reduced mass matrix".into(),
             reason: "not positive definite".into(),
@@ -757,15 +762,7 @@ pub fn wheel_state<'a>(
 ) -> Result<&'a WheelOutputs> {
     check_state(model, data, q, v)?;
     world.check_model(model)?;
-    evaluate(
-        model,
-        data,
-        q,
-        v,
-        None,
-        Some(&world.surface),
-        &world.terrain,
-    );
+    evaluate_in(model, data, q, v, None, world);
     Ok(&data.wheels)
 }
 

@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::dynamics::{evaluate, Data};
+use crate::dynamics::{evaluate_in, Data};
 use crate::error::{check_vec, Result};
 use crate::model::Model;
 use crate::terrain::{check_terrain, Terrain, World};
@@ -162,15 +162,7 @@ pub(crate) fn power_terms(
     world: &World,
     dissipation: f64,
 ) -> Power {
-    evaluate(
-        model,
-        data,
-        q,
-        v,
-        None,
-        Some(&world.surface),
-        &world.terrain,
-    );
+    evaluate_in(model, data, q, v, None, world);
     let vl = model.v_layout;
     let r = model.wheel_radius;
     let wh = &data.wheels;

@@ -15,7 +15,7 @@ use std::ops::ControlFlow;
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{evaluate, evaluate_rhs, Data, WheelOutputs};
+use crate::dynamics::{evaluate, evaluate_in, evaluate_rhs, Data, WheelOutputs};
 use crate::energy::{kinetic_energy_full, potential_energy, Energy, Power};
 use crate::error::{check_vec, invalid, NaxleError, Result};
 use crate::integrate::{
@@ -498,14 +498,13 @@ impl Sampler<'_, '_> {
     fn emit(&mut self, t: f64, y: &[f64]) -> ControlFlow<()> {
         let (nq, nv) = (self.model.nq, self.model.nv);
         let (q, v) = (&y[..nq], &y[nq..nq + nv]);
-        evaluate(
+        evaluate_in(
             self.model,
             &mut self.data,
             q,
             v,
             Some(&self.tau),
-            Some(&self.world.surface),
-            &self.world.terrain,
+            self.world,
         );
         let energy = Energy {
             kinetic: kinetic_energy_full(self.model, q, &self.data.qdot),
