@@ -4,10 +4,30 @@
 
 use std::hint::black_box;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, Bencher, BenchmarkId, Criterion, Throughput};
 use naxle_benches::{moving_state, robot, AXLE_COUNTS};
 use naxle_core::dense::forward_dynamics_dense;
 use naxle_core::{forward_dynamics, Data, Model, Surface, Terrain, World};
+
+/// One timed `forward_dynamics` of `model` at `(q, v, tau)` in `world`.
+fn rhs(b: &mut Bencher<'_>, model: &Model, data: &mut Data, state: &State, world: &World) {
+    let (q, v, tau) = state;
+    b.iter(|| {
+        let vdot = forward_dynamics(
+            model,
+            data,
+            black_box(q),
+            black_box(v),
+            black_box(tau),
+            world,
+        )
+        .expect("forward dynamics");
+        black_box(vdot[0])
+    })
+}
+
+/// `(q, v, tau)`.
+type State = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// Largest axle count of the dense reference (its cost grows like n³).
 const DENSE_MAX_AXLES: usize = 32;
@@ -48,24 +68,13 @@ fn terrain(c: &mut Criterion) {
     let mut group = c.benchmark_group("forward_dynamics/terrain");
     for n in [2usize, 8, 64] {
         let model = robot(n, false);
-        let (q, v, tau) = moving_state(&model);
+        let state = moving_state(&model);
         let mut data = Data::new(&model);
         for (name, t) in &cases {
             let world = World::new(base.clone(), t.clone());
             group.throughput(Throughput::Elements(n as u64));
             group.bench_with_input(BenchmarkId::new(*name, n), &n, |b, _| {
-                b.iter(|| {
-                    let vdot = forward_dynamics(
-                        &model,
-                        &mut data,
-                        black_box(&q),
-                        black_box(&v),
-                        black_box(&tau),
-                        &world,
-                    )
-                    .expect("forward dynamics");
-                    black_box(vdot[0])
-                })
+                rhs(b, &model, &mut data, &state, &world)
             });
         }
     }
@@ -75,7 +84,7 @@ fn terrain(c: &mut Criterion) {
 fn paper(c: &mut Criterion) {
     let model = Model::preset("paper").expect("the paper preset");
     let surface = surface();
-    let (q, v, tau) = moving_state(&model);
+    let state = moving_state(&model);
     let mut data = Data::new(&model);
     // The v1 reading (traction at the mounts): one kinematics per wheel instead of two.
     let mut v1 = model.config().clone();
@@ -83,32 +92,10 @@ fn paper(c: &mut Criterion) {
     let mount = Model::new(&v1).expect("the paper robot, v1");
     let mut mount_data = Data::new(&mount);
     c.bench_function("forward_dynamics/paper_mount", |b| {
-        b.iter(|| {
-            let vdot = forward_dynamics(
-                &mount,
-                &mut mount_data,
-                black_box(&q),
-                black_box(&v),
-                black_box(&tau),
-                &surface,
-            )
-            .expect("forward dynamics");
-            black_box(vdot[0])
-        })
+        rhs(b, &mount, &mut mount_data, &state, &surface)
     });
     c.bench_function("forward_dynamics/paper", |b| {
-        b.iter(|| {
-            let vdot = forward_dynamics(
-                &model,
-                &mut data,
-                black_box(&q),
-                black_box(&v),
-                black_box(&tau),
-                &surface,
-            )
-            .expect("forward dynamics");
-            black_box(vdot[0])
-        })
+        rhs(b, &model, &mut data, &state, &surface)
     });
 }
 
@@ -122,31 +109,21 @@ fn scaling(c: &mut Criterion) {
                 continue;
             }
             let model = robot(n, rigid);
-            let (q, v, tau) = moving_state(&model);
+            let state = moving_state(&model);
             let mut data = Data::new(&model);
             group.throughput(Throughput::Elements(n as u64));
             group.bench_with_input(BenchmarkId::new("structured", n), &n, |b, _| {
-                b.iter(|| {
-                    let vdot = forward_dynamics(
-                        &model,
-                        &mut data,
-                        black_box(&q),
-                        black_box(&v),
-                        black_box(&tau),
-                        &surface,
-                    )
-                    .expect("forward dynamics");
-                    black_box(vdot[0])
-                })
+                rhs(b, &model, &mut data, &state, &surface)
             });
             if n <= DENSE_MAX_AXLES {
+                let (q, v, tau) = &state;
                 group.bench_with_input(BenchmarkId::new("dense", n), &n, |b, _| {
                     b.iter(|| {
                         let vdot = forward_dynamics_dense(
                             &model,
-                            black_box(&q),
-                            black_box(&v),
-                            black_box(&tau),
+                            black_box(q),
+                            black_box(v),
+                            black_box(tau),
                             &surface,
                         )
                         .expect("dense forward dynamics");
