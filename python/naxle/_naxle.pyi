@@ -585,7 +585,8 @@ def sweep(
 def _sweep_run(
     base_json: str, variations_json: str, threads: int | None = None, trajectories: bool = False
 ) -> list[tuple[dict[str, Any], Trajectory | None]]:
-    """Runs a sweep from JSON (``variations_json``: a list of lists of ``[path, value]``)."""
+    """Runs a sweep from JSON (``variations_json``: a list of lists of ``[path, value]``):
+    ``[(metrics dict, Trajectory | None), ...]`` in the order of the variations."""
 
 _FLOAT_METRICS: list[str]
 """Names of the float metrics of a sweep row (from ``naxle_core::sweep``)."""

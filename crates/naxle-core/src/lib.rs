@@ -34,8 +34,10 @@ pub mod error;
 pub mod integrate;
 pub mod kinematics;
 pub mod model;
-pub mod scenario;
 pub mod simulate;
+/// The scenario: the schema of a scenario file and the runnable scenario built from it (lives in
+/// [`config::scenario`]).
+pub use config::scenario;
 pub mod sweep;
 pub mod terrain;
 pub mod traction;

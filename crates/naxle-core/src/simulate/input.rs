@@ -1,0 +1,166 @@
+//! The torque input of a run: a validated schedule or a controller sampled at a fixed period.
+
+use crate::error::{check_vec, invalid, NaxleError, Result};
+
+/// A validated piecewise-constant torque schedule: `(t_start, τ)` pairs, `t_start` strictly
+/// increasing; `τ` (size `W`) holds from its `t_start` to the next one. Before the first
+/// `t_start` the torque is zero.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TorqueSchedule {
+    segments: Vec<(f64, Vec<f64>)>,
+    zero: Vec<f64>,
+}
+
+impl TorqueSchedule {
+    /// Validates a schedule for a robot with `n_wheels` wheels.
+    pub fn new(segments: Vec<(f64, Vec<f64>)>, n_wheels: usize) -> Result<TorqueSchedule> {
+        if segments.is_empty() {
+            return Err(invalid(
+                "torque.schedule",
+                "[]",
+                "give at least one (t_start, torques) entry",
+            ));
+        }
+        for (i, (t, tau)) in segments.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(invalid(
+                    format!("torque.schedule[{i}].t_start"),
+                    t,
+                    "must be finite",
+                ));
+            }
+            if i > 0 && *t <= segments[i - 1].0 {
+                return Err(invalid(
+                    format!("torque.schedule[{i}].t_start"),
+                    t,
+                    "start times must increase strictly",
+                ));
+            }
+            check_vec(&format!("torque.schedule[{i}] torques"), tau, n_wheels)?;
+        }
+        Ok(TorqueSchedule {
+            segments,
+            zero: vec![0.0; n_wheels],
+        })
+    }
+
+    /// The paper's schedule (MODEL.md §11) for any number of wheels: all wheels 1 N·m on
+    /// `[0, 1)`; right wheels (even `j`) 0 and left wheels (odd `j`) 2 N·m on `[1, 2)`; 0 after.
+    pub fn paper(n_wheels: usize) -> TorqueSchedule {
+        let turn = (0..n_wheels)
+            .map(|j| if j % 2 == 0 { 0.0 } else { 2.0 })
+            .collect();
+        TorqueSchedule {
+            segments: vec![
+                (0.0, vec![1.0; n_wheels]),
+                (1.0, turn),
+                (2.0, vec![0.0; n_wheels]),
+            ],
+            zero: vec![0.0; n_wheels],
+        }
+    }
+
+    /// The `(t_start, τ)` entries.
+    pub fn segments(&self) -> &[(f64, Vec<f64>)] {
+        &self.segments
+    }
+
+    /// The torques in force at time `t`.
+    pub fn at(&self, t: f64) -> &[f64] {
+        match self.segments.iter().rposition(|(ts, _)| *ts <= t) {
+            Some(i) => &self.segments[i].1,
+            None => &self.zero,
+        }
+    }
+
+    /// The first breakpoint strictly after `t`, if any.
+    pub fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.segments.iter().map(|(ts, _)| *ts).find(|ts| *ts > t)
+    }
+}
+
+/// A feedback controller sampled every control period (zero-order hold).
+pub trait Controller {
+    /// Writes the torques (size `W`) to hold from `t` until the next tick, from the state `q`
+    /// (size `nq`) and `v` (size `nv`). An `Err` stops the run with [`NaxleError::Controller`].
+    fn torques(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        v: &[f64],
+        tau: &mut [f64],
+    ) -> std::result::Result<(), String>;
+}
+
+impl<F> Controller for F
+where
+    F: FnMut(f64, &[f64], &[f64], &mut [f64]) -> std::result::Result<(), String>,
+{
+    fn torques(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        v: &[f64],
+        tau: &mut [f64],
+    ) -> std::result::Result<(), String> {
+        self(t, q, v, tau)
+    }
+}
+
+/// The torque input of a run.
+pub enum TorqueInput<'a> {
+    /// A fixed schedule.
+    Schedule(&'a TorqueSchedule),
+    /// A controller called every `period` seconds from `t = 0`.
+    Controller {
+        /// The controller.
+        controller: &'a mut dyn Controller,
+        /// Control period [s] (> 0).
+        period: f64,
+    },
+}
+
+pub(crate) fn set_torques(
+    input: &mut TorqueInput<'_>,
+    t: f64,
+    y: &[f64],
+    nq: usize,
+    nv: usize,
+    tau: &mut [f64],
+) -> Result<()> {
+    match input {
+        TorqueInput::Schedule(s) => {
+            tau.copy_from_slice(s.at(t));
+            Ok(())
+        }
+        TorqueInput::Controller { controller, .. } => {
+            controller
+                .torques(t, &y[..nq], &y[nq..nq + nv], tau)
+                .map_err(|message| NaxleError::Controller { t, message })?;
+            if let Some((index, &value)) = tau.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(NaxleError::NonFiniteInput {
+                    what: format!("controller torques at t = {t}"),
+                    index,
+                    value,
+                });
+            }
+            Ok(())
+        }
+    }
+}
+
+pub(crate) fn next_break(input: &TorqueInput<'_>, t: f64, t_end: f64) -> f64 {
+    let b = match input {
+        TorqueInput::Schedule(s) => s.next_breakpoint(t).unwrap_or(f64::INFINITY),
+        TorqueInput::Controller { period, .. } => {
+            // The tick after t, robust to round-off in t.
+            let k = (t / *period + 1e-9).floor() + 1.0;
+            k * *period
+        }
+    };
+    if b >= t_end - 1e-12 * t_end {
+        t_end
+    } else {
+        b
+    }
+}

@@ -1,0 +1,412 @@
+//! The simulation driver: a robot, a surface and a torque input in, a trajectory out.
+//!
+//! The state integrated is `y = (q, v, W_in, W_diss)`: `q' = S(q) v`, `v'` from
+//! [`crate::forward_dynamics`], and two energy integrals — the motor input work
+//! `W_in = ∫ Σ τ_j θm'_j dt` and the dissipated energy `W_diss = ∫ (2D − P_traction − P_rolling) dt`
+//! — so that `E(t) − E(0) = W_in − W_diss` holds to the solver's tolerance (MODEL.md §10).
+//!
+//! Inputs are piecewise constant: a [`TorqueSchedule`] or a [`Controller`] sampled at a fixed
+//! period (zero-order hold). The integrator restarts exactly at every breakpoint and control tick,
+//! so no step straddles a discontinuity of the input. Output goes to a [`SampleObserver`] on a
+//! fixed grid (dense output; steps are never shortened for it); [`Trajectory`] is the in-memory
+//! one.
+
+mod input;
+mod output;
+
+use std::ops::ControlFlow;
+
+pub use input::{Controller, TorqueInput, TorqueSchedule};
+pub use output::{Sample, SampleObserver, SimOutput, Tee, Trajectory};
+// The schema types of the torque and solver tables live in `config`; re-exported here for the
+// paths used before the split.
+pub use crate::config::{Method, SolverSettings, TorqueConfig, TorqueTable, TORQUE_PRESETS};
+
+use input::{next_break, set_torques};
+
+use crate::dynamics::{evaluate, evaluate_in, evaluate_rhs, Data};
+use crate::energy::{kinetic_energy_full, potential_energy, Energy};
+use crate::error::{check_vec, invalid, NaxleError, Result};
+use crate::integrate::{
+    AcceptedStep, Dopri5, Integrator, Observer, OdeSystem, Rk4, SolverConfig, SolverError, Stats,
+    Tolerance,
+};
+use crate::model::Model;
+use crate::terrain::World;
+
+/// Options of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimOptions {
+    /// End time [s] (> 0); the run starts at `t = 0`.
+    pub t_end: f64,
+    /// Solver settings.
+    pub solver: SolverSettings,
+    /// Initial configuration (size `nq`); default: the static equilibrium at the origin.
+    pub q0: Option<Vec<f64>>,
+    /// Initial velocity (size `nv`); default zero.
+    pub v0: Option<Vec<f64>>,
+}
+
+impl SimOptions {
+    /// The number of output samples of a complete run (the grid `0, dt_out, …` plus `t_end`),
+    /// capped so that a huge grid does not reserve memory up front.
+    pub fn expected_samples(&self) -> usize {
+        let n = (self.t_end / self.solver.dt_out).ceil();
+        if n.is_finite() && n >= 0.0 {
+            (n as usize).saturating_add(2).min(1 << 20)
+        } else {
+            0
+        }
+    }
+
+    /// Options with the default solver settings.
+    pub fn new(t_end: f64) -> SimOptions {
+        SimOptions {
+            t_end,
+            solver: SolverSettings::default(),
+            q0: None,
+            v0: None,
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSummary {
+    /// Solver statistics.
+    pub stats: Stats,
+    /// Time reached (the end time on success).
+    pub t_final: f64,
+    /// Number of samples emitted.
+    pub samples: usize,
+    /// `E(0)` [J].
+    pub initial_energy: f64,
+    /// The error that ended the run early, if any; the samples before it were delivered.
+    pub error: Option<NaxleError>,
+}
+
+/// The ODE of the robot, with the held torques.
+struct RobotOde<'a> {
+    model: &'a Model,
+    world: &'a World,
+    /// `tan α_p` of the surface's table model (see [`crate::Surface::table_tan_peak`]).
+    tan_peak: f64,
+    tau: Vec<f64>,
+}
+
+impl OdeSystem for RobotOde<'_> {
+    fn dim(&self) -> usize {
+        self.model.nq + self.model.nv + 2
+    }
+
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let (nq, nv) = (self.model.nq, self.model.nv);
+        let (q, v) = (&y[..nq], &y[nq..nq + nv]);
+        let (qdot, rest) = dy.split_at_mut(nq);
+        let (vdot, energy) = rest.split_at_mut(nv);
+        // The integrator needs only q', v' and the power terms: no per-wheel outputs.
+        let (_, p) = evaluate_rhs(
+            self.model,
+            qdot,
+            vdot,
+            q,
+            v,
+            &self.tau,
+            self.world,
+            self.tan_peak,
+        );
+        energy[0] = p.input;
+        energy[1] = p.damping - p.traction - p.rolling;
+    }
+}
+
+/// Emits samples on the output grid from accepted steps.
+struct Sampler<'a, 'o> {
+    model: &'a Model,
+    world: &'a World,
+    data: Data,
+    buf: Vec<f64>,
+    tau: Vec<f64>,
+    dt_out: f64,
+    t_end: f64,
+    next_k: u64,
+    /// Grid points at or after this time wait for the driver (a segment end).
+    seg_end: f64,
+    samples: usize,
+    last_t: f64,
+    user: &'o mut dyn SampleObserver,
+}
+
+impl Sampler<'_, '_> {
+    fn grid_time(&self, k: u64) -> f64 {
+        (k as f64 * self.dt_out).min(self.t_end)
+    }
+
+    fn done(&self) -> bool {
+        self.last_t >= self.t_end
+    }
+
+    /// Time of the next grid point, snapping the last one onto `t_end`.
+    fn next_time(&self) -> f64 {
+        let t = self.grid_time(self.next_k);
+        if self.t_end - t <= 1e-9 * self.dt_out {
+            self.t_end
+        } else {
+            t
+        }
+    }
+
+    fn emit(&mut self, t: f64, y: &[f64]) -> ControlFlow<()> {
+        let (nq, nv) = (self.model.nq, self.model.nv);
+        let (q, v) = (&y[..nq], &y[nq..nq + nv]);
+        evaluate_in(
+            self.model,
+            &mut self.data,
+            q,
+            v,
+            Some(&self.tau),
+            self.world,
+        );
+        let energy = Energy {
+            kinetic: kinetic_energy_full(self.model, q, &self.data.qdot),
+            potential: potential_energy(self.model, q, &self.world.terrain),
+            dissipation: 0.5 * self.data.power.damping,
+        };
+        let sample = Sample {
+            t,
+            q,
+            v,
+            vdot: &self.data.vdot,
+            tau: &self.tau,
+            wheels: &self.data.wheels,
+            energy,
+            power: self.data.power,
+            input_work: y[nq + nv],
+            dissipated: y[nq + nv + 1],
+        };
+        self.samples += 1;
+        self.last_t = t;
+        self.user.on_sample(&sample)
+    }
+
+    /// Emits every pending grid point at or before `t` (within round-off) from state `y`.
+    fn emit_at(&mut self, t: f64, y: &[f64]) -> ControlFlow<()> {
+        while !self.done() && self.next_time() <= t + 1e-12 * self.dt_out.max(t.abs()) {
+            let s = self.next_time();
+            self.next_k += 1;
+            if s <= self.last_t && self.samples > 0 {
+                continue;
+            }
+            self.emit(s, y)?;
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+impl Observer for Sampler<'_, '_> {
+    fn on_step(&mut self, step: &AcceptedStep<'_>) -> ControlFlow<()> {
+        let guard = 1e-12 * self.dt_out.max(self.seg_end.abs());
+        while !self.done() {
+            let s = self.next_time();
+            if s > step.t() || s >= self.seg_end - guard {
+                break;
+            }
+            self.next_k += 1;
+            let mut buf = std::mem::take(&mut self.buf);
+            step.interpolate(s, &mut buf);
+            let flow = self.emit(s, &buf);
+            self.buf = buf;
+            flow?;
+        }
+        self.user.on_step(step.t_old(), step.t())
+    }
+}
+
+/// Runs a simulation, sending samples to `observer`. Errors in the inputs are returned as `Err`
+/// before anything runs; a failure during the run ends it early and is reported in
+/// [`RunSummary::error`] (the samples until then were delivered).
+pub fn run(
+    model: &Model,
+    world: &World,
+    mut input: TorqueInput<'_>,
+    options: &SimOptions,
+    observer: &mut dyn SampleObserver,
+) -> Result<RunSummary> {
+    let (nq, nv, w) = (model.nq, model.nv, model.n_wheels);
+    let t_end = options.t_end;
+    if !(t_end.is_finite() && t_end > 0.0) {
+        return Err(invalid("t_end", t_end, "must be finite and > 0"));
+    }
+    let settings = &options.solver;
+    settings.validate()?;
+    world.check_model(model)?;
+    if let TorqueInput::Controller { period, .. } = &input {
+        if !(period.is_finite() && *period > 0.0) {
+            return Err(invalid("control_period", period, "must be finite and > 0"));
+        }
+    }
+    let mut y = vec![0.0; nq + nv + 2];
+    match &options.q0 {
+        Some(q0) => {
+            check_vec("q0", q0, nq)?;
+            y[..nq].copy_from_slice(q0);
+        }
+        None => y[..nq].copy_from_slice(&crate::equilibrium::equilibrium(
+            model,
+            &world.terrain,
+            0.0,
+            0.0,
+            0.0,
+        )?),
+    }
+    if let Some(v0) = &options.v0 {
+        check_vec("v0", v0, nv)?;
+        y[nq..nq + nv].copy_from_slice(v0);
+    }
+    let mut ode = RobotOde {
+        model,
+        world,
+        tan_peak: world.surface.table_tan_peak(),
+        tau: vec![0.0; w],
+    };
+    let dim = ode.dim();
+    match settings.method {
+        Method::Rk45 => {
+            let config = SolverConfig {
+                rtol: settings.rtol,
+                atol: Tolerance::Scalar(settings.atol),
+                max_steps: settings.max_steps,
+                h_max: settings.h_max.unwrap_or(f64::INFINITY),
+                ..SolverConfig::default()
+            };
+            let mut integrator = Dopri5::new(dim, config)?;
+            drive(
+                &mut integrator,
+                &mut ode,
+                &mut input,
+                &mut y,
+                options,
+                observer,
+            )
+        }
+        Method::Rk4 => {
+            let mut integrator = Rk4::with_max_steps(dim, settings.dt, settings.max_steps)?;
+            drive(
+                &mut integrator,
+                &mut ode,
+                &mut input,
+                &mut y,
+                options,
+                observer,
+            )
+        }
+    }
+}
+
+fn drive<I: Integrator>(
+    integrator: &mut I,
+    ode: &mut RobotOde<'_>,
+    input: &mut TorqueInput<'_>,
+    y: &mut [f64],
+    options: &SimOptions,
+    observer: &mut dyn SampleObserver,
+) -> Result<RunSummary> {
+    let model = ode.model;
+    let (nq, nv) = (model.nq, model.nv);
+    let t_end = options.t_end;
+    set_torques(input, 0.0, y, nq, nv, &mut ode.tau)?;
+    let mut sampler = Sampler {
+        model,
+        world: ode.world,
+        data: Data::new(model),
+        buf: vec![0.0; y.len()],
+        tau: ode.tau.clone(),
+        dt_out: options.solver.dt_out,
+        t_end,
+        next_k: 0,
+        seg_end: 0.0,
+        samples: 0,
+        last_t: f64::NEG_INFINITY,
+        user: observer,
+    };
+    let initial_energy = {
+        let q = &y[..nq];
+        let mut data = Data::new(model);
+        let terrain = &ode.world.terrain;
+        evaluate(model, &mut data, q, &y[nq..nq + nv], None, None, terrain);
+        kinetic_energy_full(model, q, &data.qdot) + potential_energy(model, q, terrain)
+    };
+    let summary =
+        |sampler: &Sampler<'_, '_>, integrator: &I, t: f64, error: Option<NaxleError>| RunSummary {
+            stats: integrator.stats(),
+            t_final: t,
+            samples: sampler.samples,
+            initial_energy,
+            error,
+        };
+    if sampler.emit_at(0.0, y).is_break() {
+        return Ok(summary(
+            &sampler,
+            integrator,
+            0.0,
+            Some(SolverError::Interrupted { t: 0.0 }.into()),
+        ));
+    }
+    let mut t = 0.0;
+    while t < t_end {
+        let t_next = next_break(input, t, t_end);
+        sampler.seg_end = t_next;
+        sampler.tau.copy_from_slice(&ode.tau);
+        if let Err(e) = integrator.integrate(ode, t, t_next, y, &mut sampler) {
+            let t_fail = match e {
+                SolverError::StepSizeTooSmall { t, .. }
+                | SolverError::TooManySteps { t, .. }
+                | SolverError::NonFinite { t, .. }
+                | SolverError::Interrupted { t } => t,
+                SolverError::InvalidConfig { .. } => t,
+            };
+            // Deliver the last accepted state so that a recording ends where the run did.
+            if t_fail > sampler.last_t
+                && y.iter().all(|x| x.is_finite())
+                && !matches!(e, SolverError::Interrupted { .. })
+            {
+                let _ = sampler.emit(t_fail, y);
+            }
+            return Ok(summary(&sampler, integrator, t_fail, Some(e.into())));
+        }
+        t = t_next;
+        if t < t_end {
+            if let Err(e) = set_torques(input, t, y, nq, nv, &mut ode.tau) {
+                return Ok(summary(&sampler, integrator, t, Some(e)));
+            }
+            integrator.restart();
+        } else if let TorqueInput::Schedule(s) = input {
+            ode.tau.copy_from_slice(s.at(t));
+        }
+        sampler.tau.copy_from_slice(&ode.tau);
+        if sampler.emit_at(t, y).is_break() {
+            return Ok(summary(
+                &sampler,
+                integrator,
+                t,
+                Some(SolverError::Interrupted { t }.into()),
+            ));
+        }
+    }
+    Ok(summary(&sampler, integrator, t_end, None))
+}
+
+/// Runs a simulation into memory. See [`run`].
+pub fn simulate(
+    model: &Model,
+    world: &World,
+    input: TorqueInput<'_>,
+    options: &SimOptions,
+) -> Result<SimOutput> {
+    let mut trajectory = Trajectory::with_capacity(model, options.expected_samples());
+    let summary = run(model, world, input, options, &mut trajectory)?;
+    Ok(SimOutput {
+        trajectory,
+        summary,
+    })
+}

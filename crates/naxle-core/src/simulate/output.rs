@@ -1,0 +1,224 @@
+//! The output of a run: samples, observers, and the in-memory trajectory.
+
+use std::ops::ControlFlow;
+
+use crate::dynamics::WheelOutputs;
+use crate::energy::{Energy, Power};
+use super::RunSummary;
+use crate::model::Model;
+
+/// One output sample, handed to [`SampleObserver`]s.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample<'a> {
+    /// Simulated time [s].
+    pub t: f64,
+    /// Configuration (size `nq`).
+    pub q: &'a [f64],
+    /// Velocity (size `nv`).
+    pub v: &'a [f64],
+    /// Acceleration `v'` (size `nv`).
+    pub vdot: &'a [f64],
+    /// Torques in force (size `W`).
+    pub tau: &'a [f64],
+    /// Per-wheel outputs.
+    pub wheels: &'a WheelOutputs,
+    /// `T`, `U`, `D`.
+    pub energy: Energy,
+    /// Power terms.
+    pub power: Power,
+    /// Cumulative motor input work [J].
+    pub input_work: f64,
+    /// Cumulative dissipated energy [J].
+    pub dissipated: f64,
+}
+
+impl Sample<'_> {
+    /// `E(t) − E(0) − (W_in − W_diss)` given `E(0)`: the energy-balance residual [J].
+    pub fn balance_residual(&self, initial_energy: f64) -> f64 {
+        self.energy.kinetic + self.energy.potential
+            - initial_energy
+            - (self.input_work - self.dissipated)
+    }
+}
+
+/// Receives the output of a run: samples on the output grid and, optionally, every accepted step.
+pub trait SampleObserver {
+    /// Called for every output sample, in time order. `Break` stops the run
+    /// ([`SolverError::Interrupted`]).
+    fn on_sample(&mut self, sample: &Sample<'_>) -> ControlFlow<()>;
+    /// Called after every accepted integrator step `[t_old, t]`.
+    fn on_step(&mut self, _t_old: f64, _t: f64) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
+}
+
+/// Two observers in one.
+pub struct Tee<'a>(
+    pub &'a mut dyn SampleObserver,
+    pub &'a mut dyn SampleObserver,
+);
+
+impl SampleObserver for Tee<'_> {
+    fn on_sample(&mut self, s: &Sample<'_>) -> ControlFlow<()> {
+        let a = self.0.on_sample(s);
+        let b = self.1.on_sample(s);
+        if a.is_break() || b.is_break() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+    fn on_step(&mut self, t_old: f64, t: f64) -> ControlFlow<()> {
+        let a = self.0.on_step(t_old, t);
+        let b = self.1.on_step(t_old, t);
+        if a.is_break() || b.is_break() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+/// A trajectory in memory: every output sample, arrays flattened row-major (`T × size`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trajectory {
+    /// Size of `q`.
+    pub nq: usize,
+    /// Size of `v`.
+    pub nv: usize,
+    /// Number of wheels.
+    pub n_wheels: usize,
+    /// Sample times, `T`.
+    pub t: Vec<f64>,
+    /// Configurations, `T × nq`.
+    pub q: Vec<f64>,
+    /// Velocities, `T × nv`.
+    pub v: Vec<f64>,
+    /// Torques, `T × W`.
+    pub tau: Vec<f64>,
+    /// Per-wheel outputs, each `T × W`.
+    pub wheels: WheelOutputs,
+    /// Kinetic energy, `T`.
+    pub kinetic: Vec<f64>,
+    /// Potential energy, `T`.
+    pub potential: Vec<f64>,
+    /// Cumulative input work, `T`.
+    pub input_work: Vec<f64>,
+    /// Cumulative dissipated energy, `T`.
+    pub dissipated: Vec<f64>,
+}
+
+impl Trajectory {
+    /// An empty trajectory for `model`.
+    pub fn new(model: &Model) -> Trajectory {
+        Trajectory {
+            nq: model.nq,
+            nv: model.nv,
+            n_wheels: model.n_wheels,
+            ..Default::default()
+        }
+    }
+
+    /// An empty trajectory with room for `samples` samples (no reallocation while recording).
+    pub fn with_capacity(model: &Model, samples: usize) -> Trajectory {
+        let (w, k) = (model.n_wheels, samples);
+        let per_wheel = || Vec::with_capacity(k * w);
+        Trajectory {
+            nq: model.nq,
+            nv: model.nv,
+            n_wheels: w,
+            t: Vec::with_capacity(k),
+            q: Vec::with_capacity(k * model.nq),
+            v: Vec::with_capacity(k * model.nv),
+            tau: Vec::with_capacity(k * w),
+            wheels: WheelOutputs {
+                normal_load: per_wheel(),
+                slip_ratio: per_wheel(),
+                slip_angle: per_wheel(),
+                slip_velocity: per_wheel(),
+                force_x: per_wheel(),
+                force_y: per_wheel(),
+                rolling_moment: per_wheel(),
+                rho_dot: per_wheel(),
+                eta_dot: per_wheel(),
+                upper_compression: per_wheel(),
+                lower_compression: per_wheel(),
+                terrain_height: per_wheel(),
+            },
+            kinetic: Vec::with_capacity(k),
+            potential: Vec::with_capacity(k),
+            input_work: Vec::with_capacity(k),
+            dissipated: Vec::with_capacity(k),
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// `q` of sample `k`.
+    pub fn q_at(&self, k: usize) -> &[f64] {
+        &self.q[k * self.nq..(k + 1) * self.nq]
+    }
+
+    /// `v` of sample `k`.
+    pub fn v_at(&self, k: usize) -> &[f64] {
+        &self.v[k * self.nv..(k + 1) * self.nv]
+    }
+
+    /// `E(t) − E(0) − (W_in − W_diss)` of every sample: the energy-balance residual.
+    pub fn balance_residual(&self) -> Vec<f64> {
+        let e0 = self.kinetic.first().copied().unwrap_or(0.0)
+            + self.potential.first().copied().unwrap_or(0.0);
+        (0..self.len())
+            .map(|k| {
+                self.kinetic[k] + self.potential[k] - e0 - (self.input_work[k] - self.dissipated[k])
+            })
+            .collect()
+    }
+}
+
+impl SampleObserver for Trajectory {
+    fn on_sample(&mut self, s: &Sample<'_>) -> ControlFlow<()> {
+        self.t.push(s.t);
+        self.q.extend_from_slice(s.q);
+        self.v.extend_from_slice(s.v);
+        self.tau.extend_from_slice(s.tau);
+        let (src, dst) = (s.wheels, &mut self.wheels);
+        dst.normal_load.extend_from_slice(&src.normal_load);
+        dst.slip_ratio.extend_from_slice(&src.slip_ratio);
+        dst.slip_angle.extend_from_slice(&src.slip_angle);
+        dst.slip_velocity.extend_from_slice(&src.slip_velocity);
+        dst.force_x.extend_from_slice(&src.force_x);
+        dst.force_y.extend_from_slice(&src.force_y);
+        dst.rolling_moment.extend_from_slice(&src.rolling_moment);
+        dst.rho_dot.extend_from_slice(&src.rho_dot);
+        dst.eta_dot.extend_from_slice(&src.eta_dot);
+        dst.upper_compression
+            .extend_from_slice(&src.upper_compression);
+        dst.lower_compression
+            .extend_from_slice(&src.lower_compression);
+        dst.terrain_height.extend_from_slice(&src.terrain_height);
+        self.kinetic.push(s.energy.kinetic);
+        self.potential.push(s.energy.potential);
+        self.input_work.push(s.input_work);
+        self.dissipated.push(s.dissipated);
+        ControlFlow::Continue(())
+    }
+}
+
+/// The result of [`simulate`]: the trajectory, the solver statistics, and the error that ended
+/// the run early (if any).
+#[derive(Clone, Debug)]
+pub struct SimOutput {
+    /// The samples.
+    pub trajectory: Trajectory,
+    /// How the run ended.
+    pub summary: RunSummary,
+}
