@@ -33,7 +33,9 @@ from ._naxle import (
     scenarios,
     simulate,
     simulate_many,
+    solver_options,
     sweep,
+    wheel_quantities,
 )
 from ._sweep import SweepResult, _sweep_chunk
 
@@ -60,7 +62,9 @@ __all__ = [
     "scenarios",
     "simulate",
     "simulate_many",
+    "solver_options",
     "sweep",
+    "wheel_quantities",
 ]
 
 # ``SweepResult`` (the table ``sweep`` returns) and ``_sweep_chunk`` (the function an executor

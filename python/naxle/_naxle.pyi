@@ -40,7 +40,9 @@ __all__ = [
     "scenarios",
     "simulate",
     "simulate_many",
+    "solver_options",
     "sweep",
+    "wheel_quantities",
 ]
 
 __version__: str
@@ -98,6 +100,13 @@ class _Power(TypedDict):
     rolling: float
     damping: float
     total: float
+
+class _SolverOption(TypedDict):
+    default: str | float | int | None
+    kind: str
+    unit: str
+    unset: str
+    doc: str
 
 @final
 class Robot:
@@ -228,12 +237,12 @@ class Robot:
         surface: _SurfaceLike,
         terrain: _TerrainLike = None,
     ) -> dict[str, _Array]:
-        """Per-wheel quantities at ``(q, v)``, each a (W,) array: ``normal_load`` [N],
-        ``slip_ratio``, ``slip_angle`` [rad], ``slip_velocity`` [m/s], ``longitudinal_slip``
-        (``r θw − ρ`` [m], from ``q``), ``lateral_slip`` (``η`` [m], from ``q``), ``force_x``,
-        ``force_y`` [N], ``rolling_moment`` [N·m], ``upper_compression``,
-        ``lower_compression`` [m], ``terrain_height`` (the terrain under the contact point
-        [m])."""
+        """Per-wheel quantities at ``(q, v)``, each a (W,) array, keyed as ``wheel_quantities()``
+        lists them (with units and meanings): ``normal_load`` [N], ``slip_ratio``,
+        ``slip_angle`` [rad], ``slip_velocity`` [m/s], ``longitudinal_slip`` (``r θw − ρ`` [m]),
+        ``lateral_slip`` (``η`` [m]), ``force_x``, ``force_y`` [N], ``rolling_moment`` [N·m],
+        ``rho_dot``, ``eta_dot`` [m/s], ``upper_compression``, ``lower_compression`` [m],
+        ``terrain_height`` (the terrain under the contact point [m])."""
 
     def __reduce__(self) -> tuple[type[Robot], tuple[dict[str, Any]]]:
         """Pickles by configuration."""
@@ -402,10 +411,8 @@ class Trajectory:
 
     @property
     def wheels(self) -> dict[str, _Array]:
-        """Per-wheel outputs, each (T, W): the keys of ``Robot.wheel_state`` (``normal_load``,
-        ``slip_ratio``, ``slip_angle``, ``slip_velocity``, ``longitudinal_slip``,
-        ``lateral_slip``, ``force_x``, ``force_y``, ``rolling_moment``, ``upper_compression``,
-        ``lower_compression``, ``terrain_height``)."""
+        """Per-wheel outputs, each (T, W), keyed as ``wheel_quantities()`` lists them (the keys
+        of ``Robot.wheel_state``)."""
 
     @property
     def energy(self) -> dict[str, _Array]:
@@ -484,9 +491,8 @@ class Recording:
 
     @property
     def wheels(self) -> dict[str, _Array]:
-        """Per-wheel outputs, each (T, W), with the keys of ``Trajectory.wheels``
-        (``longitudinal_slip`` and ``lateral_slip`` only when the recorded robot configuration
-        can be rebuilt)."""
+        """Per-wheel outputs, each (T, W), with the keys of ``Trajectory.wheels`` (a quantity
+        absent from an older file: ``terrain_height`` 0 before model v2, anything else NaN)."""
 
     @property
     def energy(self) -> dict[str, _Array]:
@@ -552,9 +558,9 @@ def sweep(
     ``base``: a job dict as for ``simulate_many`` (``robot``: a ``Robot``, a configuration dict
     or a preset name, default ``"paper"``; ``surface``: a ``Surface``, dict or preset name;
     ``torque``: ``"paper"``, a ``TorqueSchedule`` or a list of ``(t_start, tau)`` — callables
-    are rejected; ``t_end``; solver keys ``rtol``, ``atol``, ``dt_out``, ``method``,
-    ``max_steps``; ``q0``/``v0``; also ``solver`` and ``initial`` tables as in a scenario file),
-    or a scenario preset name (``"paper-case1"``).
+    are rejected; ``t_end``; the solver options of ``solver_options()`` as keys; ``q0``/``v0``;
+    also ``solver`` and ``initial`` tables as in a scenario file), or a scenario preset name
+    (``"paper-case1"``).
 
     ``variations``: a list of override dicts ``{dotted path: value}`` applied in order to the
     scenario configuration (``robot``, ``surface``, ``torque``, ``solver``, ``t_end``,
@@ -608,11 +614,14 @@ def simulate(
     terrain: _TerrainLike = None,
     q0: npt.ArrayLike | None = None,
     v0: npt.ArrayLike | None = None,
-    dt_out: float = 1e-3,
-    rtol: float = 1e-6,
-    atol: float = 1e-9,
-    method: str = "rk45",
-    max_steps: int = 10_000_000,
+    method: str | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    h0: float | None = None,
+    h_max: float | None = None,
+    dt: float | None = None,
+    max_steps: int | None = None,
+    dt_out: float | None = None,
     control_period: float | None = None,
 ) -> Trajectory:
     """Simulates ``robot`` on ``surface`` over ``terrain`` (a ``Terrain``, a component dict or
@@ -626,9 +635,13 @@ def simulate(
 
     ``q0`` (nq,): initial configuration (default: ``robot.equilibrium(terrain=terrain)``);
     ``v0`` (nv,):
-    initial velocity (default zero). ``method``: ``"rk45"`` (adaptive Dormand–Prince,
-    tolerances ``rtol``/``atol``) or ``"rk4"`` (fixed step 1e-4 s). ``max_steps`` bounds the
-    number of steps. Output is sampled every ``dt_out`` seconds (dense output).
+    initial velocity (default zero).
+
+    The solver options are those of a scenario's ``[solver]`` table (``solver_options()``
+    lists them with their defaults): ``method`` (``"rk45"``, adaptive Dormand–Prince with
+    tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
+    fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
+    output). ``None`` (the default of each) means the core's default.
 
     The GIL is released while the simulation runs; a controller takes it back for each call.
     Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/
@@ -687,8 +700,8 @@ class Scenario:
 
     @property
     def options(self) -> dict[str, Any]:
-        """The keyword arguments of ``simulate`` the scenario sets: ``terrain``, ``dt_out``,
-        ``rtol``, ``atol``, ``method``, ``max_steps``."""
+        """The keyword arguments of ``simulate`` the scenario sets: ``terrain`` and every solver
+        option of ``solver_options()`` (``None`` for one the scenario leaves unset)."""
 
     def run(self, **kwargs: Any) -> Trajectory:
         """``simulate(robot, surface, torque, t_end, **options)``; keyword arguments given here
@@ -708,6 +721,30 @@ def scenario(name: str) -> Scenario:
     ready for ``simulate(*naxle.scenario("paper-case1"))``; a terrain preset runs with its
     terrain by ``naxle.scenario("ridge").run()``."""
 
+def solver_options() -> dict[str, _SolverOption]:
+    """The solver options, in documentation order: ``{name: {"default", "kind", "unit", "unset",
+    "doc"}}``. They are the keyword arguments of ``simulate``, the solver keys of a
+    ``simulate_many`` job and of a sweep base, the sweep paths ``solver.<name>``, the keys of a
+    scenario's ``[solver]`` table and the flags of ``naxle run``; ``default`` is ``None`` where
+    ``unset`` says what no value means (``h0``: automatic, ``h_max``: unbounded).
+
+    >>> naxle.solver_options()["rtol"]["default"]
+    1e-06
+    """
+
 def scenarios() -> list[str]:
     """Names of the scenario presets (``paper-case1`` … ``paper-case4``, and the terrain presets
     ``ridge``, ``grade``, ``washboard``, ``uneven-turn``)."""
+
+class _WheelQuantity(TypedDict):
+    unit: str
+    doc: str
+
+def wheel_quantities() -> dict[str, _WheelQuantity]:
+    """The per-wheel output quantities, in the order of every per-wheel dict (``Robot.wheel_state``,
+    ``Trajectory.wheels``, ``Recording.wheels``), of the ``/naxle/wheels`` message fields and of
+    the per-wheel columns of ``naxle export``: ``{name: {"unit", "doc"}}``.
+
+    >>> naxle.wheel_quantities()["normal_load"]["unit"]
+    'N'
+    """

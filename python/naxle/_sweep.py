@@ -27,24 +27,14 @@ INT_METRICS: tuple[str, ...] = tuple(_naxle._INT_METRICS)
 METRICS: tuple[str, ...] = FLOAT_METRICS + INT_METRICS + ("error",)
 """Every metric column, in table order."""
 
-_JOB_KEYS = (
-    "robot",
-    "surface",
-    "terrain",
-    "torque",
-    "t_end",
-    "q0",
-    "v0",
-    "dt_out",
-    "rtol",
-    "atol",
-    "method",
-    "max_steps",
-    "control_period",
-    "solver",
-    "initial",
+_SOLVER_KEYS: tuple[str, ...] = tuple(_naxle.solver_options())
+"""The solver options (the core's list): keys of a job dict that go to the ``solver`` table."""
+
+_JOB_KEYS: tuple[str, ...] = (
+    ("robot", "surface", "terrain", "torque", "t_end", "q0", "v0", "control_period")
+    + _SOLVER_KEYS
+    + ("solver", "initial")
 )
-_SOLVER_KEYS = ("rtol", "atol", "dt_out", "method", "max_steps")
 
 
 def _plain(value: Any) -> Any:
@@ -138,7 +128,7 @@ def base_config(base: Mapping[str, Any] | str) -> dict[str, Any]:
         torque = _schedule(torque)
     solver: dict[str, Any] = dict(base.get("solver") or {})
     for key in _SOLVER_KEYS:
-        if key in base:
+        if base.get(key) is not None:  # None: the core's default, as in simulate()
             solver[key] = base[key]
     config: dict[str, Any] = {
         "robot": robot,

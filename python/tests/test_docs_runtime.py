@@ -23,9 +23,11 @@ STUB = Path(__file__).resolve().parents[2] / "python/naxle/_naxle.pyi"
 
 
 def summary(doc: str) -> str:
-    """The first paragraph of a docstring, whitespace collapsed."""
+    """The first paragraph of a docstring, whitespace collapsed; a reST literal-block marker
+    ``::`` at its end reads as ``:`` (the Rust side fences its examples in Markdown instead)."""
     first = re.split(r"\n\s*\n", inspect.cleandoc(doc).strip(), maxsplit=1)[0]
-    return " ".join(first.split())
+    first = " ".join(first.split())
+    return first[:-1] if first.endswith("::") else first
 
 
 def stub_docs() -> dict[str, str | None]:
@@ -132,5 +134,5 @@ def test_help_shows_the_docs() -> None:
 
     import naxle
 
-    text = pydoc.render_doc(naxle.Robot.forward_dynamics, renderer=pydoc.plaintext)
+    text = pydoc.plain(pydoc.render_doc(naxle.Robot.forward_dynamics))
     assert "acceleration" in text and "surface" in text

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
-use naxle_core::{Method, Scenario, ScenarioConfig, SurfaceConfig};
+use naxle_core::{Method, Scenario, ScenarioConfig, SolverSettings, SurfaceConfig};
 
 /// Where a scenario comes from.
 #[derive(Clone, Debug)]
@@ -99,6 +99,91 @@ fn is_json(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("json"))
 }
 
+/// The solver flags of `naxle run`, one per option of [`naxle_core::SOLVER_OPTIONS`] (a test
+/// checks that none is missing), each replacing the scenario's `[solver]` value. Their help is
+/// the option's description in the core; they are checked, with the rest of the scenario, by
+/// `SolverSettings::validate` alone.
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct SolverFlags {
+    #[arg(long, value_name = "NAME", help = option_help("method"))]
+    pub method: Option<Method>,
+    #[arg(long, help = option_help("rtol"))]
+    pub rtol: Option<f64>,
+    #[arg(long, help = option_help("atol"))]
+    pub atol: Option<f64>,
+    #[arg(long, value_name = "SECONDS", help = option_help("h0"))]
+    pub h0: Option<f64>,
+    #[arg(long, value_name = "SECONDS", help = option_help("h_max"))]
+    pub h_max: Option<f64>,
+    #[arg(long, value_name = "SECONDS", help = option_help("dt"))]
+    pub dt: Option<f64>,
+    #[arg(long, value_name = "N", help = option_help("max_steps"))]
+    pub max_steps: Option<u64>,
+    #[arg(long, value_name = "SECONDS", help = option_help("dt_out"))]
+    pub dt_out: Option<f64>,
+}
+
+/// The help of the flag of solver option `name`: its description and default from the core.
+fn option_help(name: &str) -> String {
+    let Some(o) = naxle_core::SOLVER_OPTIONS.iter().find(|o| o.name == name) else {
+        return String::new();
+    };
+    let default = match o.default_value() {
+        serde_json::Value::Null => o.unset.to_owned(),
+        serde_json::Value::String(s) => s,
+        v => v.to_string(),
+    };
+    let unit = if o.unit.is_empty() {
+        String::new()
+    } else {
+        format!(" [{}]", o.unit)
+    };
+    format!(
+        "{}{unit}. Replaces the scenario's value (default: {default})",
+        o.doc
+    )
+}
+
+impl SolverFlags {
+    /// Sets the options given on the command line.
+    pub fn apply(&self, s: &mut SolverSettings) {
+        let SolverFlags {
+            method,
+            rtol,
+            atol,
+            h0,
+            h_max,
+            dt,
+            max_steps,
+            dt_out,
+        } = self;
+        if let Some(m) = method {
+            s.method = *m;
+        }
+        if let Some(x) = rtol {
+            s.rtol = *x;
+        }
+        if let Some(x) = atol {
+            s.atol = *x;
+        }
+        if h0.is_some() {
+            s.h0 = *h0;
+        }
+        if h_max.is_some() {
+            s.h_max = *h_max;
+        }
+        if let Some(x) = dt {
+            s.dt = *x;
+        }
+        if let Some(n) = max_steps {
+            s.max_steps = *n;
+        }
+        if let Some(x) = dt_out {
+            s.dt_out = *x;
+        }
+    }
+}
+
 /// Command-line values that replace the scenario's.
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {
@@ -108,18 +193,8 @@ pub struct Overrides {
     pub terrain: Option<PathBuf>,
     /// End time [s].
     pub t_end: Option<f64>,
-    /// RK45 relative tolerance.
-    pub rtol: Option<f64>,
-    /// RK45 absolute tolerance.
-    pub atol: Option<f64>,
-    /// Output period [s].
-    pub dt_out: Option<f64>,
-    /// RK4 step [s].
-    pub dt: Option<f64>,
-    /// Method.
-    pub method: Option<Method>,
-    /// Step budget.
-    pub max_steps: Option<u64>,
+    /// Solver options.
+    pub solver: SolverFlags,
 }
 
 impl Overrides {
@@ -137,84 +212,18 @@ impl Overrides {
         if let Some(t) = self.t_end {
             config.t_end = t;
         }
-        let solver = &mut config.solver;
-        if let Some(x) = self.rtol {
-            solver.rtol = x;
-        }
-        if let Some(x) = self.atol {
-            solver.atol = x;
-        }
-        if let Some(x) = self.dt_out {
-            solver.dt_out = x;
-        }
-        if let Some(x) = self.dt {
-            solver.dt = x;
-        }
-        if let Some(m) = self.method {
-            solver.method = m;
-        }
-        if let Some(n) = self.max_steps {
-            solver.max_steps = n;
-        }
+        self.solver.apply(&mut config.solver);
         Ok(())
     }
 }
 
 impl Loaded {
-    /// Validates everything (robot, surface, torque, solver, initial state).
+    /// Validates everything (robot, surface, torque, solver, initial state), before any output
+    /// file exists.
     pub fn build(&self) -> Result<Scenario> {
-        let scenario = self
-            .config
+        self.config
             .build()
-            .map_err(|e| anyhow!("{}: {e}", self.source.label()))?;
-        validate_solver(&self.config).map_err(|e| anyhow!("{}: {e}", self.source.label()))?;
-        Ok(scenario)
-    }
-}
-
-/// The solver rules `naxle_core::run` checks only when it starts; checked here so that invalid
-/// input fails before the output file exists.
-fn validate_solver(config: &ScenarioConfig) -> Result<()> {
-    let s = &config.solver;
-    let positive = |name: &str, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(anyhow!(
-                "invalid parameter `solver.{name}` = {v}: must be finite and > 0"
-            ))
-        }
-    };
-    positive("rtol", s.rtol)?;
-    positive("dt", s.dt)?;
-    positive("dt_out", s.dt_out)?;
-    if !(s.atol.is_finite() && s.atol >= 0.0) {
-        return Err(anyhow!(
-            "invalid parameter `solver.atol` = {}: must be finite and >= 0",
-            s.atol
-        ));
-    }
-    if s.max_steps == 0 {
-        return Err(anyhow!(
-            "invalid parameter `solver.max_steps` = 0: must be >= 1"
-        ));
-    }
-    if let Some(h) = s.h_max {
-        if h.is_nan() || h <= 0.0 {
-            return Err(anyhow!(
-                "invalid parameter `solver.h_max` = {h}: must be > 0"
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Parses `--method`.
-pub fn parse_method(s: &str) -> std::result::Result<Method, String> {
-    match s {
-        "rk45" => Ok(Method::Rk45),
-        "rk4" => Ok(Method::Rk4),
-        _ => Err(format!("unknown method `{s}`; expected one of: rk45, rk4")),
+            .map_err(|e| anyhow!("{}: {e}", self.source.label()))
     }
 }
 
@@ -223,15 +232,6 @@ pub fn positive_f64(s: &str) -> std::result::Result<f64, String> {
     match s.parse::<f64>() {
         Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
         Ok(x) => Err(format!("{x} is not a finite number > 0")),
-        Err(e) => Err(format!("`{s}` is not a number: {e}")),
-    }
-}
-
-/// Parses a finite non-negative number.
-pub fn non_negative_f64(s: &str) -> std::result::Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
-        Ok(x) => Err(format!("{x} is not a finite number >= 0")),
         Err(e) => Err(format!("`{s}` is not a number: {e}")),
     }
 }

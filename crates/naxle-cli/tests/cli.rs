@@ -86,7 +86,7 @@ fn run_preset_writes_a_recording_and_a_summary() {
     assert!(rec.attachments.is_empty());
     for topic in naxle_mcap::TOPICS {
         let per_sample = if *topic == "/tf" {
-            1 + rec.n_wheels as u64
+            1 + rec.trajectory.n_wheels as u64
         } else {
             1
         };
@@ -127,7 +127,7 @@ fn run_file_with_overrides_attaches_the_scenario() {
         stderr(&o)
     );
     let rec = naxle_mcap::read_recording(dir.path().join("out.mcap")).unwrap();
-    assert_eq!(rec.t, [0.0, 0.02, 0.04, 0.06, 0.08, 0.1]);
+    assert_eq!(rec.trajectory.t, [0.0, 0.02, 0.04, 0.06, 0.08, 0.1]);
     assert_eq!(rec.metadata["surface"]["preset"], "ice");
     assert_eq!(rec.metadata["solver"]["rtol"], 1e-5);
     assert_eq!(rec.metadata["t_end"], 0.1);
@@ -170,7 +170,7 @@ fn every_example_checks_and_runs() {
         );
         assert_eq!(o.status.code(), Some(0), "run {p}: {}", stderr(&o));
         let rec = naxle_mcap::read_recording(dir.path().join("e.mcap")).unwrap();
-        assert_eq!(*rec.t.last().unwrap(), 0.05, "{p}");
+        assert_eq!(*rec.trajectory.t.last().unwrap(), 0.05, "{p}");
     }
     assert!(seen >= 3, "examples/ has scenario files");
 }
@@ -316,10 +316,10 @@ fn a_failed_run_exits_1_and_leaves_a_readable_partial_file() {
     let error = rec.error.clone().expect("an error record");
     assert_eq!(error["kind"], "too_many_steps");
     assert!(error["message"].contains("too many steps"));
-    assert!(!rec.is_empty() && *rec.t.last().unwrap() < 1.0);
+    assert!(!rec.is_empty() && *rec.trajectory.t.last().unwrap() < 1.0);
     // The last sample is the last accepted state, at the failure time.
     let t_fail: f64 = error["t"].parse().unwrap();
-    assert_eq!(*rec.t.last().unwrap(), t_fail);
+    assert_eq!(*rec.trajectory.t.last().unwrap(), t_fail);
     assert_eq!(rec.count("/naxle/state"), rec.len() as u64);
 }
 

@@ -10,61 +10,14 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
-use crate::energy::Power;
 use crate::error::{check_vec, NaxleError, Result};
 use crate::kinematics::{body_velocities, BodyKinematics, MountKinematics};
 use crate::model::Model;
+use crate::outputs::Power;
 use crate::terrain::{Terrain, World};
 use crate::traction::{Contact, Surface};
 
-/// Per-wheel outputs of the last evaluation, `W` values each.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct WheelOutputs {
-    /// Normal load `N_j` [N] (MODEL.md §8.1).
-    pub normal_load: Vec<f64>,
-    /// Slip ratio `κ_j`.
-    pub slip_ratio: Vec<f64>,
-    /// Slip angle `α_j` [rad].
-    pub slip_angle: Vec<f64>,
-    /// Slip velocity `s_j = r θw'_j − ρ'_j` [m/s].
-    pub slip_velocity: Vec<f64>,
-    /// Longitudinal traction force `F_x,j` [N].
-    pub force_x: Vec<f64>,
-    /// Lateral traction force `F_y,j` [N].
-    pub force_y: Vec<f64>,
-    /// Rolling-resistance moment `M_j` [N·m].
-    pub rolling_moment: Vec<f64>,
-    /// Travel rate `ρ'_j` [m/s].
-    pub rho_dot: Vec<f64>,
-    /// Lateral rate `η'_j` [m/s].
-    pub eta_dot: Vec<f64>,
-    /// Upper spring compression `δ_u,j` [m].
-    pub upper_compression: Vec<f64>,
-    /// Lower spring compression `δ_l,j` [m].
-    pub lower_compression: Vec<f64>,
-    /// Terrain height `f_j` under the contact point [m] (MODEL.md v2 §3.1).
-    pub terrain_height: Vec<f64>,
-}
-
-impl WheelOutputs {
-    fn new(w: usize) -> WheelOutputs {
-        let z = || vec![0.0; w];
-        WheelOutputs {
-            normal_load: z(),
-            slip_ratio: z(),
-            slip_angle: z(),
-            slip_velocity: z(),
-            force_x: z(),
-            force_y: z(),
-            rolling_moment: z(),
-            rho_dot: z(),
-            eta_dot: z(),
-            upper_compression: z(),
-            lower_compression: z(),
-            terrain_height: z(),
-        }
-    }
-}
+pub use crate::outputs::WheelOutputs;
 
 /// Workspace of the algorithms: made once from a [`Model`], reused for every evaluation so that
 /// nothing is allocated afterwards.
@@ -95,7 +48,7 @@ impl Data {
             nq: model.nq,
             nv: model.nv,
             w: model.n_wheels,
-            wheels: WheelOutputs::new(model.n_wheels),
+            wheels: WheelOutputs::zeros(model.n_wheels),
             vdot: vec![0.0; model.nv],
             qdot: vec![0.0; model.nq],
             body_mass_matrix: Matrix6::zeros(),
@@ -272,18 +225,9 @@ pub(crate) fn evaluate(
         power,
         ..
     } = data;
-    let Some(body) = evaluate_impl::<true>(
-        model,
-        Some(wheels),
-        qdot,
-        vdot,
-        q,
-        v,
-        tau,
-        surface,
-        terrain,
-        f64::NAN,
-    ) else {
+    let Some(body) =
+        evaluate_impl::<true>(model, Some(wheels), qdot, vdot, q, v, tau, surface, terrain)
+    else {
         return true;
     };
     *power = body.power;
@@ -312,10 +256,9 @@ pub(crate) fn evaluate_in(
 /// The right-hand side of the integrator: `q' = S v` into `qdot` (size `nq`), `v'` into `vdot`
 /// (size `nv`), and the power terms returned. The same arithmetic as [`evaluate`] with `tau`,
 /// except that nothing else is stored (no `data.wheels`, no body block) and the slip angle is
-/// computed only where the traction model needs it (`tan_peak`: [`Surface::table_tan_peak`]).
+/// computed only where the traction model needs it.
 /// The first element is false if the body block could not be factorized (`v'` is then `NaN`).
 /// Inputs unchecked; allocates nothing.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn evaluate_rhs(
     model: &Model,
     qdot: &mut [f64],
@@ -324,7 +267,6 @@ pub(crate) fn evaluate_rhs(
     v: &[f64],
     tau: &[f64],
     world: &World,
-    tan_peak: f64,
 ) -> (bool, Power) {
     match evaluate_impl::<false>(
         model,
@@ -336,7 +278,6 @@ pub(crate) fn evaluate_rhs(
         Some(tau),
         Some(&world.surface),
         &world.terrain,
-        tan_peak,
     ) {
         Some(body) => (body.solved, body.power),
         None => (true, Power::default()),
@@ -368,7 +309,6 @@ fn evaluate_impl<const FULL: bool>(
     tau: Option<&[f64]>,
     surface: Option<&Surface>,
     terrain: &Terrain,
-    tan_peak: f64,
 ) -> Option<BodyBlock> {
     let w = model.n_wheels;
     let ql = model.q_layout;
@@ -443,7 +383,7 @@ fn evaluate_impl<const FULL: bool>(
                 if FULL {
                     s.contact(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
                 } else {
-                    s.contact_rhs(ck.rho_dot, ck.eta_dot, spin_rate, r, load, tan_peak)
+                    s.contact_rhs(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
                 }
             });
 
@@ -452,6 +392,8 @@ fn evaluate_impl<const FULL: bool>(
                 out.slip_ratio[j] = contact.slip_ratio;
                 out.slip_angle[j] = contact.slip_angle;
                 out.slip_velocity[j] = r * spin_rate - ck.rho_dot;
+                out.longitudinal_slip[j] = r * q[ql.spin + j] - q[ql.rho + j];
+                out.lateral_slip[j] = q[ql.eta + j];
                 out.force_x[j] = contact.force_x;
                 out.force_y[j] = contact.force_y;
                 out.rolling_moment[j] = contact.rolling_moment;
@@ -803,30 +745,20 @@ mod tests {
     /// some wheels and not on others.
     #[test]
     fn rhs_only_evaluation_matches_the_full_one() {
-        use crate::config::{SurfaceConfig, SurfaceTable};
+        use crate::config::SurfaceConfig;
         let model = Model::preset("paper").unwrap();
         let ql = model.q_layout;
         let vl = model.v_layout;
         let w = model.n_wheels;
+        let table = |v| Surface::new(&SurfaceConfig::from_json_value(v).unwrap()).unwrap();
         let surfaces = [
             Surface::preset("loose_gravel").unwrap(),
             Surface::preset("dry_asphalt").unwrap(),
-            Surface::new(&SurfaceConfig::Table(Box::new(SurfaceTable {
-                model: Some("dugoff".into()),
-                mu: Some(0.8),
-                Cx: Some(300.0),
-                Cy: Some(200.0),
-                rolling_resistance: Some(0.02),
-                ..Default::default()
-            })))
-            .unwrap(),
-            Surface::new(&SurfaceConfig::Table(Box::new(SurfaceTable {
-                model: Some("linear".into()),
-                Cx: Some(300.0),
-                Cy: Some(200.0),
-                ..Default::default()
-            })))
-            .unwrap(),
+            table(
+                serde_json::json!({"model": "dugoff", "mu": 0.8, "Cx": 300.0, "Cy": 200.0,
+                                     "rolling_resistance": 0.02}),
+            ),
+            table(serde_json::json!({"model": "linear", "Cx": 300.0, "Cy": 200.0})),
         ];
         let mut q = crate::equilibrium(&model, &crate::Terrain::flat(), 0.3, -0.2, 0.4).unwrap();
         q[3] += 0.01;
@@ -853,10 +785,8 @@ mod tests {
                 q[ql.motor + j] = q[ql.spin + j] - 1e-3;
             }
             for surface in &surfaces {
-                let tan_peak = surface.table_tan_peak();
                 let world = World::new(surface.clone(), terrain.clone());
-                let (ok, p) =
-                    evaluate_rhs(&model, &mut qdot, &mut vdot, &q, &v, &tau, &world, tan_peak);
+                let (ok, p) = evaluate_rhs(&model, &mut qdot, &mut vdot, &q, &v, &tau, &world);
                 assert!(ok);
                 assert!(evaluate(
                     &model,

@@ -8,6 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::dynamics::{evaluate_in, Data};
 use crate::error::{check_vec, Result};
 use crate::model::Model;
+pub use crate::outputs::Power;
 use crate::terrain::{check_terrain, Terrain, World};
 
 fn rotation(q: &[f64]) -> (Matrix3<f64>, Matrix3<f64>) {
@@ -103,21 +104,6 @@ pub struct Energy {
     pub potential: f64,
     /// Rayleigh dissipation function `D` [W] (half the dissipated power).
     pub dissipation: f64,
-}
-
-/// The power terms of MODEL.md §10; `total = dE/dt`.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Power {
-    /// Motor input `Σ τ_j θm'_j` [W].
-    pub input: f64,
-    /// Traction power `Σ F_x (ρ' − r θw') + F_y η'` [W] (≤ 0 for dissipative models).
-    pub traction: f64,
-    /// Rolling-resistance power `Σ M_j θw'_j` [W].
-    pub rolling: f64,
-    /// Damping loss `2D` [W].
-    pub damping: f64,
-    /// `dE/dt = input + traction + rolling − damping`.
-    pub total: f64,
 }
 
 /// `T`, `U` and `D` at `(q, v)` (sizes `nq`, `nv`) over `terrain` (a rigid robot needs flat

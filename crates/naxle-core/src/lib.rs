@@ -34,6 +34,7 @@ pub mod error;
 pub mod integrate;
 pub mod kinematics;
 pub mod model;
+pub mod outputs;
 pub mod simulate;
 /// The scenario: the schema of a scenario file and the runnable scenario built from it (lives in
 /// [`config::scenario`]).
@@ -43,15 +44,19 @@ pub mod terrain;
 pub mod traction;
 
 pub use config::{RobotConfig, SurfaceConfig, SurfaceTable, SuspensionKind, TractionPoint};
-pub use dynamics::{forward_dynamics, velocity, wheel_state, Data, WheelOutputs};
+pub use config::{SolverOption, SOLVER_OPTIONS};
+pub use dynamics::{forward_dynamics, velocity, wheel_state, Data};
 pub use energy::{energy, power, Energy, Power};
 pub use equilibrium::equilibrium;
 pub use error::{NaxleError, Result};
 pub use model::Model;
+pub use outputs::{Quantity, WheelOutputs};
 pub use scenario::{RobotSpec, Scenario, ScenarioConfig, SCENARIO_PRESETS};
 pub use simulate::{
-    run, simulate, Controller, Method, RunSummary, Sample, SampleObserver, SimOptions, SimOutput,
-    SolverSettings, TorqueConfig, TorqueInput, TorqueSchedule, Trajectory,
+    replay, run, simulate, Controller, Figures, Method, RunSummary, Sample, SampleObserver,
+    SimOptions, SimOutput, SolverSettings, TorqueConfig, TorqueInput, TorqueSchedule, Trajectory,
 };
 pub use terrain::{Terrain, TerrainConfig, World};
-pub use traction::{Surface, TractionModel};
+pub use traction::{
+    DugoffParams, LinearParams, MagicFormulaParams, Surface, TableParams, TractionModel,
+};

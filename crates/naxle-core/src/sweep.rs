@@ -44,7 +44,7 @@ use crate::error::{NaxleError, Result};
 use crate::model::Model;
 use crate::scenario::ScenarioConfig;
 use crate::simulate::{
-    run, RunSummary, Sample, SampleObserver, SimOptions, Tee, TorqueInput, TorqueSchedule,
+    run, Figures, RunSummary, Sample, SampleObserver, SimOptions, Tee, TorqueInput, TorqueSchedule,
     Trajectory,
 };
 use crate::terrain::World;
@@ -350,54 +350,16 @@ impl Metrics {
     }
 }
 
-/// A [`SampleObserver`] that accumulates [`Metrics`] without storing the trajectory.
+/// A [`SampleObserver`] that accumulates [`Metrics`] without storing the trajectory: the run's
+/// [`Figures`], which the metrics are read from.
 #[derive(Clone, Debug, Default)]
 pub struct MetricsObserver {
-    samples: usize,
-    start: [f64; 3],
-    pose: [f64; 6],
-    distance: f64,
-    lateral: f64,
-    max_slip_ratio: f64,
-    max_slip_angle: f64,
-    initial_energy: f64,
-    input_work: f64,
-    dissipated: f64,
-    residual: f64,
-}
-
-/// `max(acc, |x|)`, NaN once any `x` is NaN.
-fn max_abs(acc: f64, x: f64) -> f64 {
-    if acc.is_nan() || x.is_nan() {
-        f64::NAN
-    } else {
-        acc.max(x.abs())
-    }
+    figures: Figures,
 }
 
 impl SampleObserver for MetricsObserver {
     fn on_sample(&mut self, s: &Sample<'_>) -> ControlFlow<()> {
-        let q = s.q;
-        if self.samples == 0 {
-            self.start = [q[0], q[1], q[5]];
-            self.initial_energy = s.energy.kinetic + s.energy.potential;
-        } else {
-            self.distance += (q[0] - self.pose[0]).hypot(q[1] - self.pose[1]);
-        }
-        self.samples += 1;
-        self.pose.copy_from_slice(&q[..6]);
-        let [x0, y0, yaw0] = self.start;
-        let d = -(q[0] - x0) * yaw0.sin() + (q[1] - y0) * yaw0.cos();
-        self.lateral = max_abs(self.lateral, d);
-        for &k in &s.wheels.slip_ratio {
-            self.max_slip_ratio = max_abs(self.max_slip_ratio, k);
-        }
-        for &a in &s.wheels.slip_angle {
-            self.max_slip_angle = max_abs(self.max_slip_angle, a);
-        }
-        self.input_work = s.input_work;
-        self.dissipated = s.dissipated;
-        self.residual = s.balance_residual(self.initial_energy);
+        self.figures.add(s);
         ControlFlow::Continue(())
     }
 }
@@ -408,9 +370,10 @@ impl MetricsObserver {
     pub fn finish(&self, summary: &RunSummary, wall_time: f64) -> Metrics {
         let error = summary.error.as_ref().map(|e| e.to_string());
         let stats = summary.stats;
-        let mut m = match (&error, self.samples) {
+        let f = &self.figures;
+        let mut m = match (&error, f.samples) {
             (None, n) if n > 0 => {
-                let p = self.pose;
+                let p = f.final_pose;
                 Metrics {
                     x: p[0],
                     y: p[1],
@@ -418,14 +381,14 @@ impl MetricsObserver {
                     roll: p[3],
                     pitch: p[4],
                     yaw: p[5],
-                    distance: self.distance,
-                    heading_change: p[5] - self.start[2],
-                    lateral_deviation: self.lateral,
-                    max_slip_ratio: self.max_slip_ratio,
-                    max_slip_angle: self.max_slip_angle,
-                    energy_used: self.input_work,
-                    dissipated: self.dissipated,
-                    balance_residual: self.residual,
+                    distance: f.distance,
+                    heading_change: f.heading_change,
+                    lateral_deviation: f.max_abs_lateral_deviation,
+                    max_slip_ratio: f.max_abs_slip_ratio,
+                    max_slip_angle: f.max_abs_slip_angle,
+                    energy_used: f.input_work,
+                    dissipated: f.dissipated,
+                    balance_residual: f.final_balance_residual,
                     rhs_evaluations: 0,
                     accepted_steps: 0,
                     rejected_steps: 0,
@@ -476,7 +439,8 @@ pub struct SweepRow {
     pub run: Option<Box<SweepRun>>,
 }
 
-fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
+/// The message of a caught panic (the payload of [`std::panic::catch_unwind`]'s `Err`).
+pub fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
     if let Some(s) = p.downcast_ref::<&str>() {
         (*s).to_string()
     } else if let Some(s) = p.downcast_ref::<String>() {
@@ -484,6 +448,60 @@ fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
     } else {
         "unknown panic".into()
     }
+}
+
+/// The number of worker threads when none is asked for: the number of CPUs (1 if unknown).
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |p| p.get())
+}
+
+/// The thread pool of sweeps and of Python's `simulate_many`: runs `job(i)` for every
+/// `i in 0..n` on `threads` worker threads (at least 1, at most `n`), each taking the next index
+/// when it is free, and returns the results in index order. `progress(done)` is called after
+/// each finished job (from the worker threads). A job that panics gives `Err(message)` of the
+/// panic ([`panic_message`]) in its place; the other jobs still run.
+pub fn parallel_map<R: Send>(
+    n: usize,
+    threads: usize,
+    job: &(dyn Fn(usize) -> R + Sync),
+    progress: &(dyn Fn(usize) + Sync),
+) -> Vec<std::result::Result<R, String>> {
+    let threads = threads.max(1).min(n.max(1));
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<std::result::Result<R, String>>>> =
+        (0..n).map(|_| Mutex::new(None)).collect();
+    let pool = catch_unwind(AssertUnwindSafe(|| {
+        std::thread::scope(|s| {
+            for _ in 0..threads {
+                s.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= n {
+                        break;
+                    }
+                    let out = catch_unwind(AssertUnwindSafe(|| job(i))).map_err(panic_message);
+                    if let Ok(mut slot) = slots[i].lock() {
+                        *slot = Some(out);
+                    }
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+                });
+            }
+        })
+    }));
+    // Only a panic outside a job (in `progress`) can leave a slot empty.
+    let lost = match pool {
+        Ok(()) => "a worker thread ended early".to_owned(),
+        Err(p) => panic_message(p),
+    };
+    slots
+        .into_iter()
+        .map(|slot| {
+            slot.into_inner()
+                .ok()
+                .flatten()
+                .unwrap_or_else(|| Err(lost.clone()))
+        })
+        .collect()
 }
 
 /// The metrics of a run and, when kept, the run.
@@ -534,7 +552,7 @@ fn run_one(config: &Value, keep: bool) -> RunOutcome {
         Ok(Err(e)) => (Metrics::failed(e.to_string(), wall()), None),
         Err(p) => (
             Metrics::failed(
-                format!("internal error (Rust panic): {}", panic_text(p)),
+                format!("internal error (Rust panic): {}", panic_message(p)),
                 wall(),
             ),
             None,
@@ -579,33 +597,19 @@ pub fn run_sweep_with_progress(
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<SweepRow>> {
     let configs = prepare_sweep(base, variations)?;
-    let n = configs.len();
-    let threads = threads.max(1).min(n.max(1));
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<RunOutcome>>> = (0..n).map(|_| Mutex::new(None)).collect();
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                if i >= n {
-                    break;
-                }
-                let out = run_one(&configs[i], keep_trajectories);
-                if let Ok(mut slot) = slots[i].lock() {
-                    *slot = Some(out);
-                }
-                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
-            });
-        }
-    });
-    Ok(slots
+    let outcomes = parallel_map(
+        configs.len(),
+        threads,
+        &|i| run_one(&configs[i], keep_trajectories),
+        progress,
+    );
+    Ok(outcomes
         .into_iter()
         .zip(variations)
-        .map(|(slot, v)| {
-            let (metrics, run) = slot.into_inner().ok().flatten().unwrap_or_else(|| {
+        .map(|(outcome, v)| {
+            let (metrics, run) = outcome.unwrap_or_else(|message| {
                 (
-                    Metrics::failed("a worker thread ended early".into(), f64::NAN),
+                    Metrics::failed(format!("internal error (Rust panic): {message}"), f64::NAN),
                     None,
                 )
             });
@@ -679,6 +683,7 @@ mod tests {
             "robot.bodyy.mass",
             "surfce",
             "surface.lon_peak.x",
+            "surface.grip",
             "t_end.x",
             "torque.foo",
             "robot.axles.7",
@@ -746,6 +751,33 @@ mod tests {
         assert!(rows[1].metrics.error.as_deref().unwrap().contains("mass"));
         assert!(rows[2].metrics.accepted_steps > 0);
         assert!(rows[2].run.is_some());
+    }
+
+    #[test]
+    fn parallel_map_keeps_order_and_contains_panics() {
+        let done = AtomicUsize::new(0);
+        let out = parallel_map(
+            7,
+            3,
+            &|i| {
+                if i == 4 {
+                    panic!("job {i} failed");
+                }
+                i * i
+            },
+            &|_| {
+                done.fetch_add(1, Ordering::Relaxed);
+            },
+        );
+        assert_eq!(done.load(Ordering::Relaxed), 7);
+        for (i, r) in out.iter().enumerate() {
+            match r {
+                Ok(v) => assert_eq!(*v, i * i),
+                Err(m) => assert_eq!((i, m.as_str()), (4, "job 4 failed")),
+            }
+        }
+        assert!(out[4].is_err());
+        assert!(parallel_map(0, 4, &|i| i, &|_| {}).is_empty());
     }
 
     #[test]

@@ -201,22 +201,40 @@ fn doc_number(doc: &str, prefix: &str) -> f64 {
         .unwrap_or_else(|e| panic!("{prefix:?} is not followed by a number: {e}"))
 }
 
+/// The row of `docs/configuration.md`'s `[solver]` table for each option is the core's
+/// description of it (`naxle_core::SOLVER_OPTIONS`), with its default, cell for cell.
 #[test]
-fn solver_defaults_match_the_code() {
+fn solver_table_is_the_option_list() {
     let doc = configuration();
-    let s = SolverSettings::default();
-    assert_row_has(&doc, "method", "`rk45`");
-    assert_eq!(s.method, naxle_core::Method::Rk45);
-    assert_row_has(&doc, "rtol", &format!("`{:e}`", s.rtol));
-    assert_row_has(&doc, "atol", &format!("`{:e}`", s.atol));
-    assert_row_has(&doc, "dt", &format!("`{:e}`", s.dt));
-    assert_row_has(&doc, "dt_out", &format!("`{:e}`", s.dt_out));
-    assert_row_has(&doc, "max_steps", &format!("`{}`", s.max_steps));
-    assert!(s.h_max.is_none());
-    assert_row_has(&doc, "h_max", "unbounded");
-    // An empty [solver] table gives the same defaults.
+    let section = &doc[doc.find("## Solver").expect("a Solver section")..];
+    let section = &section[..section[3..].find("\n## ").map_or(section.len(), |i| i + 3)];
+    let rows: Vec<&str> = section.lines().filter(|l| l.starts_with("| `")).collect();
+    assert_eq!(
+        rows.len(),
+        naxle_core::SOLVER_OPTIONS.len(),
+        "one row per option: {rows:#?}"
+    );
+    for (row, o) in rows.iter().zip(naxle_core::SOLVER_OPTIONS) {
+        let default = match o.default_value() {
+            serde_json::Value::Null => o.unset.to_owned(),
+            serde_json::Value::String(s) => format!("`{s}`"),
+            serde_json::Value::Number(n) if n.is_f64() => format!("`{:e}`", n.as_f64().unwrap()),
+            v => format!("`{v}`"),
+        };
+        let unit = if o.unit.is_empty() { "—" } else { o.unit };
+        let want = format!(
+            "| `{}` | {} | {unit} | {default} | {} |",
+            o.name, o.kind, o.doc
+        );
+        assert_eq!(
+            *row, want,
+            "the row of `{}` (in the order of the list)",
+            o.name
+        );
+    }
+    // An empty [solver] table gives the defaults.
     let empty: SolverSettings = toml::from_str("").unwrap();
-    assert_eq!(empty, s);
+    assert_eq!(empty, SolverSettings::default());
 }
 
 #[test]
@@ -297,19 +315,16 @@ fn surface_defaults_match_the_code() {
     let table: SurfaceTable =
         toml::from_str("model = \"table\"\nlon_peak = 10.0\nlat_peak = 5.0\n").unwrap();
     let s = Surface::new(&SurfaceConfig::Table(Box::new(table))).unwrap();
-    let TractionModel::Table {
-        lon_peak_slip,
-        lat_peak_angle,
-        reference_load,
-        ..
-    } = s.model
-    else {
+    let TractionModel::Table(p) = s.model() else {
         panic!("table model expected");
     };
-    assert_param_row_has(&doc, "lon_peak_slip", &format!("`{lon_peak_slip}`"));
-    let deg = (lat_peak_angle.to_degrees() * 1e9).round() / 1e9;
-    assert_param_row_has(&doc, "lat_peak_angle_deg", &format!("`{deg}`"));
-    assert!(reference_load.is_none());
+    assert_param_row_has(&doc, "lon_peak_slip", &format!("`{}`", p.lon_peak_slip));
+    assert_param_row_has(
+        &doc,
+        "lat_peak_angle_deg",
+        &format!("`{}`", p.lat_peak_angle_deg),
+    );
+    assert!(p.reference_load.is_none());
     assert_row_has(
         &doc,
         "rolling_resistance",
@@ -342,21 +357,20 @@ fn presets_are_documented() {
         // | preset | model | parameters | rolling_resistance | v_eps |
         assert_eq!(cells[4], format!("{}", s.rolling_resistance), "{name}: {r}");
         assert_eq!(cells[5], format!("{}", s.v_eps), "{name}: {r}");
-        match s.model {
-            TractionModel::Table {
-                lon_peak, lat_peak, ..
-            } => {
-                assert!(
-                    cells[3].contains(&format!("`lon_peak = {lon_peak}`")),
-                    "{r}"
-                );
-                assert!(
-                    cells[3].contains(&format!("`lat_peak = {lat_peak}`")),
-                    "{r}"
-                );
+        assert_eq!(cells[2], s.model().name(), "{name}: {r}");
+        match s.model() {
+            TractionModel::Table(p) => {
+                for (k, v) in [
+                    ("lon_peak", p.lon_peak),
+                    ("lon_peak_slip", p.lon_peak_slip),
+                    ("lat_peak", p.lat_peak),
+                    ("lat_peak_angle_deg", p.lat_peak_angle_deg),
+                ] {
+                    assert!(cells[3].contains(&format!("`{k} = {v}`")), "{k}: {r}");
+                }
             }
-            TractionModel::MagicFormula { b, c, d, e } => {
-                for (k, v) in [("B", b), ("C", c), ("D", d), ("E", e)] {
+            TractionModel::MagicFormula(p) => {
+                for (k, v) in [("B", p.b), ("C", p.c), ("D", p.d), ("E", p.e)] {
                     let a = format!("`{k} = {v}`");
                     let b = format!("`{k} = {v:.1}`");
                     assert!(cells[3].contains(&a) || cells[3].contains(&b), "{k}: {r}");

@@ -6,19 +6,13 @@ use std::ops::ControlFlow;
 use naxle_core::config::{PerWheel, StageConfig};
 use naxle_core::{
     run, simulate, Method, Model, NaxleError, RobotConfig, Sample, SampleObserver, ScenarioConfig,
-    SimOptions, Surface, SurfaceConfig, SurfaceTable, TorqueInput, TorqueSchedule, Trajectory,
-    World,
+    SimOptions, Surface, SurfaceConfig, TorqueInput, TorqueSchedule, Trajectory, World,
 };
 
 fn frictionless() -> Surface {
-    Surface::new(&SurfaceConfig::Table(Box::new(SurfaceTable {
-        model: Some("linear".into()),
-        Cx: Some(0.0),
-        Cy: Some(0.0),
-        rolling_resistance: Some(0.0),
-        ..Default::default()
-    })))
-    .unwrap()
+    let table =
+        serde_json::json!({"model": "linear", "Cx": 0.0, "Cy": 0.0, "rolling_resistance": 0.0});
+    Surface::new(&SurfaceConfig::from_json_value(table).unwrap()).unwrap()
 }
 
 fn undamped_paper() -> Model {
@@ -404,4 +398,69 @@ fn equal_torques_drive_straight_and_turn_schedule_turns_right() {
     );
     let end = tr.q_at(tr.len() - 1);
     assert!(end[5] < -0.1, "turns right: yaw {}", end[5]);
+}
+
+/// Every sample as an observer sees it, flattened: what a recording of it would contain.
+#[derive(Default)]
+struct Everything(Vec<Vec<f64>>);
+
+impl SampleObserver for Everything {
+    fn on_sample(&mut self, s: &Sample<'_>) -> ControlFlow<()> {
+        let p = s.power;
+        let mut row = vec![s.t, s.input_work, s.dissipated];
+        row.extend([s.energy.kinetic, s.energy.potential, s.energy.dissipation]);
+        row.extend([p.input, p.traction, p.rolling, p.damping, p.total]);
+        row.extend_from_slice(s.q);
+        row.extend_from_slice(s.v);
+        row.extend_from_slice(s.vdot);
+        row.extend_from_slice(s.tau);
+        for column in s.wheels.columns() {
+            row.extend_from_slice(column);
+        }
+        self.0.push(row);
+        ControlFlow::Continue(())
+    }
+}
+
+#[test]
+fn a_replayed_trajectory_gives_the_samples_of_the_live_run_bit_for_bit() {
+    let mut config = ScenarioConfig::preset("uneven-turn").unwrap();
+    config.t_end = 0.05;
+    config.solver.dt_out = 0.01;
+    let sc = config.build().unwrap();
+    let mut live = Everything::default();
+    let mut trajectory = Trajectory::new(&sc.model);
+    let mut both = naxle_core::simulate::Tee(&mut live, &mut trajectory);
+    let input = TorqueInput::Schedule(&sc.torque);
+    let summary = run(&sc.model, &sc.world, input, &sc.options, &mut both).unwrap();
+    assert!(summary.error.is_none());
+    let mut replayed = Everything::default();
+    let complete = naxle_core::replay(&sc.model, &sc.world, &trajectory, &mut replayed).unwrap();
+    assert!(complete);
+    assert_eq!(live.0.len(), 6);
+    // v' and the power terms are not stored in a trajectory: the replay recomputes them.
+    let nonzero_vdot = live.0[3].iter().any(|x| *x != 0.0);
+    assert!(nonzero_vdot);
+    for (k, (a, b)) in live.0.iter().zip(&replayed.0).enumerate() {
+        assert_eq!(a.len(), b.len());
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert_eq!(x.to_bits(), y.to_bits(), "sample {k} entry {i}: {x} vs {y}");
+        }
+    }
+    // A trajectory of another robot is refused, naming what does not fit.
+    let other = Model::preset("six_wheel").unwrap();
+    let err = naxle_core::replay(
+        &other,
+        &World::from(frictionless()),
+        &trajectory,
+        &mut replayed,
+    );
+    assert!(
+        matches!(err, Err(NaxleError::DimensionMismatch { .. })),
+        "{err:?}"
+    );
+    let mut broken = trajectory.clone();
+    broken.wheels.force_y.pop();
+    let err = naxle_core::replay(&sc.model, &sc.world, &broken, &mut replayed).unwrap_err();
+    assert!(err.to_string().contains("wheels.force_y"), "{err}");
 }

@@ -529,29 +529,19 @@ fn preset_with_override_changes_only_that_parameter() {
         let s = Surface::new(&sc).unwrap();
         assert_eq!(s.rolling_resistance, ice.rolling_resistance);
         assert_eq!(s.v_eps, ice.v_eps);
-        match (&s.model, &ice.model) {
-            (
-                TractionModel::Table {
-                    lon_peak,
-                    lon_peak_slip,
-                    lat_peak,
-                    lat_peak_angle,
-                    reference_load,
-                },
-                TractionModel::Table {
-                    lon_peak: l0,
-                    lon_peak_slip: s0,
-                    lat_peak: p0,
-                    lat_peak_angle: a0,
-                    reference_load: r0,
-                },
-            ) => {
-                assert_eq!(*lon_peak, 5.0);
-                assert_ne!(*l0, 5.0);
-                assert_eq!(
-                    (lon_peak_slip, lat_peak, lat_peak_angle, reference_load),
-                    (s0, p0, a0, r0)
-                );
+        match (s.model(), ice.model()) {
+            (TractionModel::Table(p), TractionModel::Table(p0)) => {
+                assert_eq!(p.lon_peak, 5.0);
+                assert_ne!(p0.lon_peak, 5.0);
+                let rest = |p: &naxle_core::TableParams| {
+                    (
+                        p.lon_peak_slip,
+                        p.lat_peak,
+                        p.lat_peak_angle_deg,
+                        p.reference_load,
+                    )
+                };
+                assert_eq!(rest(p), rest(p0));
             }
             other => panic!("expected table models, got {other:?}"),
         }

@@ -48,8 +48,8 @@
 //! let summary = run(&sc.model, &sc.world, TorqueInput::Schedule(&sc.torque), &sc.options, &mut rec).unwrap();
 //! rec.finish(&summary).unwrap();
 //! let r = read_recording(&path).unwrap();
-//! assert_eq!(r.t, vec![0.0, 0.01, 0.02]);
-//! assert_eq!(r.q.len(), 3 * r.nq);
+//! assert_eq!(r.trajectory.t, vec![0.0, 0.01, 0.02]);
+//! assert_eq!(r.trajectory.q.len(), 3 * r.trajectory.nq);
 //! assert_eq!(r.count("/terrain"), 1);
 //! ```
 #![warn(missing_docs)]

@@ -8,7 +8,7 @@
 //! built the straightforward way.
 
 use naxle_core::model::{QLayout, VLayout};
-use naxle_core::{Model, Sample};
+use naxle_core::{Model, Sample, WheelOutputs};
 use serde_json::ser::{CompactFormatter, Formatter};
 use serde_json::{json, Value};
 
@@ -214,6 +214,8 @@ pub(crate) struct Encoder {
     body_v: [Option<usize>; 6],
     /// Per wheel: `{"axle":…,"index":…,"side":"…","tau":`.
     wheel_heads: Vec<Vec<u8>>,
+    /// `,"<name>":` of every per-wheel quantity, in [`WheelOutputs::QUANTITIES`] order.
+    wheel_keys: Vec<Vec<u8>>,
     /// Per transform (base, then wheels): `,"child_frame_id":…,"parent_frame_id":…,"translation":`.
     tf_heads: Vec<Vec<u8>>,
     /// Per scene entity: the entity without its timestamp and opening brace.
@@ -290,6 +292,10 @@ impl Encoder {
             nv: g.nv,
             body_v,
             wheel_heads,
+            wheel_keys: WheelOutputs::QUANTITIES
+                .iter()
+                .map(|q| format!(",\"{}\":", q.name).into_bytes())
+                .collect(),
             tf_heads,
             scene_entities,
         }
@@ -391,7 +397,7 @@ impl Encoder {
 
     /// `/naxle/wheels`.
     pub fn wheels(&mut self, g: &Geometry, s: &Sample<'_>) -> &[u8] {
-        let (q, w) = (s.q, s.wheels);
+        let w = s.wheels;
         self.start(true);
         let nq = self.nq;
         let tau0 = nq + self.nv;
@@ -400,6 +406,7 @@ impl Encoder {
             nums,
             spans,
             wheel_heads,
+            wheel_keys,
             ..
         } = self;
         b.extend_from_slice(b",\"wheels\":[");
@@ -420,24 +427,9 @@ impl Encoder {
                 Some(h) => cached(b, b",\"h_dot\":", nums, spans, nq + h + j),
                 None => field(b, b",\"h_dot\":", 0.0),
             }
-            field(
-                b,
-                b",\"longitudinal_slip\":",
-                g.wheel_radius * q[g.q.spin + j] - q[g.q.rho + j],
-            );
-            cached(b, b",\"lateral_slip\":", nums, spans, g.q.eta + j);
-            field(b, b",\"normal_load\":", w.normal_load[j]);
-            field(b, b",\"slip_ratio\":", w.slip_ratio[j]);
-            field(b, b",\"slip_angle\":", w.slip_angle[j]);
-            field(b, b",\"slip_velocity\":", w.slip_velocity[j]);
-            field(b, b",\"force_x\":", w.force_x[j]);
-            field(b, b",\"force_y\":", w.force_y[j]);
-            field(b, b",\"rolling_moment\":", w.rolling_moment[j]);
-            field(b, b",\"rho_dot\":", w.rho_dot[j]);
-            field(b, b",\"eta_dot\":", w.eta_dot[j]);
-            field(b, b",\"upper_compression\":", w.upper_compression[j]);
-            field(b, b",\"lower_compression\":", w.lower_compression[j]);
-            field(b, b",\"terrain_height\":", w.terrain_height[j]);
+            for (key, values) in wheel_keys.iter().zip(w.columns()) {
+                field(b, key, values[j]);
+            }
             b.push(b'}');
         }
         b.extend_from_slice(b"]}");
@@ -605,27 +597,19 @@ mod reference {
         let (q, v, w) = (s.q, s.v, s.wheels);
         let entries: Vec<Value> = (0..g.n_wheels)
             .map(|j| {
-                let theta_w = q[g.q.spin + j];
-                let rho = q[g.q.rho + j];
-                let eta = q[g.q.eta + j];
-                json!({
+                let mut entry = json!({
                     "index": j, "axle": j / 2, "side": if j % 2 == 0 { "right" } else { "left" },
                     "tau": s.tau[j],
-                    "theta_w": theta_w, "theta_m": q[g.q.motor + j],
+                    "theta_w": q[g.q.spin + j], "theta_m": q[g.q.motor + j],
                     "theta_w_dot": v[g.v.spin + j], "theta_m_dot": v[g.v.motor + j],
-                    "eta": eta, "rho": rho, "h": q[g.q.height + j],
+                    "eta": q[g.q.eta + j], "rho": q[g.q.rho + j], "h": q[g.q.height + j],
                     "h_dot": g.v.height.map(|h| v[h + j]).unwrap_or(0.0),
-                    "longitudinal_slip": g.wheel_radius * theta_w - rho,
-                    "lateral_slip": eta,
-                    "normal_load": w.normal_load[j], "slip_ratio": w.slip_ratio[j],
-                    "slip_angle": w.slip_angle[j], "slip_velocity": w.slip_velocity[j],
-                    "force_x": w.force_x[j], "force_y": w.force_y[j],
-                    "rolling_moment": w.rolling_moment[j],
-                    "rho_dot": w.rho_dot[j], "eta_dot": w.eta_dot[j],
-                    "upper_compression": w.upper_compression[j],
-                    "lower_compression": w.lower_compression[j],
-                    "terrain_height": w.terrain_height[j],
-                })
+                });
+                let entry = entry.as_object_mut().expect("an object");
+                for (quantity, values) in WheelOutputs::QUANTITIES.iter().zip(w.columns()) {
+                    entry.insert(quantity.name.into(), json!(values[j]));
+                }
+                Value::Object(std::mem::take(entry))
             })
             .collect();
         json!({ "timestamp": stamp(ns), "t": s.t, "wheels": entries })
@@ -741,21 +725,10 @@ mod tests {
         let v = values(seed + 1, nv);
         let tau = values(seed + 2, w);
         let vdot = vec![0.0; nv];
-        let cols: Vec<Vec<f64>> = (0..12).map(|k| values(seed + 10 + k, w)).collect();
-        let wheels = naxle_core::WheelOutputs {
-            normal_load: cols[0].clone(),
-            slip_ratio: cols[1].clone(),
-            slip_angle: cols[2].clone(),
-            slip_velocity: cols[3].clone(),
-            force_x: cols[4].clone(),
-            force_y: cols[5].clone(),
-            rolling_moment: cols[6].clone(),
-            rho_dot: cols[7].clone(),
-            eta_dot: cols[8].clone(),
-            upper_compression: cols[9].clone(),
-            lower_compression: cols[10].clone(),
-            terrain_height: cols[11].clone(),
-        };
+        let mut wheels = naxle_core::WheelOutputs::default();
+        for (k, column) in wheels.columns_mut().into_iter().enumerate() {
+            *column = values(seed + 10 + k as u64, w);
+        }
         let e = values(seed + 30, 6);
         let s = Sample {
             t: e[0].abs(),

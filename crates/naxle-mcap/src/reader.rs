@@ -3,8 +3,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use mcap::{MessageStream, Summary};
-use naxle_core::WheelOutputs;
+use mcap::Summary;
+use naxle_core::{Trajectory, WheelOutputs};
 use serde::Deserialize;
 use serde_json::Value;
 
@@ -35,35 +35,14 @@ pub struct Recording {
     pub metadata: Value,
     /// The `naxle.error` metadata record (`message`, `t`, `kind`) when the run failed.
     pub error: Option<BTreeMap<String, String>>,
-    /// Size of `q`.
-    pub nq: usize,
-    /// Size of `v`.
-    pub nv: usize,
-    /// Number of wheels `W`.
-    pub n_wheels: usize,
+    /// The samples of `/naxle/state`, `/naxle/energy` and `/naxle/wheels` (per-wheel
+    /// quantities absent from older files: `terrain_height` is 0 in files written before v2,
+    /// which were on flat ground; any other is NaN).
+    pub trajectory: Trajectory,
     /// Names of the entries of `q`.
     pub q_names: Vec<String>,
     /// Names of the entries of `v`.
     pub v_names: Vec<String>,
-    /// Sample times [s], `T`.
-    pub t: Vec<f64>,
-    /// Configurations, `T × nq`.
-    pub q: Vec<f64>,
-    /// Velocities, `T × nv`.
-    pub v: Vec<f64>,
-    /// Torques, `T × W`.
-    pub tau: Vec<f64>,
-    /// Per-wheel outputs of `/naxle/wheels`, each `T × W` (`terrain_height` is 0 in files
-    /// written before v2, which lack it).
-    pub wheels: WheelOutputs,
-    /// Kinetic energy, `T`.
-    pub kinetic: Vec<f64>,
-    /// Potential energy, `T`.
-    pub potential: Vec<f64>,
-    /// Cumulative input work, `T`.
-    pub input_work: Vec<f64>,
-    /// Cumulative dissipated energy, `T`.
-    pub dissipated: Vec<f64>,
     /// Energy-balance residual, `T`.
     pub balance_residual: Vec<f64>,
     /// Every channel with its message count, in channel-id order.
@@ -79,22 +58,12 @@ pub struct Recording {
 impl Recording {
     /// Number of samples.
     pub fn len(&self) -> usize {
-        self.t.len()
+        self.trajectory.len()
     }
 
     /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
-        self.t.is_empty()
-    }
-
-    /// `q` of sample `k`.
-    pub fn q_at(&self, k: usize) -> &[f64] {
-        &self.q[k * self.nq..(k + 1) * self.nq]
-    }
-
-    /// `v` of sample `k`.
-    pub fn v_at(&self, k: usize) -> &[f64] {
-        &self.v[k * self.nv..(k + 1) * self.nv]
+        self.trajectory.is_empty()
     }
 
     /// Message count of `topic` (0 if absent).
@@ -124,32 +93,19 @@ struct EnergyMsg {
     balance_residual: Option<f64>,
 }
 
-#[derive(Deserialize)]
-struct WheelMsg {
-    normal_load: Option<f64>,
-    slip_ratio: Option<f64>,
-    slip_angle: Option<f64>,
-    slip_velocity: Option<f64>,
-    force_x: Option<f64>,
-    force_y: Option<f64>,
-    rolling_moment: Option<f64>,
-    rho_dot: Option<f64>,
-    eta_dot: Option<f64>,
-    upper_compression: Option<f64>,
-    lower_compression: Option<f64>,
-    /// Absent in files written before v2, which were all on flat ground: 0 then. (`null`, a
-    /// non-finite value, reads as NaN like every other field.)
-    #[serde(default = "flat_ground")]
-    terrain_height: Option<f64>,
-}
-
-fn flat_ground() -> Option<f64> {
-    Some(0.0)
+/// The value of a per-wheel quantity absent from a message: files written before v2 lack
+/// `terrain_height` (they were all on flat ground: 0); anything else absent reads as NaN.
+fn absent(quantity: &str) -> f64 {
+    if quantity == "terrain_height" {
+        0.0
+    } else {
+        f64::NAN
+    }
 }
 
 #[derive(Deserialize)]
 struct WheelsMsg {
-    wheels: Vec<WheelMsg>,
+    wheels: Vec<serde_json::Map<String, Value>>,
 }
 
 /// JSON writes NaN and infinities as `null`; they come back as NaN.
@@ -165,10 +121,7 @@ fn extend(dst: &mut Vec<f64>, src: &[Option<f64>]) {
 pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
     let path = path.as_ref();
     let shown = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| McapError::Io {
-        path: shown.clone(),
-        source,
-    })?;
+    let bytes = read_file(path)?;
     let mcap_err = |source| McapError::Mcap {
         path: shown.clone(),
         source,
@@ -213,9 +166,10 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
             .map(|n| n as usize)
             .ok_or_else(|| format(format!("metadata `{METADATA_NAME}` lacks `{key}`")))
     };
-    rec.nq = size("nq")?;
-    rec.nv = size("nv")?;
-    rec.n_wheels = size("n_wheels")?;
+    let t = &mut rec.trajectory;
+    t.nq = size("nq")?;
+    t.nv = size("nv")?;
+    t.n_wheels = size("n_wheels")?;
     let names = |key: &str| -> Vec<String> {
         serde_json::from_value(rec.metadata[key].clone()).unwrap_or_default()
     };
@@ -233,18 +187,23 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
 
     let mut counts: BTreeMap<u16, u64> = BTreeMap::new();
     let (mut first, mut last) = (u64::MAX, 0u64);
-    let (nq, nv, w) = (rec.nq, rec.nv, rec.n_wheels);
-    for message in MessageStream::new(&bytes).map_err(mcap_err)? {
-        let m = message.map_err(mcap_err)?;
-        *counts.entry(m.channel.id).or_default() += 1;
+    let (nq, nv, w) = (
+        rec.trajectory.nq,
+        rec.trajectory.nv,
+        rec.trajectory.n_wheels,
+    );
+    let traj = &mut rec.trajectory;
+    let mut balance_residual = Vec::new();
+    for_each_message(&bytes, &shown, |m| {
+        *counts.entry(m.channel_id).or_default() += 1;
         first = first.min(m.log_time);
         last = last.max(m.log_time);
-        let topic = m.channel.topic.as_str();
+        let topic = m.topic;
         let bad =
             |e: serde_json::Error| format(format!("bad {topic} message at {} ns: {e}", m.log_time));
         match topic {
             "/naxle/state" => {
-                let s: StateMsg = serde_json::from_slice(&m.data).map_err(bad)?;
+                let s: StateMsg = serde_json::from_slice(m.data).map_err(bad)?;
                 if s.q.len() != nq || s.v.len() != nv || s.tau.len() != w {
                     return Err(format(format!(
                         "{topic} message at {} ns has sizes q {}, v {}, tau {}; expected {nq}, {nv}, {w}",
@@ -254,21 +213,21 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
                         s.tau.len()
                     )));
                 }
-                rec.t.push(num(s.t));
-                extend(&mut rec.q, &s.q);
-                extend(&mut rec.v, &s.v);
-                extend(&mut rec.tau, &s.tau);
+                traj.t.push(num(s.t));
+                extend(&mut traj.q, &s.q);
+                extend(&mut traj.v, &s.v);
+                extend(&mut traj.tau, &s.tau);
             }
             "/naxle/energy" => {
-                let e: EnergyMsg = serde_json::from_slice(&m.data).map_err(bad)?;
-                rec.kinetic.push(num(e.kinetic));
-                rec.potential.push(num(e.potential));
-                rec.input_work.push(num(e.input_work));
-                rec.dissipated.push(num(e.dissipated));
-                rec.balance_residual.push(num(e.balance_residual));
+                let e: EnergyMsg = serde_json::from_slice(m.data).map_err(bad)?;
+                traj.kinetic.push(num(e.kinetic));
+                traj.potential.push(num(e.potential));
+                traj.input_work.push(num(e.input_work));
+                traj.dissipated.push(num(e.dissipated));
+                balance_residual.push(num(e.balance_residual));
             }
             "/naxle/wheels" => {
-                let msg: WheelsMsg = serde_json::from_slice(&m.data).map_err(bad)?;
+                let msg: WheelsMsg = serde_json::from_slice(m.data).map_err(bad)?;
                 if msg.wheels.len() != w {
                     return Err(format(format!(
                         "{topic} message at {} ns has {} wheels; expected {w}",
@@ -276,25 +235,21 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
                         msg.wheels.len()
                     )));
                 }
-                let o = &mut rec.wheels;
                 for x in &msg.wheels {
-                    o.normal_load.push(num(x.normal_load));
-                    o.slip_ratio.push(num(x.slip_ratio));
-                    o.slip_angle.push(num(x.slip_angle));
-                    o.slip_velocity.push(num(x.slip_velocity));
-                    o.force_x.push(num(x.force_x));
-                    o.force_y.push(num(x.force_y));
-                    o.rolling_moment.push(num(x.rolling_moment));
-                    o.rho_dot.push(num(x.rho_dot));
-                    o.eta_dot.push(num(x.eta_dot));
-                    o.upper_compression.push(num(x.upper_compression));
-                    o.lower_compression.push(num(x.lower_compression));
-                    o.terrain_height.push(num(x.terrain_height));
+                    let columns = traj.wheels.columns_mut();
+                    for (quantity, column) in WheelOutputs::QUANTITIES.iter().zip(columns) {
+                        column.push(match x.get(quantity.name) {
+                            Some(value) => value.as_f64().unwrap_or(f64::NAN),
+                            None => absent(quantity.name),
+                        });
+                    }
                 }
             }
             _ => {}
         }
-    }
+        Ok(())
+    })?;
+    rec.balance_residual = balance_residual;
     let mut ids: Vec<_> = summary.channels.keys().copied().collect();
     ids.sort_unstable();
     for id in ids {
@@ -330,17 +285,118 @@ where
 {
     let path = path.as_ref();
     let shown = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| McapError::Io {
-        path: shown.clone(),
-        source,
-    })?;
-    let mcap_err = |source| McapError::Mcap {
+    let bytes = read_file(path)?;
+    for_each_message(&bytes, &shown, |m| f(m.topic, m.log_time, m.data))
+}
+
+/// The largest size one record of a file may declare (a chunk, compressed or uncompressed, a
+/// message, an attachment): 256 MiB. naxle writes chunks of about 1 MiB; a larger claim is a
+/// damaged or hostile file, refused before anything is allocated for it.
+pub const MAX_RECORD_BYTES: usize = 1 << 28;
+
+/// One message, as [`for_each_message`] hands it over.
+struct Message<'a> {
+    channel_id: u16,
+    topic: &'a str,
+    log_time: u64,
+    data: &'a [u8],
+}
+
+/// Reads a whole file into memory, checking the MCAP magic first (so that a large file of
+/// another kind is refused after 8 bytes) and allocating fallibly (so that a file larger than
+/// the memory available is an error, not an abort).
+fn read_file(path: &Path) -> Result<Vec<u8>, McapError> {
+    use std::io::Read;
+    let shown = path.display().to_string();
+    let io = |source| McapError::Io {
         path: shown.clone(),
         source,
     };
-    for message in MessageStream::new(&bytes).map_err(mcap_err)? {
-        let m = message.map_err(mcap_err)?;
-        f(&m.channel.topic, m.log_time, &m.data)?;
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let mut magic = [0u8; 8];
+    let mut got = 0;
+    while got < magic.len() {
+        match file.read(&mut magic[got..]).map_err(io)? {
+            0 => break,
+            n => got += n,
+        }
+    }
+    if &magic[..got] != mcap::MAGIC {
+        return Err(McapError::Format {
+            path: shown,
+            reason: "not an MCAP file (it does not start with the MCAP magic bytes)".into(),
+        });
+    }
+    let size = file.metadata().map_err(io)?.len();
+    let size = usize::try_from(size).unwrap_or(usize::MAX);
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(size)
+        .map_err(|_| McapError::Format {
+            path: shown.clone(),
+            reason: format!("the file ({size} bytes) does not fit in memory"),
+        })?;
+    bytes.extend_from_slice(&magic);
+    file.read_to_end(&mut bytes).map_err(io)?;
+    Ok(bytes)
+}
+
+/// Calls `f` for every message of an MCAP file in memory, in file order, with every check the
+/// format offers: chunk CRCs (before any message of the chunk is handed over), the data and
+/// summary section CRCs, and [`MAX_RECORD_BYTES`] on every record. A message on a channel that
+/// was never declared is an error.
+fn for_each_message<F>(bytes: &[u8], shown: &str, mut f: F) -> Result<(), McapError>
+where
+    F: FnMut(Message<'_>) -> Result<(), McapError>,
+{
+    use mcap::records::Record;
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mcap_err = |source| McapError::Mcap {
+        path: shown.to_string(),
+        source,
+    };
+    let options = LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_validate_data_section_crc(true)
+        .with_validate_summary_section_crc(true)
+        .with_record_length_limit(MAX_RECORD_BYTES);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut rest = bytes;
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    while let Some(event) = reader.next_event() {
+        match event.map_err(mcap_err)? {
+            LinearReadEvent::ReadRequest(need) => {
+                let len = need.min(rest.len());
+                reader.insert(len).copy_from_slice(&rest[..len]);
+                reader.notify_read(len);
+                rest = &rest[len..];
+            }
+            LinearReadEvent::Record { data, opcode } => {
+                match mcap::parse_record(opcode, data).map_err(mcap_err)? {
+                    Record::Channel(channel) => {
+                        topics.insert(channel.id, channel.topic);
+                    }
+                    Record::Message { header, data } => {
+                        let topic = topics.get(&header.channel_id).ok_or_else(|| {
+                            McapError::Format {
+                                path: shown.to_string(),
+                                reason: format!(
+                                    "a message at {} ns on channel {}, which the file never declares",
+                                    header.log_time, header.channel_id
+                                ),
+                            }
+                        })?;
+                        f(Message {
+                            channel_id: header.channel_id,
+                            topic,
+                            log_time: header.log_time,
+                            data: &data,
+                        })?;
+                    }
+                    _ => {}
+                }
+            }
+        }
     }
     Ok(())
 }

@@ -10,8 +10,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions};
 use naxle_core::{
-    Energy, Model, Power, RunSummary, Sample, SampleObserver, Terrain, TractionPoint, Trajectory,
-    WheelOutputs,
+    Model, RunSummary, Sample, SampleObserver, Terrain, TractionPoint, Trajectory, World,
 };
 use serde_json::{json, Value};
 
@@ -61,24 +60,6 @@ const SCHEMAS: &[(&str, &str, &str)] = &[
 
 /// Index of [`TERRAIN_TOPIC`] in `SCHEMAS` (and the recorder's channels).
 const TERRAIN_CHANNEL: usize = 6;
-
-/// The 12 per-wheel columns of `w`, in the order of `/naxle/wheels`.
-fn wheel_columns(w: &WheelOutputs) -> [&Vec<f64>; 12] {
-    [
-        &w.normal_load,
-        &w.slip_ratio,
-        &w.slip_angle,
-        &w.slip_velocity,
-        &w.force_x,
-        &w.force_y,
-        &w.rolling_moment,
-        &w.rho_dot,
-        &w.eta_dot,
-        &w.upper_compression,
-        &w.lower_compression,
-        &w.terrain_height,
-    ]
-}
 
 /// Writes a run to an MCAP file as it goes (see the crate docs for the layout).
 ///
@@ -204,9 +185,7 @@ impl McapRecorder {
         if s.q.len() != g.nq
             || s.v.len() != g.nv
             || s.tau.len() != g.n_wheels
-            || wheel_columns(s.wheels)
-                .iter()
-                .any(|c| c.len() != g.n_wheels)
+            || s.wheels.columns().iter().any(|c| c.len() != g.n_wheels)
         {
             return Err(McapError::Invalid(format!(
                 "sample sizes (q {}, v {}, tau {}, per-wheel outputs {:?}) do not match the model \
@@ -214,7 +193,7 @@ impl McapRecorder {
                 s.q.len(),
                 s.v.len(),
                 s.tau.len(),
-                wheel_columns(s.wheels).map(|c| c.len()),
+                s.wheels.columns().map(|c| c.len()),
                 g.nq,
                 g.nv,
                 g.n_wheels
@@ -463,79 +442,25 @@ impl SampleObserver for McapRecorder {
     }
 }
 
-/// Writes a finished in-memory trajectory to `path`, replaying its samples through a
-/// [`McapRecorder`]. `terrain` is the ground of the run; `summary` is how the run ended
-/// (statistics, error). The trajectory holds no accelerations or power terms; the recording does
-/// not need them.
+/// Writes a finished in-memory trajectory of `model` in `world` to `path`, replaying its
+/// samples through a [`McapRecorder`] with [`naxle_core::replay`] (which recomputes what a
+/// trajectory does not store — `v'`, the power terms — so the file is the one a live recording
+/// would have written). `summary` is how the run ended (statistics, error).
 pub fn write_trajectory(
     path: impl AsRef<Path>,
     model: &Model,
-    terrain: &Terrain,
+    world: &World,
     info: RunInfo,
     trajectory: &Trajectory,
     summary: &RunSummary,
 ) -> Result<PathBuf, McapError> {
-    let (nq, nv, w) = (model.nq, model.nv, model.n_wheels);
-    let n = trajectory.len();
-    if trajectory.nq != nq || trajectory.nv != nv || trajectory.n_wheels != w {
-        return Err(McapError::Invalid(format!(
-            "trajectory sizes (nq {}, nv {}, W {}) do not match the model (nq {nq}, nv {nv}, W {w})",
-            trajectory.nq, trajectory.nv, trajectory.n_wheels
-        )));
-    }
-    let tw = &trajectory.wheels;
-    let columns = wheel_columns(tw);
-    if trajectory.q.len() != n * nq
-        || trajectory.v.len() != n * nv
-        || trajectory.tau.len() != n * w
-        || columns.iter().any(|c| c.len() != n * w)
-        || [
-            &trajectory.kinetic,
-            &trajectory.potential,
-            &trajectory.input_work,
-            &trajectory.dissipated,
-        ]
-        .iter()
-        .any(|c| c.len() != n)
-    {
-        return Err(McapError::Invalid(
-            "trajectory arrays have inconsistent lengths".into(),
-        ));
-    }
-    let mut recorder = McapRecorder::create(path, model, terrain, info)?;
-    let vdot = vec![0.0; nv];
-    let mut wheels = WheelOutputs::default();
-    for k in 0..n {
-        let row = |c: &Vec<f64>| c[k * w..(k + 1) * w].to_vec();
-        wheels.normal_load = row(&tw.normal_load);
-        wheels.slip_ratio = row(&tw.slip_ratio);
-        wheels.slip_angle = row(&tw.slip_angle);
-        wheels.slip_velocity = row(&tw.slip_velocity);
-        wheels.force_x = row(&tw.force_x);
-        wheels.force_y = row(&tw.force_y);
-        wheels.rolling_moment = row(&tw.rolling_moment);
-        wheels.rho_dot = row(&tw.rho_dot);
-        wheels.eta_dot = row(&tw.eta_dot);
-        wheels.upper_compression = row(&tw.upper_compression);
-        wheels.lower_compression = row(&tw.lower_compression);
-        wheels.terrain_height = row(&tw.terrain_height);
-        let sample = Sample {
-            t: trajectory.t[k],
-            q: trajectory.q_at(k),
-            v: trajectory.v_at(k),
-            vdot: &vdot,
-            tau: &trajectory.tau[k * w..(k + 1) * w],
-            wheels: &wheels,
-            energy: Energy {
-                kinetic: trajectory.kinetic[k],
-                potential: trajectory.potential[k],
-                dissipation: 0.0,
-            },
-            power: Power::default(),
-            input_work: trajectory.input_work[k],
-            dissipated: trajectory.dissipated[k],
-        };
-        recorder.write_sample(&sample)?;
+    let invalid = |e: naxle_core::NaxleError| McapError::Invalid(e.to_string());
+    trajectory.check(model).map_err(invalid)?;
+    world.check_model(model).map_err(invalid)?;
+    let mut recorder = McapRecorder::create(path, model, &world.terrain, info)?;
+    naxle_core::replay(model, world, trajectory, &mut recorder).map_err(invalid)?;
+    if let Some(e) = recorder.failure.take() {
+        return Err(e);
     }
     recorder.finish(summary)
 }

@@ -32,12 +32,8 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
     recorder.finish(&summary).unwrap();
 
     let rec = read_recording(&live).unwrap();
-    assert_eq!(rec.t, trajectory.t);
-    assert_eq!(rec.q, trajectory.q, "q reloads bit for bit");
-    assert_eq!(rec.v, trajectory.v, "v reloads bit for bit");
-    assert_eq!(rec.tau, trajectory.tau);
-    assert_eq!(rec.wheels, trajectory.wheels);
-    assert_eq!(rec.kinetic, trajectory.kinetic);
+    // Every sample, every per-wheel quantity, every energy: bit for bit.
+    assert_eq!(rec.trajectory, trajectory);
     assert_eq!(rec.balance_residual, trajectory.balance_residual());
     assert_eq!(rec.q_names, sc.model.q_names());
     for topic in TOPICS {
@@ -64,19 +60,11 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
         schedule_json(&sc.torque),
         &sc.options,
     );
-    write_trajectory(
-        &replayed,
-        &sc.model,
-        &sc.world.terrain,
-        info,
-        &trajectory,
-        &summary,
-    )
-    .unwrap();
+    write_trajectory(&replayed, &sc.model, &sc.world, info, &trajectory, &summary).unwrap();
     let again = read_recording(&replayed).unwrap();
-    assert_eq!(again.q, rec.q);
-    assert_eq!(again.v, rec.v);
-    assert_eq!(again.wheels, rec.wheels);
+    // Everything a live recording holds, to the bit: the replay recomputes what a trajectory
+    // does not store.
+    assert_eq!(again.trajectory, rec.trajectory);
     assert_eq!(again.balance_residual, rec.balance_residual);
     assert_eq!(again.metadata["figures"], rec.metadata["figures"]);
     assert_eq!(again.topics, rec.topics);

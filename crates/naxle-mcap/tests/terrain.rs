@@ -90,7 +90,7 @@ fn check_wheel_frames(path: &Path, rec: &Recording, model: &Model) {
     let tfs = messages(path, "/tf");
     assert_eq!(tfs.len(), rec.len() * (1 + w));
     for (k, chunk) in tfs.chunks(1 + w).enumerate() {
-        let q = rec.q_at(k);
+        let q = rec.trajectory.q_at(k);
         let rm = rotation(q);
         assert_eq!(chunk[0].1["child_frame_id"], "base_link");
         for j in 0..w {
@@ -101,7 +101,7 @@ fn check_wheel_frames(path: &Path, rec: &Recording, model: &Model) {
             let rt = apply(&rm, [f(&t["x"]), f(&t["y"]), f(&t["z"])]);
             let centre = [q[0] + rt[0], q[1] + rt[1], q[2] + rt[2]];
             let c = contact_point(model, q, j);
-            let fj = rec.wheels.terrain_height[k * w + j];
+            let fj = rec.trajectory.wheels.terrain_height[k * w + j];
             assert!((centre[0] - c[0]).abs() < 1e-12, "sample {k} wheel {j}");
             assert!((centre[1] - c[1]).abs() < 1e-12, "sample {k} wheel {j}");
             assert!(
@@ -144,17 +144,17 @@ fn a_run_on_terrain_records_heights_wheel_frames_mesh_and_metadata() {
     let rec = read_recording(&path).unwrap();
     assert_eq!(rec.len(), 31);
     assert_eq!(
-        rec.wheels, trajectory.wheels,
+        rec.trajectory.wheels, trajectory.wheels,
         "every wheel column reloads exactly"
     );
 
     // terrain_height is f at the contact points, recomputed from q.
-    assert_eq!(rec.wheels.terrain_height.len(), rec.len() * w);
+    assert_eq!(rec.trajectory.wheels.terrain_height.len(), rec.len() * w);
     let mut distinct = Vec::new();
     for k in 0..rec.len() {
         for j in 0..w {
-            let c = contact_point(model, rec.q_at(k), j);
-            let fj = rec.wheels.terrain_height[k * w + j];
+            let c = contact_point(model, rec.trajectory.q_at(k), j);
+            let fj = rec.trajectory.wheels.terrain_height[k * w + j];
             let expected = terrain.height(c[0], c[1]);
             assert!(
                 (fj - expected).abs() < 1e-12,
@@ -185,7 +185,7 @@ fn a_run_on_terrain_records_heights_wheel_frames_mesh_and_metadata() {
     let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     let max = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     for k in 0..rec.len() {
-        let q = rec.q_at(k);
+        let q = rec.trajectory.q_at(k);
         assert!(min(&xs) <= q[0] - 1.0 && max(&xs) >= q[0] + 1.0);
         assert!(min(&ys) <= q[1] - 1.0 && max(&ys) >= q[1] + 1.0);
     }
@@ -221,9 +221,9 @@ fn a_run_on_terrain_records_heights_wheel_frames_mesh_and_metadata() {
         schedule_json(&sc.torque),
         &sc.options,
     );
-    write_trajectory(&replayed, model, terrain, info, &trajectory, &summary).unwrap();
+    write_trajectory(&replayed, model, &sc.world, info, &trajectory, &summary).unwrap();
     let again = read_recording(&replayed).unwrap();
-    assert_eq!(again.wheels, rec.wheels);
+    assert_eq!(again.trajectory, rec.trajectory);
     assert_eq!(again.topics, rec.topics);
     assert_eq!(again.metadata["terrain"], m["terrain"]);
     assert_eq!(again.metadata["traction_point"], "contact");
@@ -245,7 +245,12 @@ fn flat_ground_with_traction_at_the_mount() {
     let path = dir.path().join("flat.mcap");
     record(&path, &config, &sc);
     let rec = read_recording(&path).unwrap();
-    assert!(rec.wheels.terrain_height.iter().all(|&h| h == 0.0));
+    assert!(rec
+        .trajectory
+        .wheels
+        .terrain_height
+        .iter()
+        .all(|&h| h == 0.0));
     assert_eq!(rec.metadata["traction_point"], "mount");
     assert_eq!(rec.metadata["terrain"], serde_json::json!([]));
     check_wheel_frames(&path, &rec, &sc.model);
@@ -289,14 +294,38 @@ fn a_file_written_before_v2_still_reads() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/v1-paper-case1.mcap");
     let rec = read_recording(&path).unwrap();
     assert_eq!(rec.len(), 3);
-    assert_eq!(rec.n_wheels, 4);
+    assert_eq!(rec.trajectory.n_wheels, 4);
     assert_eq!(rec.metadata["status"], "ok");
     assert!(rec.metadata["model_version"].is_null());
     assert_eq!(rec.count(TERRAIN_TOPIC), 0);
-    assert_eq!(rec.wheels.terrain_height, vec![0.0; 12], "flat ground");
-    assert_eq!(rec.wheels.normal_load.len(), 12);
-    assert!(rec.wheels.normal_load.iter().all(|n| *n > 0.0));
-    assert_eq!(rec.q.len(), 3 * rec.nq);
+    assert_eq!(
+        rec.trajectory.wheels.terrain_height,
+        vec![0.0; 12],
+        "flat ground"
+    );
+    assert_eq!(rec.trajectory.wheels.normal_load.len(), 12);
+    assert!(rec.trajectory.wheels.normal_load.iter().all(|n| *n > 0.0));
+    assert_eq!(rec.trajectory.q.len(), 3 * rec.trajectory.nq);
+    // Every quantity of the core's list comes back: the old file has all of them but the
+    // terrain height; the accumulated slips agree with q.
+    let t = &rec.trajectory;
+    for (quantity, column) in naxle_core::WheelOutputs::QUANTITIES
+        .iter()
+        .zip(t.wheels.columns())
+    {
+        assert_eq!(column.len(), 12, "{}", quantity.name);
+        assert!(column.iter().all(|x| x.is_finite()), "{}", quantity.name);
+    }
+    let model = naxle_core::Model::preset("paper").unwrap();
+    let l = model.q_layout;
+    for k in 0..3 {
+        let q = t.q_at(k);
+        for j in 0..4 {
+            let slip = model.wheel_radius * q[l.spin + j] - q[l.rho + j];
+            assert!((t.wheels.longitudinal_slip[k * 4 + j] - slip).abs() < 1e-15);
+            assert_eq!(t.wheels.lateral_slip[k * 4 + j], q[l.eta + j]);
+        }
+    }
 }
 
 #[test]
@@ -309,20 +338,8 @@ fn a_run_without_samples_still_gets_its_terrain_and_malformed_samples_are_refuse
     let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
     // A sample whose per-wheel outputs lack the terrain height.
     let column = vec![0.0; w];
-    let wheels = naxle_core::WheelOutputs {
-        normal_load: column.clone(),
-        slip_ratio: column.clone(),
-        slip_angle: column.clone(),
-        slip_velocity: column.clone(),
-        force_x: column.clone(),
-        force_y: column.clone(),
-        rolling_moment: column.clone(),
-        rho_dot: column.clone(),
-        eta_dot: column.clone(),
-        upper_compression: column.clone(),
-        lower_compression: column.clone(),
-        terrain_height: vec![],
-    };
+    let mut wheels = naxle_core::WheelOutputs::zeros(w);
+    wheels.terrain_height = vec![];
     let (q, v) = (vec![0.0; nq], vec![0.0; nv]);
     let sample = naxle_core::Sample {
         t: 0.0,

@@ -8,6 +8,7 @@ use std::any::Any;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use naxle_core::integrate::SolverError as CoreSolverError;
+use naxle_core::sweep::panic_message;
 use naxle_core::NaxleError as CoreError;
 use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -43,50 +44,55 @@ const CLASSES: &[ClassSpec] = &[
         "NaxleError",
         None,
         None,
-        "Base class of every error raised by naxle.",
+        "Base class of every error raised by naxle (a Rust panic, should one happen, arrives as \
+         a plain ``NaxleError`` too).",
     ),
     (
         Kind::Config,
         "ConfigError",
         Some(Kind::Naxle),
         Some("ValueError"),
-        "Invalid input: a parameter out of range, a parse error, an unknown key or name, \
-         an array of the wrong size, or a non-finite value.",
+        "Invalid input: a parameter out of range (\"invalid parameter `body.mass` = -1: ...\"), \
+         a parse error or unknown key (\"unknown field `foo`, expected one of ...\"), an unknown \
+         preset or option (the message lists the allowed names), an array of the wrong size \
+         (\"expected N, got M\", naming the argument), or a NaN/infinite value (naming the \
+         argument and index).",
     ),
     (
         Kind::Numerical,
         "NumericalError",
         Some(Kind::Naxle),
         Some("ArithmeticError"),
-        "A numerical procedure (equilibrium search, factorization) failed.",
+        "A numerical procedure failed (equilibrium search, factorization of the mass matrix).",
     ),
     (
         Kind::Solver,
         "SolverError",
         Some(Kind::Naxle),
         Some("RuntimeError"),
-        "The time integration failed; `.trajectory` holds the samples up to the failure.",
+        "The time integration failed. The message names the time; ``.trajectory`` (a \
+         ``Trajectory``) holds the samples up to the failure, with ``.error`` set.",
     ),
     (
         Kind::StepSizeTooSmall,
         "StepSizeTooSmall",
         Some(Kind::Solver),
         None,
-        "The adaptive step size fell below its floor.",
+        "The adaptive step size fell below its floor (message: time and step).",
     ),
     (
         Kind::TooManySteps,
         "TooManySteps",
         Some(Kind::Solver),
         None,
-        "The step budget `max_steps` was spent before `t_end`.",
+        "``max_steps`` steps were spent before ``t_end`` (message: steps and time).",
     ),
     (
         Kind::NonFinite,
         "NonFinite",
         Some(Kind::Solver),
         None,
-        "The state became NaN or infinite.",
+        "The state became NaN or infinite (message: time and state component).",
     ),
     (
         Kind::Recording,
@@ -198,17 +204,6 @@ fn kind_of(e: &CoreError) -> Kind {
 /// The Python exception of a core error (the one mapping of the module).
 pub(crate) fn core_err(e: CoreError) -> PyErr {
     new_err(kind_of(&e), e.to_string())
-}
-
-/// The message of a caught panic.
-pub(crate) fn panic_message(p: Box<dyn Any + Send>) -> String {
-    if let Some(s) = p.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = p.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "unknown panic".into()
-    }
 }
 
 /// `NaxleError` for a Rust panic: it must never cross into Python as an abort or a

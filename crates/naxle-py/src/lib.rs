@@ -30,6 +30,8 @@ fn _naxle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sim::scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::solver_options, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::wheel_quantities, m)?)?;
     m.add_class::<mcap::Recording>()?;
     m.add_function(wrap_pyfunction!(mcap::read_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::grid, m)?)?;

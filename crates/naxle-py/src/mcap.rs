@@ -21,7 +21,8 @@ pub(crate) fn mcap_err(e: McapError) -> PyErr {
     }
 }
 
-/// A recording read back from an MCAP file: the arrays of a `Trajectory` and the metadata.
+/// A recording read back by ``read_mcap``: the arrays of a ``Trajectory`` and the file's
+/// metadata. Each attribute access returns new arrays.
 #[pyclass(module = "naxle._naxle", frozen)]
 pub struct Recording {
     rec: CoreRecording,
@@ -36,11 +37,15 @@ fn model_of(rec: &CoreRecording) -> Option<Arc<Model>> {
     }
     let config = RobotConfig::from_json_value(robot).ok()?;
     let model = Model::new(&config).ok()?;
-    (model.nq == rec.nq && model.nv == rec.nv && model.n_wheels == rec.n_wheels)
+    (model.nq == rec.trajectory.nq
+        && model.nv == rec.trajectory.nv
+        && model.n_wheels == rec.trajectory.n_wheels)
         .then(|| Arc::new(model))
 }
 
-/// Reads a recording written by `naxle run` or `Trajectory.to_mcap`.
+/// Reads an MCAP recording written by ``naxle run`` or ``Trajectory.to_mcap``. Raises
+/// ``RecordingError`` (a ``NaxleError`` and an ``OSError``) naming the path when the file is
+/// missing, unreadable, or not a finished naxle recording.
 #[pyfunction]
 pub(crate) fn read_mcap(py: Python<'_>, path: PathBuf) -> PyResult<Recording> {
     let rec = py
@@ -53,66 +58,75 @@ pub(crate) fn read_mcap(py: Python<'_>, path: PathBuf) -> PyResult<Recording> {
 
 #[pymethods]
 impl Recording {
+    /// The file.
     #[getter]
     fn path(&self) -> String {
         self.rec.path.display().to_string()
     }
 
+    /// Sample times (T,) [s].
     #[getter]
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.rec.t.clone().into_pyarray(py)
+        self.rec.trajectory.t.clone().into_pyarray(py)
     }
 
+    /// Configurations (T, nq).
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        array2(py, self.rec.len(), self.rec.nq, &self.rec.q)
+        array2(
+            py,
+            self.rec.len(),
+            self.rec.trajectory.nq,
+            &self.rec.trajectory.q,
+        )
     }
 
+    /// Reduced velocities (T, nv).
     #[getter]
     fn v<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        array2(py, self.rec.len(), self.rec.nv, &self.rec.v)
+        array2(
+            py,
+            self.rec.len(),
+            self.rec.trajectory.nv,
+            &self.rec.trajectory.v,
+        )
     }
 
+    /// Motor torques in force (T, W) [N·m].
     #[getter]
     fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        array2(py, self.rec.len(), self.rec.n_wheels, &self.rec.tau)
+        array2(
+            py,
+            self.rec.len(),
+            self.rec.trajectory.n_wheels,
+            &self.rec.trajectory.tau,
+        )
     }
 
+    /// Per-wheel outputs, each (T, W), with the keys of ``Trajectory.wheels`` (a quantity
+    /// absent from an older file: ``terrain_height`` 0 before model v2, anything else NaN).
     #[getter]
     fn wheels<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = &self.rec;
-        let (n, w) = (r.len(), r.n_wheels);
-        if let Some(model) = &self.model {
-            return wheel_dict(py, model, &r.wheels, &r.q, Some(n));
-        }
-        let o = &r.wheels;
-        let d = PyDict::new(py);
-        let fields: [(&str, &[f64]); 10] = [
-            ("normal_load", &o.normal_load),
-            ("slip_ratio", &o.slip_ratio),
-            ("slip_angle", &o.slip_angle),
-            ("slip_velocity", &o.slip_velocity),
-            ("force_x", &o.force_x),
-            ("force_y", &o.force_y),
-            ("rolling_moment", &o.rolling_moment),
-            ("upper_compression", &o.upper_compression),
-            ("lower_compression", &o.lower_compression),
-            ("terrain_height", &o.terrain_height),
-        ];
-        for (name, values) in fields {
-            d.set_item(name, array2(py, n, w, values))?;
-        }
-        Ok(d)
+        let t = &self.rec.trajectory;
+        wheel_dict(py, t.n_wheels, &t.wheels, Some(t.len()))
     }
 
+    /// Energies, each (T,) [J]: ``kinetic``, ``potential``, ``input_work``, ``dissipated``,
+    /// ``balance_residual``.
     #[getter]
     fn energy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let r = &self.rec;
         let d = PyDict::new(py);
-        d.set_item("kinetic", r.kinetic.clone().into_pyarray(py))?;
-        d.set_item("potential", r.potential.clone().into_pyarray(py))?;
-        d.set_item("input_work", r.input_work.clone().into_pyarray(py))?;
-        d.set_item("dissipated", r.dissipated.clone().into_pyarray(py))?;
+        d.set_item("kinetic", r.trajectory.kinetic.clone().into_pyarray(py))?;
+        d.set_item("potential", r.trajectory.potential.clone().into_pyarray(py))?;
+        d.set_item(
+            "input_work",
+            r.trajectory.input_work.clone().into_pyarray(py),
+        )?;
+        d.set_item(
+            "dissipated",
+            r.trajectory.dissipated.clone().into_pyarray(py),
+        )?;
         d.set_item(
             "balance_residual",
             r.balance_residual.clone().into_pyarray(py),
@@ -120,6 +134,8 @@ impl Recording {
         Ok(d)
     }
 
+    /// Solver statistics of the run (``rhs_evaluations``, ``accepted_steps``,
+    /// ``rejected_steps``), from the metadata.
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let stats = self
@@ -131,11 +147,14 @@ impl Recording {
         from_json(py, &stats)
     }
 
+    /// The ``naxle`` metadata record; JSON values (``robot``, ``surface``, ``solver``,
+    /// ``stats``, ...) parsed.
     #[getter]
     fn metadata<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         from_json(py, &self.rec.metadata)
     }
 
+    /// The message of the ``naxle.error`` record of a failed run, else ``None``.
     #[getter]
     fn error(&self) -> Option<String> {
         self.rec.error.as_ref().map(|e| {
@@ -145,16 +164,19 @@ impl Recording {
         })
     }
 
+    /// Names of the columns of ``q``.
     #[getter]
     fn q_names(&self) -> Vec<String> {
         self.rec.q_names.clone()
     }
 
+    /// Names of the columns of ``v``.
     #[getter]
     fn v_names(&self) -> Vec<String> {
         self.rec.v_names.clone()
     }
 
+    /// The recorded robot, rebuilt from the metadata (``None`` if it cannot be).
     #[getter]
     fn robot(&self) -> Option<Robot> {
         self.model.clone().map(Robot::from_model)

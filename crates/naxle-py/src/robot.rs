@@ -16,7 +16,15 @@ use crate::convert::{from_json, matrix, robot_config, surface_config, vec1};
 use crate::errors::{config_error, core_err, guarded};
 use crate::terrain::{terrain_arg, world};
 
-/// A validated robot model (immutable).
+/// A validated, immutable robot model (MODEL.md §1–3).
+///
+/// ``Robot()`` is the paper's robot (preset ``"paper"``); ``Robot("six_wheel")`` another preset
+/// (see ``Robot.presets()``); ``Robot(config)`` a dict of the configuration schema (the same as
+/// the TOML/JSON files; unknown keys are rejected). Robots compare equal, and pickle, by their
+/// configuration.
+///
+/// Builds and validates a robot. Raises ``ConfigError`` on an unknown preset, an unknown
+/// or missing key, or a parameter out of range (e.g. a negative mass).
 #[pyclass(module = "naxle._naxle", frozen, eq)]
 pub struct Robot {
     pub(crate) model: Arc<Model>,
@@ -57,6 +65,8 @@ impl Robot {
         Robot::from_config(&robot_config(config)?)
     }
 
+    /// Reads a robot configuration file (TOML). ``OSError`` if it cannot be read,
+    /// ``ConfigError`` if it does not parse or validate.
     #[staticmethod]
     fn from_toml(path: PathBuf) -> PyResult<Robot> {
         let text = read_file(&path)?;
@@ -64,6 +74,7 @@ impl Robot {
         Robot::from_config(&config)
     }
 
+    /// Reads a robot configuration file (JSON). Errors as ``from_toml``.
     #[staticmethod]
     fn from_json(path: PathBuf) -> PyResult<Robot> {
         let text = read_file(&path)?;
@@ -71,45 +82,58 @@ impl Robot {
         Robot::from_config(&config)
     }
 
+    /// Names of the robot presets.
     #[staticmethod]
     fn presets() -> Vec<String> {
         ROBOT_PRESETS.iter().map(|(n, _)| n.to_string()).collect()
     }
 
+    /// The configuration as a dict; ``Robot(robot.to_dict()) == robot``.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         from_json(py, &self.model.config().to_json_value())
     }
 
+    /// Number of axles ``n``.
     #[getter]
     fn n_axles(&self) -> usize {
         self.model.n_axles
     }
 
+    /// Number of wheels ``W = 2n``.
     #[getter]
     fn n_wheels(&self) -> usize {
         self.model.n_wheels
     }
 
+    /// Size of the configuration ``q`` (``6 + 10n``).
     #[getter]
     fn nq(&self) -> usize {
         self.model.nq
     }
 
+    /// Size of the reduced velocity ``v`` (``6 + 6n``; ``3 + 4n`` for a rigid suspension).
     #[getter]
     fn nv(&self) -> usize {
         self.model.nv
     }
 
+    /// Names of the entries of ``q`` (``x, y, z, roll, pitch, yaw, eta_j, rho_j, theta_w_j,
+    /// theta_m_j, h_j``).
     #[getter]
     fn q_names(&self) -> Vec<String> {
         self.model.q_names()
     }
 
+    /// Names of the entries of ``v``.
     #[getter]
     fn v_names(&self) -> Vec<String> {
         self.model.v_names()
     }
 
+    /// The static equilibrium configuration ``q`` (nq,) at planar position ``(x, y)`` and
+    /// heading ``yaw``, on ``terrain`` (default flat: the rest state of the suspension there;
+    /// ``x, y, yaw`` are not solved for). ``NumericalError`` if the search fails;
+    /// ``ConfigError`` for a rigid robot on a non-flat terrain.
     #[pyo3(signature = (x = 0.0, y = 0.0, yaw = 0.0, *, terrain = None))]
     fn equilibrium<'py>(
         &self,
@@ -123,6 +147,8 @@ impl Robot {
         Ok(guarded(|| equilibrium(&self.model, &terrain, x, y, yaw))?.into_pyarray(py))
     }
 
+    /// The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
+    /// ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7).
     #[pyo3(signature = (q, v, tau, surface, terrain = None))]
     fn forward_dynamics<'py>(
         &self,
@@ -143,6 +169,7 @@ impl Robot {
         Ok(vdot.into_pyarray(py))
     }
 
+    /// ``q' = S(q) v`` (nq,) for ``q`` (nq,) and ``v`` (nv,).
     fn velocity<'py>(
         &self,
         py: Python<'py>,
@@ -155,6 +182,7 @@ impl Robot {
         Ok(qdot.into_pyarray(py))
     }
 
+    /// The mass matrix ``H(q)`` (nq, nq) of the unconstrained coordinates.
     fn mass_matrix<'py>(
         &self,
         py: Python<'py>,
@@ -167,6 +195,7 @@ impl Robot {
         ))
     }
 
+    /// The reduced mass matrix ``H̄ = Sᵀ H S`` (nv, nv), symmetric positive definite.
     fn reduced_mass_matrix<'py>(
         &self,
         py: Python<'py>,
@@ -179,6 +208,7 @@ impl Robot {
         ))
     }
 
+    /// The null-space basis ``S(q)`` (nq, nv) of the constraints: ``A S = 0``.
     fn null_space<'py>(
         &self,
         py: Python<'py>,
@@ -188,6 +218,8 @@ impl Robot {
         Ok(matrix(py, &guarded(|| dense::null_space(&self.model, &q))?))
     }
 
+    /// The constraint matrix ``A(q)`` (rows, nq) of the nonholonomic constraints
+    /// ``A q' = 0``.
     fn constraint_matrix<'py>(
         &self,
         py: Python<'py>,
@@ -200,6 +232,9 @@ impl Robot {
         ))
     }
 
+    /// Energies at ``(q, v)`` over ``terrain`` (default flat) as floats: ``kinetic`` ``T``,
+    /// ``potential`` ``U`` (springs, gravity, motor joints) and ``dissipation`` (the Rayleigh
+    /// function ``D``).
     #[pyo3(signature = (q, v, terrain = None))]
     fn energy<'py>(
         &self,
@@ -219,6 +254,8 @@ impl Robot {
         Ok(d)
     }
 
+    /// ``dE/dt`` of MODEL.md §10 (``E = T + U``) at ``(q, v)`` with torques ``tau``:
+    /// ``input + traction + rolling - damping``. The terms are in ``power_terms``.
     #[pyo3(signature = (q, v, tau, surface, terrain = None))]
     fn power(
         &self,
@@ -231,6 +268,9 @@ impl Robot {
         Ok(self.power_struct(q, v, tau, surface, terrain)?.total)
     }
 
+    /// The power balance terms as floats [W]: ``input`` (``Σ τ θm'``), ``traction``
+    /// (``≤ 0``), ``rolling`` (rolling resistance), ``damping`` (``2D``) and ``total``
+    /// (``= power(...)``).
     #[pyo3(signature = (q, v, tau, surface, terrain = None))]
     fn power_terms<'py>(
         &self,
@@ -251,6 +291,12 @@ impl Robot {
         Ok(d)
     }
 
+    /// Per-wheel quantities at ``(q, v)``, each a (W,) array, keyed as ``wheel_quantities()``
+    /// lists them (with units and meanings): ``normal_load`` [N], ``slip_ratio``,
+    /// ``slip_angle`` [rad], ``slip_velocity`` [m/s], ``longitudinal_slip`` (``r θw − ρ`` [m]),
+    /// ``lateral_slip`` (``η`` [m]), ``force_x``, ``force_y`` [N], ``rolling_moment`` [N·m],
+    /// ``rho_dot``, ``eta_dot`` [m/s], ``upper_compression``, ``lower_compression`` [m],
+    /// ``terrain_height`` (the terrain under the contact point [m]).
     #[pyo3(signature = (q, v, surface, terrain = None))]
     fn wheel_state<'py>(
         &self,
@@ -264,9 +310,10 @@ impl Robot {
         let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
         let mut data = Data::new(&self.model);
         let wheels = guarded(|| wheel_state(&self.model, &mut data, &q, &v, &world).cloned())?;
-        wheel_dict(py, &self.model, &wheels, &q, None)
+        wheel_dict(py, self.model.n_wheels, &wheels, None)
     }
 
+    /// Pickles by configuration.
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyType>, (Bound<'py, PyAny>,))> {
@@ -304,53 +351,51 @@ impl Robot {
     }
 }
 
-/// Per-wheel outputs as a dict of arrays: `(T, W)` for `samples = Some(T)` (a trajectory), `(W,)`
-/// for `None` (one state). The slips `r θw − ρ` and `η` are computed from `q`.
+/// The per-wheel output quantities, in the order of every per-wheel dict (``Robot.wheel_state``,
+/// ``Trajectory.wheels``, ``Recording.wheels``), of the ``/naxle/wheels`` message fields and of
+/// the per-wheel columns of ``naxle export``: ``{name: {"unit", "doc"}}``.
+#[pyfunction]
+pub(crate) fn wheel_quantities(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for q in WheelOutputs::QUANTITIES {
+        let d = PyDict::new(py);
+        d.set_item("unit", q.unit)?;
+        d.set_item("doc", q.doc)?;
+        out.set_item(q.name, d)?;
+    }
+    Ok(out)
+}
+
+/// Per-wheel outputs as a dict of arrays, one entry per quantity of the core's list
+/// (`WheelOutputs::QUANTITIES`): `(T, W)` for `samples = Some(T)` (a trajectory), `(W,)` for
+/// `None` (one state).
 pub(crate) fn wheel_dict<'py>(
     py: Python<'py>,
-    model: &Model,
+    n_wheels: usize,
     wheels: &WheelOutputs,
-    q: &[f64],
     samples: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let w = model.n_wheels;
-    let (single, samples) = (samples.is_none(), samples.unwrap_or(1));
-    let (nq, ql, r) = (model.nq, model.q_layout, model.wheel_radius);
-    let mut longitudinal = Vec::with_capacity(samples * w);
-    let mut lateral = Vec::with_capacity(samples * w);
-    for k in 0..samples {
-        let qk = &q[k * nq..(k + 1) * nq];
-        for j in 0..w {
-            longitudinal.push(r * qk[ql.spin + j] - qk[ql.rho + j]);
-            lateral.push(qk[ql.eta + j]);
-        }
-    }
     let d = PyDict::new(py);
-    let fields: [(&str, &[f64]); 12] = [
-        ("normal_load", &wheels.normal_load),
-        ("slip_ratio", &wheels.slip_ratio),
-        ("slip_angle", &wheels.slip_angle),
-        ("slip_velocity", &wheels.slip_velocity),
-        ("longitudinal_slip", &longitudinal),
-        ("lateral_slip", &lateral),
-        ("force_x", &wheels.force_x),
-        ("force_y", &wheels.force_y),
-        ("rolling_moment", &wheels.rolling_moment),
-        ("upper_compression", &wheels.upper_compression),
-        ("lower_compression", &wheels.lower_compression),
-        ("terrain_height", &wheels.terrain_height),
-    ];
-    for (name, values) in fields {
-        if single {
-            d.set_item(name, values.to_vec().into_pyarray(py))?;
-        } else {
-            d.set_item(name, crate::convert::array2(py, samples, w, values))?;
+    for (quantity, values) in WheelOutputs::QUANTITIES.iter().zip(wheels.columns()) {
+        match samples {
+            None => d.set_item(quantity.name, values.to_vec().into_pyarray(py))?,
+            Some(n) => d.set_item(
+                quantity.name,
+                crate::convert::array2(py, n, n_wheels, values),
+            )?,
         }
     }
     Ok(d)
 }
 
-/// A validated surface (immutable): traction model, rolling resistance, regularization speed.
+/// A validated surface: traction model, rolling resistance, regularization speed.
+///
+/// ``Surface("loose_gravel")`` is a preset (``Surface.presets()``); ``Surface(dict)`` a table
+/// of parameters as in the configuration files (``{"preset": "ice", "rolling_resistance":
+/// 0.02}`` starts from a preset). Surfaces compare equal, and pickle, by their configuration.
+///
+/// Builds and validates a surface; ``ConfigError`` on an unknown preset (the message
+/// lists the presets), an unknown key or a parameter out of range.
 #[pyclass(module = "naxle._naxle", frozen, eq)]
 pub struct Surface {
     pub(crate) surface: Arc<CoreSurface>,
@@ -380,6 +425,7 @@ impl Surface {
         })
     }
 
+    /// Names of the surface presets (MODEL.md §8.4).
     #[staticmethod]
     fn presets() -> Vec<String> {
         CoreSurface::presets()
@@ -388,21 +434,25 @@ impl Surface {
             .collect()
     }
 
+    /// The configuration: a preset name or a dict; ``Surface(s.config) == s``.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         from_json(py, &self.surface.config().to_json_value())
     }
 
+    /// Rolling-resistance coefficient ``μ_r``.
     #[getter]
     fn rolling_resistance(&self) -> f64 {
         self.surface.rolling_resistance
     }
 
+    /// Regularization speed ``v_ε`` [m/s] of the slip ratio and angle.
     #[getter]
     fn v_eps(&self) -> f64 {
         self.surface.v_eps
     }
 
+    /// Pickles by configuration.
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyType>, (Bound<'py, PyAny>,))> {
@@ -415,7 +465,12 @@ impl Surface {
     }
 }
 
-/// A piecewise-constant torque schedule (validated against a robot when simulated).
+/// A piecewise-constant torque schedule: ``TorqueSchedule([(t0, tau0), (t1, tau1), ...])``
+/// with start times strictly increasing and every ``tau`` of the same length ``W``; ``tau_k``
+/// holds on ``[t_k, t_{k+1})``, the last one to the end, and the torque is zero before ``t0``.
+/// The length is checked against the robot when simulated.
+///
+/// Validates the schedule; ``ConfigError`` on decreasing times, unequal lengths, NaN.
 #[pyclass(module = "naxle._naxle", frozen, eq)]
 #[derive(PartialEq)]
 pub struct TorqueSchedule {
@@ -465,12 +520,15 @@ impl TorqueSchedule {
         TorqueSchedule::parse(segments)
     }
 
+    /// The paper's schedule (MODEL.md §11): all wheels 1 N·m on [0, 1); left wheels 2,
+    /// right wheels 0 on [1, 2); 0 after.
     #[staticmethod]
     #[pyo3(signature = (n_wheels = 4))]
     fn paper(n_wheels: usize) -> TorqueSchedule {
         TorqueSchedule::from_core(&CoreSchedule::paper(n_wheels))
     }
 
+    /// The ``(t_start, tau)`` entries.
     #[getter]
     fn segments<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let items = self
@@ -489,11 +547,13 @@ impl TorqueSchedule {
         PyList::new(py, items)
     }
 
+    /// Length ``W`` of each torque vector.
     #[getter]
     fn n_wheels(&self) -> usize {
         self.segments.first().map(|s| s.1.len()).unwrap_or(0)
     }
 
+    /// The torques (W,) in force at time ``t``.
     fn at<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let s = self.resolve(self.n_wheels())?;
         Ok(s.at(t).to_vec().into_pyarray(py))
@@ -503,6 +563,7 @@ impl TorqueSchedule {
         self.segments.len()
     }
 
+    /// Pickles by its segments.
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyType>, (Bound<'py, PyList>,))> {

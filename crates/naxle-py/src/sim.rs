@@ -5,22 +5,23 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
+use naxle_core::config::OptionValue;
 use naxle_core::simulate::TorqueConfig;
+use naxle_core::sweep::{default_threads, panic_message, parallel_map};
 use naxle_core::{
-    simulate as core_simulate, Controller, Method, Model, NaxleError as CoreError, RunSummary,
+    simulate as core_simulate, Controller, Model, NaxleError as CoreError, RunSummary,
     ScenarioConfig, SimOptions, SimOutput, SolverSettings, TorqueInput,
-    TorqueSchedule as CoreSchedule, Trajectory as CoreTrajectory, World,
+    TorqueSchedule as CoreSchedule, Trajectory as CoreTrajectory, World, SOLVER_OPTIONS,
 };
 use naxle_mcap::{write_trajectory, RunInfo};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
-use crate::convert::{array2, vec1};
-use crate::errors::{config_error, core_err, guarded, new_err, panic_err, panic_message, Kind};
+use crate::convert::{array2, from_json, vec1};
+use crate::errors::{config_error, core_err, guarded, new_err, panic_err, Kind};
 use crate::robot::{surface_arg, wheel_dict, Robot, Surface, TorqueSchedule};
 use crate::terrain::{terrain_arg, world, Terrain};
 
@@ -42,8 +43,9 @@ struct Job {
     options: SimOptions,
 }
 
-/// The keyword arguments of `simulate` (and the keys of a `simulate_many` job).
-const KEYS: &[&str] = &[
+/// The arguments of `simulate` (and keys of a `simulate_many` job) other than the solver
+/// options, which are those of `naxle_core::SOLVER_OPTIONS`.
+const RUN_KEYS: &[&str] = &[
     "robot",
     "surface",
     "terrain",
@@ -51,13 +53,51 @@ const KEYS: &[&str] = &[
     "t_end",
     "q0",
     "v0",
-    "dt_out",
-    "rtol",
-    "atol",
-    "method",
-    "max_steps",
     "control_period",
 ];
+
+/// Every key of a `simulate_many` job: [`RUN_KEYS`], then the solver options.
+fn job_keys() -> Vec<&'static str> {
+    RUN_KEYS
+        .iter()
+        .copied()
+        .chain(SOLVER_OPTIONS.iter().map(|o| o.name))
+        .collect()
+}
+
+/// The solver settings of a run from the solver options given in Python, `(name, value)` with
+/// `None` (or no entry) for the core's default. Each value is read as its option's kind
+/// (`naxle_core::SolverOption::kind`), set through `SolverSettings::set` (the conversion of a
+/// scenario file) and the whole checked by `SolverSettings::validate`: no default or rule here.
+fn solver_settings<'py>(
+    given: impl IntoIterator<Item = (&'static str, Option<Bound<'py, PyAny>>)>,
+) -> PyResult<SolverSettings> {
+    let mut settings = SolverSettings::default();
+    for (name, value) in given {
+        let Some(value) = value.filter(|v| !v.is_none()) else {
+            continue;
+        };
+        let kind = SOLVER_OPTIONS
+            .iter()
+            .find(|o| o.name == name)
+            .map_or("number", |o| o.kind);
+        let wrong = |what: &str| {
+            let type_name = value
+                .get_type()
+                .name()
+                .map_or_else(|_| "?".to_owned(), |n| n.to_string());
+            config_error(format!("`{name}` must be {what}, not {type_name}"))
+        };
+        let value = match kind {
+            "string" => OptionValue::Text(value.extract().map_err(|_| wrong("a string"))?),
+            "integer" => OptionValue::Integer(value.extract().map_err(|_| wrong("an integer"))?),
+            _ => OptionValue::Number(value.extract().map_err(|_| wrong("a number"))?),
+        };
+        settings.set(name, value).map_err(core_err)?;
+    }
+    settings.validate().map_err(core_err)?;
+    Ok(settings)
+}
 
 /// The arguments of one run as given.
 struct Args<'a, 'py> {
@@ -68,22 +108,9 @@ struct Args<'a, 'py> {
     t_end: f64,
     q0: Option<&'a Bound<'py, PyAny>>,
     v0: Option<&'a Bound<'py, PyAny>>,
-    dt_out: f64,
-    rtol: f64,
-    atol: f64,
-    method: &'a str,
-    max_steps: u64,
+    /// Converted and checked by [`solver_settings`].
+    solver: SolverSettings,
     control_period: Option<f64>,
-}
-
-fn parse_method(name: &str) -> PyResult<Method> {
-    match name {
-        "rk45" => Ok(Method::Rk45),
-        "rk4" => Ok(Method::Rk4),
-        _ => Err(config_error(format!(
-            "unknown method `{name}`; expected one of: rk45, rk4"
-        ))),
-    }
 }
 
 fn parse_torque(
@@ -125,11 +152,7 @@ fn prepare(a: &Args<'_, '_>) -> PyResult<Job> {
     let world = Arc::new(world(&*surface_arg(a.surface)?, &*terrain_arg(a.terrain)?));
     let torque = parse_torque(a.torque, model.n_wheels, a.control_period)?;
     let mut options = SimOptions::new(a.t_end);
-    options.solver.method = parse_method(a.method)?;
-    options.solver.dt_out = a.dt_out;
-    options.solver.rtol = a.rtol;
-    options.solver.atol = a.atol;
-    options.solver.max_steps = a.max_steps;
+    options.solver = a.solver.clone();
     options.q0 =
         a.q0.filter(|x| !x.is_none())
             .map(|x| vec1(x, "q0"))
@@ -285,28 +308,66 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
     }
 }
 
-/// Simulates a robot from `t = 0` to `t_end`.
+/// Simulates ``robot`` on ``surface`` over ``terrain`` (a ``Terrain``, a component dict or
+/// list of them; default flat) from ``t = 0`` to ``t_end`` [s].
+///
+/// ``torque``: ``"paper"`` (the paper's schedule), a ``TorqueSchedule``, a list of
+/// ``(t_start, tau)`` pairs, or a controller: a callable ``(t, q, v) -> tau`` (W,) called every
+/// ``control_period`` seconds from ``t = 0`` and held in between (zero-order hold);
+/// ``control_period`` is required for a callable and rejected otherwise. The integrator
+/// restarts at every breakpoint and control tick.
+///
+/// ``q0`` (nq,): initial configuration (default: ``robot.equilibrium(terrain=terrain)``);
+/// ``v0`` (nv,):
+/// initial velocity (default zero).
+///
+/// The solver options are those of a scenario's ``[solver]`` table (``solver_options()``
+/// lists them with their defaults): ``method`` (``"rk45"``, adaptive Dormand–Prince with
+/// tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
+/// fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
+/// output). ``None`` (the default of each) means the core's default.
+///
+/// The GIL is released while the simulation runs; a controller takes it back for each call.
+/// Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/
+/// ``NonFinite`` (``SolverError``) when the integration fails, with the partial trajectory as
+/// ``.trajectory``. An exception raised by the controller propagates unchanged; a controller
+/// result of the wrong size raises ``ConfigError``.
 #[pyfunction]
 #[pyo3(signature = (robot, surface, torque, t_end, *, terrain = None, q0 = None, v0 = None,
-                    dt_out = 1e-3, rtol = 1e-6, atol = 1e-9, method = "rk45",
-                    max_steps = 10_000_000, control_period = None))]
+                    method = None, rtol = None, atol = None, h0 = None, h_max = None, dt = None,
+                    max_steps = None, dt_out = None, control_period = None))]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn simulate(
-    py: Python<'_>,
+pub(crate) fn simulate<'py>(
+    py: Python<'py>,
     robot: PyRef<'_, Robot>,
-    surface: &Bound<'_, PyAny>,
-    torque: &Bound<'_, PyAny>,
+    surface: &Bound<'py, PyAny>,
+    torque: &Bound<'py, PyAny>,
     t_end: f64,
-    terrain: Option<&Bound<'_, PyAny>>,
-    q0: Option<&Bound<'_, PyAny>>,
-    v0: Option<&Bound<'_, PyAny>>,
-    dt_out: f64,
-    rtol: f64,
-    atol: f64,
-    method: &str,
-    max_steps: u64,
+    terrain: Option<&Bound<'py, PyAny>>,
+    q0: Option<&Bound<'py, PyAny>>,
+    v0: Option<&Bound<'py, PyAny>>,
+    method: Option<Bound<'py, PyAny>>,
+    rtol: Option<Bound<'py, PyAny>>,
+    atol: Option<Bound<'py, PyAny>>,
+    h0: Option<Bound<'py, PyAny>>,
+    h_max: Option<Bound<'py, PyAny>>,
+    dt: Option<Bound<'py, PyAny>>,
+    max_steps: Option<Bound<'py, PyAny>>,
+    dt_out: Option<Bound<'py, PyAny>>,
     control_period: Option<f64>,
 ) -> PyResult<Py<Trajectory>> {
+    // The names are the core's (`SOLVER_OPTIONS`); python/tests/test_solver_options.py checks
+    // that this signature has every one of them.
+    let solver = solver_settings([
+        ("method", method),
+        ("rtol", rtol),
+        ("atol", atol),
+        ("h0", h0),
+        ("h_max", h_max),
+        ("dt", dt),
+        ("max_steps", max_steps),
+        ("dt_out", dt_out),
+    ])?;
     let job = prepare(&Args {
         robot: &robot,
         surface,
@@ -315,11 +376,7 @@ pub(crate) fn simulate(
         t_end,
         q0,
         v0,
-        dt_out,
-        rtol,
-        atol,
-        method,
-        max_steps,
+        solver,
         control_period,
     })?;
     let outcome = py.detach(|| execute(&job));
@@ -333,12 +390,13 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
             "jobs[{index}] must be a dict of simulate() arguments"
         ))
     })?;
+    let keys = job_keys();
     for key in d.keys() {
         let key: String = key.extract()?;
-        if !KEYS.contains(&key.as_str()) {
+        if !keys.contains(&key.as_str()) {
             return Err(config_error(format!(
                 "jobs[{index}]: unknown key `{key}`; expected one of: {}",
-                KEYS.join(", ")
+                keys.join(", ")
             )));
         }
     }
@@ -362,14 +420,15 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
     let terrain = get("terrain")?;
     let torque = required("torque")?;
     let t_end: f64 = required("t_end")?.extract().map_err(note)?;
-    let float = |k: &str, default: f64| -> PyResult<f64> {
-        get(k)?.map_or(Ok(default), |x| x.extract().map_err(note))
-    };
     let q0 = get("q0")?;
     let v0 = get("v0")?;
-    let method: String =
-        get("method")?.map_or(Ok("rk45".to_owned()), |x| x.extract().map_err(note))?;
-    let max_steps: u64 = get("max_steps")?.map_or(Ok(10_000_000), |x| x.extract().map_err(note))?;
+    let solver = solver_settings(
+        SOLVER_OPTIONS
+            .iter()
+            .map(|o| Ok((o.name, get(o.name)?)))
+            .collect::<PyResult<Vec<_>>>()?,
+    )
+    .map_err(note)?;
     let control_period: Option<f64> =
         get("control_period")?.map_or(Ok(None), |x| x.extract().map_err(note))?;
     prepare(&Args {
@@ -380,17 +439,23 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
         t_end,
         q0: q0.as_ref(),
         v0: v0.as_ref(),
-        dt_out: float("dt_out", 1e-3)?,
-        rtol: float("rtol", 1e-6)?,
-        atol: float("atol", 1e-9)?,
-        method: &method,
-        max_steps,
+        solver,
         control_period,
     })
     .map_err(note)
 }
 
-/// Runs `jobs` on `threads` OS threads with the GIL released; results in job order.
+/// Runs several simulations in parallel on Rust threads with the GIL released.
+///
+/// Each job is a dict of ``simulate``'s arguments (``robot``, ``surface``, ``torque``,
+/// ``t_end`` required; the keyword arguments optional; unknown keys raise ``ConfigError``).
+/// ``threads``: number of worker threads (default: the number of CPUs, at most the number of
+/// jobs). Results are in job order and equal those of serial ``simulate`` calls. Controllers
+/// (callables) are allowed but take the GIL for each call, so they run one at a time.
+///
+/// Arguments are checked before anything runs. If a run fails, with
+/// ``return_exceptions=False`` the first failure (in job order) is raised after every job has
+/// finished; with ``True`` its entry in the list is the exception instance instead.
 #[pyfunction]
 #[pyo3(signature = (jobs, threads = None, return_exceptions = false))]
 pub(crate) fn simulate_many<'py>(
@@ -405,41 +470,18 @@ pub(crate) fn simulate_many<'py>(
         .enumerate()
         .map(|(i, d)| job_from_dict(i, &d?))
         .collect::<PyResult<_>>()?;
-    let n = jobs.len();
     let threads = match threads {
         Some(0) => return Err(config_error("`threads` must be >= 1 (or None)")),
         Some(t) => t,
-        None => std::thread::available_parallelism().map_or(1, |p| p.get()),
-    }
-    .min(n.max(1));
+        None => default_threads(),
+    };
+    // The sweep's thread pool; `execute` catches a panic of its own run, the pool any other.
     let outcomes: Vec<Outcome> = py.detach(|| {
-        let next = AtomicUsize::new(0);
-        let slots: Vec<Mutex<Option<Outcome>>> = (0..n).map(|_| Mutex::new(None)).collect();
-        let run = catch_unwind(AssertUnwindSafe(|| {
-            std::thread::scope(|s| {
-                for _ in 0..threads {
-                    s.spawn(|| loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= n {
-                            break;
-                        }
-                        let outcome = execute(&jobs[i]);
-                        if let Ok(mut slot) = slots[i].lock() {
-                            *slot = Some(outcome);
-                        }
-                    });
-                }
-            })
-        }));
-        let lost = match run {
-            Ok(()) => "a worker thread ended early".to_owned(),
-            Err(p) => panic_message(p),
-        };
-        slots
+        parallel_map(jobs.len(), threads, &|i| execute(&jobs[i]), &|_| {})
             .into_iter()
-            .map(|m| {
-                m.into_inner().ok().flatten().unwrap_or_else(|| Outcome {
-                    result: Err(Failure::Panic(lost.clone())),
+            .map(|r| {
+                r.unwrap_or_else(|message| Outcome {
+                    result: Err(Failure::Panic(message)),
                     controller_error: None,
                 })
             })
@@ -465,9 +507,9 @@ pub(crate) fn simulate_many<'py>(
     }
 }
 
-/// A scenario preset: the robot, surface, torque and end time (it unpacks as the 4-tuple
-/// `robot, surface, torque, t_end = naxle.scenario(name)`), plus its terrain and solver
-/// settings. `scenario.run()` simulates it with all of them.
+/// A scenario preset: unpacks as ``robot, surface, torque, t_end =
+/// naxle.scenario(name)`` (as in naxle 0.1), and also carries its ``terrain`` and solver
+/// ``options``; ``scenario.run()`` simulates all of it.
 #[pyclass(module = "naxle._naxle", frozen, sequence)]
 pub struct Scenario {
     name: String,
@@ -530,28 +572,20 @@ impl Scenario {
         self.terrain.clone_ref(py)
     }
 
-    /// The keyword arguments of `simulate` this scenario sets: `terrain`, `dt_out`, `rtol`,
-    /// `atol`, `method`, `max_steps`.
+    /// The keyword arguments of ``simulate`` the scenario sets: ``terrain`` and every solver
+    /// option of ``solver_options()`` (``None`` for one the scenario leaves unset).
     #[getter]
     fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("terrain", self.terrain.clone_ref(py))?;
-        d.set_item("dt_out", self.solver.dt_out)?;
-        d.set_item("rtol", self.solver.rtol)?;
-        d.set_item("atol", self.solver.atol)?;
-        d.set_item(
-            "method",
-            match self.solver.method {
-                Method::Rk45 => "rk45",
-                Method::Rk4 => "rk4",
-            },
-        )?;
-        d.set_item("max_steps", self.solver.max_steps)?;
+        for o in SOLVER_OPTIONS {
+            d.set_item(o.name, from_json(py, &self.solver.get(o.name))?)?;
+        }
         Ok(d)
     }
 
-    /// Simulates the scenario: `simulate(robot, surface, torque, t_end, **options)` with the
-    /// keyword arguments given here replacing those of `options` (e.g. `t_end=1.0`, `rtol=1e-8`).
+    /// ``simulate(robot, surface, torque, t_end, **options)``; keyword arguments given here
+    /// (``t_end=1.0``, ``rtol=1e-8``, ``terrain=...``) replace those of the scenario.
     #[pyo3(signature = (**kwargs))]
     fn run<'py>(
         &self,
@@ -613,8 +647,9 @@ impl Scenario {
     }
 }
 
-/// A scenario preset (see `scenarios()`): unpacks as `(robot, surface, torque, t_end)`; its
-/// terrain and solver settings are `.terrain`, `.options`, and `.run()` simulates all of it.
+/// A scenario preset (``scenarios()``): unpacks as ``(robot, surface, torque, t_end)``,
+/// ready for ``simulate(*naxle.scenario("paper-case1"))``; a terrain preset runs with its
+/// terrain by ``naxle.scenario("ridge").run()``.
 #[pyfunction]
 pub(crate) fn scenario(py: Python<'_>, name: &str) -> PyResult<Scenario> {
     let s = guarded(|| ScenarioConfig::preset(name)?.build())?;
@@ -639,7 +674,28 @@ pub(crate) fn scenario(py: Python<'_>, name: &str) -> PyResult<Scenario> {
     })
 }
 
-/// Names of the scenario presets.
+/// The solver options, in documentation order: ``{name: {"default", "kind", "unit", "unset",
+/// "doc"}}``. They are the keyword arguments of ``simulate``, the solver keys of a
+/// ``simulate_many`` job and of a sweep base, the sweep paths ``solver.<name>``, the keys of a
+/// scenario's ``[solver]`` table and the flags of ``naxle run``; ``default`` is ``None`` where
+/// ``unset`` says what no value means (``h0``: automatic, ``h_max``: unbounded).
+#[pyfunction]
+pub(crate) fn solver_options(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for o in SOLVER_OPTIONS {
+        let d = PyDict::new(py);
+        d.set_item("default", from_json(py, &o.default_value())?)?;
+        d.set_item("kind", o.kind)?;
+        d.set_item("unit", o.unit)?;
+        d.set_item("unset", o.unset)?;
+        d.set_item("doc", o.doc)?;
+        out.set_item(o.name, d)?;
+    }
+    Ok(out)
+}
+
+/// Names of the scenario presets (``paper-case1`` … ``paper-case4``, and the terrain presets
+/// ``ridge``, ``grade``, ``washboard``, ``uneven-turn``).
 #[pyfunction]
 pub(crate) fn scenarios() -> Vec<String> {
     naxle_core::SCENARIO_PRESETS
@@ -648,7 +704,8 @@ pub(crate) fn scenarios() -> Vec<String> {
         .collect()
 }
 
-/// The result of a run: samples on the output grid, and how the run ended.
+/// The result of ``simulate``: ``T`` samples on the output grid ``0, dt_out, 2 dt_out, ...,
+/// t_end`` (the end time is always included). Each attribute access returns new arrays.
 #[pyclass(module = "naxle._naxle", frozen)]
 pub struct Trajectory {
     /// The robot simulated (its configuration is `model.config()`).
@@ -667,35 +724,44 @@ pub struct Trajectory {
 
 #[pymethods]
 impl Trajectory {
+    /// Sample times (T,) [s].
     #[getter]
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         self.trajectory.t.clone().into_pyarray(py)
     }
 
+    /// Configurations (T, nq).
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let tr = &self.trajectory;
         array2(py, tr.len(), tr.nq, &tr.q)
     }
 
+    /// Reduced velocities (T, nv).
     #[getter]
     fn v<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let tr = &self.trajectory;
         array2(py, tr.len(), tr.nv, &tr.v)
     }
 
+    /// Motor torques in force (T, W) [N·m].
     #[getter]
     fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let tr = &self.trajectory;
         array2(py, tr.len(), tr.n_wheels, &tr.tau)
     }
 
+    /// Per-wheel outputs, each (T, W), keyed as ``wheel_quantities()`` lists them (the keys
+    /// of ``Robot.wheel_state``).
     #[getter]
     fn wheels<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let tr = &self.trajectory;
-        wheel_dict(py, &self.model, &tr.wheels, &tr.q, Some(tr.len()))
+        wheel_dict(py, self.model.n_wheels, &tr.wheels, Some(tr.len()))
     }
 
+    /// Energies, each (T,) [J]: ``kinetic``, ``potential``, ``input_work`` (cumulative motor
+    /// work), ``dissipated`` (cumulative losses) and ``balance_residual``
+    /// (``E(t) − E(0) − (input_work − dissipated)``, zero up to the solver tolerance).
     #[getter]
     fn energy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let tr = &self.trajectory;
@@ -708,6 +774,7 @@ impl Trajectory {
         Ok(d)
     }
 
+    /// Solver statistics: ``rhs_evaluations``, ``accepted_steps``, ``rejected_steps``.
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = &self.summary.stats;
@@ -718,21 +785,26 @@ impl Trajectory {
         Ok(d)
     }
 
+    /// ``None`` for a complete run; the message of the failure for the partial trajectory
+    /// attached to a ``SolverError``.
     #[getter]
     fn error(&self) -> Option<String> {
         self.summary.error.as_ref().map(|e| e.to_string())
     }
 
+    /// The time reached (``t_end`` for a complete run).
     #[getter]
     fn t_final(&self) -> f64 {
         self.summary.t_final
     }
 
+    /// The robot simulated.
     #[getter]
     fn robot(&self) -> Robot {
         Robot::from_model(self.model.clone())
     }
 
+    /// The surface simulated.
     #[getter]
     fn surface(&self) -> Surface {
         Surface {
@@ -740,7 +812,7 @@ impl Trajectory {
         }
     }
 
-    /// The terrain of the run.
+    /// The terrain simulated.
     #[getter]
     fn terrain(&self) -> Terrain {
         Terrain {
@@ -748,11 +820,13 @@ impl Trajectory {
         }
     }
 
+    /// Names of the columns of ``q``.
     #[getter]
     fn q_names(&self) -> Vec<String> {
         self.model.q_names()
     }
 
+    /// Names of the columns of ``v``.
     #[getter]
     fn v_names(&self) -> Vec<String> {
         self.model.v_names()
@@ -762,7 +836,12 @@ impl Trajectory {
         self.trajectory.len()
     }
 
-    /// Writes the trajectory to an MCAP file (the layout of `naxle run`).
+    /// Writes the trajectory to an MCAP file at ``path``, in the layout of ``naxle run``
+    /// (topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``, ``/naxle/energy``,
+    /// ``/tf``, ``/scene``; a ``naxle`` metadata record with the robot, surface, torque and
+    /// solver configuration; a ``naxle.error`` record for a failed run). ``read_mcap`` reads
+    /// it back with ``t``, ``q``, ``v`` equal bit for bit. Raises ``RecordingError`` (an
+    /// ``OSError``) when the file cannot be written.
     fn to_mcap(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let info = RunInfo::from_parts(
             "python",
@@ -777,7 +856,7 @@ impl Trajectory {
                 write_trajectory(
                     &path,
                     &self.model,
-                    &self.world.terrain,
+                    &self.world,
                     info,
                     &self.trajectory,
                     &self.summary,

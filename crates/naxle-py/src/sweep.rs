@@ -51,7 +51,7 @@ fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict
     Ok(d)
 }
 
-/// Checks the base and every override path; runs nothing.
+/// Checks the base and every override path of a sweep; runs nothing.
 #[pyfunction]
 pub(crate) fn _sweep_check(base_json: &str, variations_json: &str) -> PyResult<()> {
     let base = parse_json(base_json, "the sweep base")?;
@@ -59,7 +59,8 @@ pub(crate) fn _sweep_check(base_json: &str, variations_json: &str) -> PyResult<(
     guarded(|| prepare_sweep(&base, &variations).map(|_| ()))
 }
 
-/// Runs a sweep: `[(metrics dict, Trajectory | None), ...]` in the order of the variations.
+/// Runs a sweep from JSON (``variations_json``: a list of lists of ``[path, value]``):
+/// ``[(metrics dict, Trajectory | None), ...]`` in the order of the variations.
 #[pyfunction]
 #[pyo3(signature = (base_json, variations_json, threads = None, trajectories = false))]
 pub(crate) fn _sweep_run<'py>(
@@ -74,7 +75,7 @@ pub(crate) fn _sweep_run<'py>(
     let threads = match threads {
         Some(0) => return Err(config_error("`threads` must be >= 1 (or None)")),
         Some(t) => t,
-        None => std::thread::available_parallelism().map_or(1, |p| p.get()),
+        None => naxle_core::sweep::default_threads(),
     };
     let rows = py
         .detach(|| {
@@ -112,7 +113,7 @@ pub(crate) fn _sweep_run<'py>(
     Ok(out)
 }
 
-/// The JSON form of a scenario preset (`robot`, `surface`, `torque`, `solver`, `t_end`).
+/// The scenario configuration (JSON form) of a scenario preset.
 #[pyfunction]
 pub(crate) fn _scenario_config<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
     let config = guarded(|| ScenarioConfig::preset(name))?;
@@ -125,8 +126,14 @@ pub(crate) fn _scenario_config<'py>(py: Python<'py>, name: &str) -> PyResult<Bou
     from_json(py, &value)
 }
 
-/// The cartesian product of the keyword axes (dotted paths -> lists of values), first axis
-/// slowest: a list of override dicts.
+/// The cartesian product of the axes, as a list of override dicts for ``sweep``. Keys are
+/// dotted paths into the scenario configuration (pass them with ``**{"robot.body.mass":
+/// [...]}``); the first axis varies slowest:
+///
+/// ```python
+/// naxle.grid(surface=["ice", "loose_gravel"], **{"robot.body.mass": [10, 12]})
+/// # [{"surface": "ice", "robot.body.mass": 10}, {"surface": "ice", ...: 12}, ...]
+/// ```
 #[pyfunction]
 #[pyo3(signature = (**axes))]
 pub(crate) fn grid<'py>(
@@ -162,7 +169,39 @@ pub(crate) fn grid<'py>(
     Ok(out)
 }
 
-/// A parameter sweep (implemented in `naxle._sweep`; see the stubs for the documentation).
+/// Runs ``base`` once per variation and returns a table with one row per run.
+///
+/// ``base``: a job dict as for ``simulate_many`` (``robot``: a ``Robot``, a configuration dict
+/// or a preset name, default ``"paper"``; ``surface``: a ``Surface``, dict or preset name;
+/// ``torque``: ``"paper"``, a ``TorqueSchedule`` or a list of ``(t_start, tau)`` — callables
+/// are rejected; ``t_end``; the solver options of ``solver_options()`` as keys; ``q0``/``v0``;
+/// also ``solver`` and ``initial`` tables as in a scenario file), or a scenario preset name
+/// (``"paper-case1"``).
+///
+/// ``variations``: a list of override dicts ``{dotted path: value}`` applied in order to the
+/// scenario configuration (``robot``, ``surface``, ``torque``, ``solver``, ``t_end``,
+/// ``initial``), e.g. ``{"surface": "ice", "robot.body.mass": 12.0}``, or ``grid(...)``. A
+/// path into a preset name expands the preset first (``robot.body.mass`` on ``"paper"``).
+/// Every path is checked before anything runs: a path that is not in the configuration raises
+/// ``ConfigError`` naming it.
+///
+/// Returns a ``SweepResult``: a dict of NumPy arrays with one column per override key, then
+/// the metrics: final pose ``x y z roll pitch yaw``, ``distance`` (x–y path length),
+/// ``heading_change``, ``lateral_deviation`` (largest distance from the initial heading line),
+/// ``max_slip_ratio``, ``max_slip_angle``, ``energy_used`` (input work), ``dissipated``,
+/// ``balance_residual``, ``wall_time`` [s] (float64), ``rhs_evaluations``, ``accepted_steps``,
+/// ``rejected_steps`` (int64) and ``error`` (``str`` or ``None``). A failed run (an override
+/// that makes the configuration invalid, or a solver failure) has its message in ``error`` and
+/// NaN metrics; it never stops the sweep. ``metrics`` selects metric columns (``error`` is
+/// always kept). ``.to_pandas()`` gives a DataFrame; ``as_frame=True`` returns one directly.
+///
+/// Without ``executor`` the runs go through the Rust sweep on ``threads`` threads (default:
+/// the number of CPUs) with the GIL released. With an executor (any
+/// ``concurrent.futures.Executor``, or a ``dask.distributed.Client``) the variations are sent
+/// in chunks of ``chunk_size`` (default ``ceil(n / (2 * workers))``, or 8 when the number of
+/// workers is unknown) to ``naxle._sweep_chunk`` as JSON text and dicts; results come back in
+/// order. ``trajectories=True`` (local only) keeps every run's ``Trajectory`` in
+/// ``result.trajectories``.
 #[pyfunction]
 #[pyo3(signature = (base, variations, *, metrics = None, executor = None, chunk_size = None,
                     threads = None, trajectories = false, as_frame = false))]

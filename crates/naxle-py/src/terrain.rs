@@ -15,15 +15,20 @@ use pyo3::types::{PyList, PyType};
 use crate::convert::{from_json, to_json};
 use crate::errors::{config_error, guarded};
 
-/// The ground's shape `z = f(x, y)`: the sum of terrain components (none: flat ground).
+/// The ground's shape ``z = f(x, y)`` (MODEL.md v2 §3.1): the sum of terrain components
+/// (none: flat ground).
 ///
-/// `Terrain(spec)` takes a component dict (`{"kind": "ridge", "position": 1.0, "width": 0.3,
-/// "height": 0.03}`), a list of them, or `None` (flat). Kinds: `flat`, `plane` (`slope`,
-/// `height`), `waves` (`amplitude`, `wavelength`, `direction_deg`, `phase`), `ridge` (`position`,
-/// `width`, `height`, `direction_deg`), `bump` (`center`, `radius`, `height`) and `grid`
-/// (`origin`, `spacing`, `heights` rows along y, or `file`: a CSV or .npy path). Height maps
-/// from NumPy: `Terrain.grid(heights, origin=(x0, y0), spacing=(dx, dy))`. Invalid input raises
-/// `ConfigError` naming the field (`terrain[2].wavelength`).
+/// ``Terrain(spec)`` takes a component dict (``{"kind": "ridge", "position": 1.0, "width": 0.3,
+/// "height": 0.03}``), a list of them, or ``None`` (flat). Kinds: ``flat``, ``plane``
+/// (``slope``, ``height``), ``waves`` (``amplitude``, ``wavelength``, ``direction_deg``,
+/// ``phase``), ``ridge`` (``position``, ``width``, ``height``, ``direction_deg``), ``bump``
+/// (``center``, ``radius``, ``height``) and ``grid`` (``origin``, ``spacing``, ``heights`` rows
+/// along y, or ``file``: a CSV or .npy path). Height maps from NumPy:
+/// ``Terrain.grid(heights, origin=(x0, y0), spacing=(dx, dy))``. Invalid input raises
+/// ``ConfigError`` naming the field (``terrain[2].wavelength``). Terrains compare equal, and
+/// pickle, by their components.
+///
+/// Builds and validates a terrain.
 #[pyclass(module = "naxle._naxle", frozen, eq)]
 pub struct Terrain {
     pub(crate) terrain: Arc<CoreTerrain>,
@@ -166,8 +171,9 @@ impl Terrain {
         })
     }
 
-    /// A height map from a 2-D array of heights: row `k` at `y0 + k dy`, column `i` at
-    /// `x0 + i dx` (bicubic Catmull–Rom between samples, clamped outside).
+    /// A height map from a 2-D array (``n_y`` rows along y of ``n_x`` heights, at least
+    /// 2 × 2): row ``k`` at ``y0 + k dy``, column ``i`` at ``x0 + i dx`` (defaults: origin
+    /// ``(0, 0)``, spacing ``(1, 1)``). Bicubic Catmull–Rom between samples; clamped outside.
     #[classmethod]
     #[pyo3(signature = (heights, origin = None, spacing = None))]
     fn grid(
@@ -196,7 +202,7 @@ impl Terrain {
         })
     }
 
-    /// The kinds of terrain component, with a line on each: `{kind: description}`.
+    /// The component kinds with a one-line description each.
     #[staticmethod]
     fn kinds() -> Vec<(String, String)> {
         naxle_core::terrain::TERRAIN_KINDS
@@ -205,7 +211,8 @@ impl Terrain {
             .collect()
     }
 
-    /// Height `f(x, y)` [m]: a float for numbers, an array (broadcast shape) for arrays.
+    /// Height ``f(x, y)`` [m]; vectorised: arrays broadcast like NumPy, two numbers give a
+    /// float.
     fn height<'py>(
         &self,
         py: Python<'py>,
@@ -217,7 +224,7 @@ impl Terrain {
         Ok(out.remove(0))
     }
 
-    /// Gradient `(∂f/∂x, ∂f/∂y)`: a pair of floats or of arrays.
+    /// The gradient ``(∂f/∂x, ∂f/∂y)``; vectorised like ``height``.
     fn gradient<'py>(
         &self,
         py: Python<'py>,
@@ -230,7 +237,7 @@ impl Terrain {
         Ok((out.remove(0), gy))
     }
 
-    /// Whether the terrain is flat ground `z = 0`.
+    /// Whether the terrain is flat ground ``z = 0``.
     #[getter]
     fn is_flat(&self) -> bool {
         self.terrain.is_flat()
@@ -248,6 +255,7 @@ impl Terrain {
         self.terrain.config().len()
     }
 
+    /// Pickles by components.
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyType>, (Bound<'py, PyAny>,))> {

@@ -62,10 +62,10 @@ pub fn render_info(rec: &Recording) -> String {
             .map(|p| format!("{p}: "))
             .unwrap_or_default(),
         axles,
-        rec.n_wheels,
+        rec.trajectory.n_wheels,
         compact(&robot["suspension"]),
-        rec.nq,
-        rec.nv
+        rec.trajectory.nq,
+        rec.trajectory.nv
     ));
     s.push_str(&format!(
         "model      v{}, traction at the {}\n",
@@ -91,8 +91,8 @@ pub fn render_info(rec: &Recording) -> String {
     ));
     s.push_str(&format!("torque     {}\n", compact(&m["torque"])));
     s.push_str(&format!("solver     {}\n", compact(&m["solver"])));
-    let t0 = rec.t.first().copied().unwrap_or(0.0);
-    let t1 = rec.t.last().copied().unwrap_or(0.0);
+    let t0 = rec.trajectory.t.first().copied().unwrap_or(0.0);
+    let t1 = rec.trajectory.t.last().copied().unwrap_or(0.0);
     s.push_str(&format!(
         "duration   {} s → {} s of t_end = {} s, {} samples\n",
         t0,
@@ -166,16 +166,19 @@ mod tests {
                             "heading_change": 0.0, "max_abs_slip_ratio": 0.1,
                             "max_abs_balance_residual": 1e-8},
             }),
-            n_wheels: 4,
-            nq: 46,
-            nv: 30,
-            t: vec![0.0, 4.0],
             topics: vec![TopicInfo {
                 topic: "/naxle/state".into(),
                 schema: "naxle.State".into(),
                 encoding: "json".into(),
                 messages: 2,
             }],
+            trajectory: naxle_core::Trajectory {
+                n_wheels: 4,
+                nq: 46,
+                nv: 30,
+                t: vec![0.0, 4.0],
+                ..Default::default()
+            },
             ..Default::default()
         };
         let text = render_info(&rec);

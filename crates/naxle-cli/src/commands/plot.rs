@@ -86,10 +86,11 @@ fn wheel_label(j: usize) -> String {
 
 /// Per-wheel series of `value(k, j)` against time.
 fn per_wheel(rec: &Recording, value: impl Fn(usize, usize) -> f64) -> Vec<Series> {
-    (0..rec.n_wheels)
+    (0..rec.trajectory.n_wheels)
         .map(|j| Series {
             label: wheel_label(j),
             points: rec
+                .trajectory
                 .t
                 .iter()
                 .enumerate()
@@ -109,12 +110,9 @@ fn v_index(rec: &Recording, name: &str) -> Option<usize> {
 
 /// The figures of a recording: the paper's Figs. 5–12, normal loads and the energy balance.
 pub fn figures(rec: &Recording) -> Vec<Figure> {
-    let w = rec.n_wheels;
-    let q = |k: usize, i: Option<usize>| i.map(|i| rec.q_at(k)[i]).unwrap_or(f64::NAN);
-    let v = |k: usize, i: Option<usize>| i.map(|i| rec.v_at(k)[i]).unwrap_or(f64::NAN);
-    let radius = rec.metadata["robot"]["wheel_radius"]
-        .as_f64()
-        .unwrap_or(f64::NAN);
+    let w = rec.trajectory.n_wheels;
+    let q = |k: usize, i: Option<usize>| i.map(|i| rec.trajectory.q_at(k)[i]).unwrap_or(f64::NAN);
+    let v = |k: usize, i: Option<usize>| i.map(|i| rec.trajectory.v_at(k)[i]).unwrap_or(f64::NAN);
     let qi = |group: &str, j: usize| index(rec, &format!("{group}_{j}"));
     let vi = |group: &str, j: usize| v_index(rec, &format!("{group}_{j}"));
     let wheel = |field: &Vec<f64>| {
@@ -131,7 +129,13 @@ pub fn figures(rec: &Recording) -> Vec<Figure> {
     };
     let time_series = |label: &str, f: &dyn Fn(usize) -> f64| Series {
         label: label.into(),
-        points: rec.t.iter().enumerate().map(|(k, &t)| (t, f(k))).collect(),
+        points: rec
+            .trajectory
+            .t
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| (t, f(k)))
+            .collect(),
     };
     vec![
         fig(
@@ -166,7 +170,7 @@ pub fn figures(rec: &Recording) -> Vec<Figure> {
             series: vec![Series {
                 label: "centre of mass".into(),
                 points: (0..rec.len())
-                    .map(|k| (rec.q_at(k)[0], rec.q_at(k)[1]))
+                    .map(|k| (rec.trajectory.q_at(k)[0], rec.trajectory.q_at(k)[1]))
                     .collect(),
             }],
         },
@@ -174,45 +178,43 @@ pub fn figures(rec: &Recording) -> Vec<Figure> {
             "height_z.png",
             "Height of the centre of mass z (paper Fig. 12)",
             "z [m]",
-            vec![time_series("z", &|k| rec.q_at(k)[2])],
+            vec![time_series("z", &|k| rec.trajectory.q_at(k)[2])],
         ),
         fig(
             "lateral_slip.png",
             "Lateral slip η (paper Fig. 9)",
             "η [m]",
-            per_wheel(rec, |k, j| q(k, qi("eta", j))),
+            wheel(&rec.trajectory.wheels.lateral_slip),
         ),
         fig(
             "longitudinal_slip.png",
             "Longitudinal slip r θw − ρ (paper Fig. 10)",
             "slip [m]",
-            per_wheel(rec, |k, j| {
-                radius * q(k, qi("theta_w", j)) - q(k, qi("rho", j))
-            }),
+            wheel(&rec.trajectory.wheels.longitudinal_slip),
         ),
         fig(
             "slip_velocity.png",
             "Slip velocity r θw' − ρ' (paper Fig. 11)",
             "slip velocity [m/s]",
-            wheel(&rec.wheels.slip_velocity),
+            wheel(&rec.trajectory.wheels.slip_velocity),
         ),
         fig(
             "normal_loads.png",
             "Normal loads",
             "N [N]",
-            wheel(&rec.wheels.normal_load),
+            wheel(&rec.trajectory.wheels.normal_load),
         ),
         fig(
             "energy.png",
             "Energy balance",
             "energy [J]",
             vec![
-                time_series("kinetic T", &|k| rec.kinetic[k]),
+                time_series("kinetic T", &|k| rec.trajectory.kinetic[k]),
                 time_series("potential U − U(0)", &|k| {
-                    rec.potential[k] - rec.potential[0]
+                    rec.trajectory.potential[k] - rec.trajectory.potential[0]
                 }),
-                time_series("input work", &|k| rec.input_work[k]),
-                time_series("dissipated", &|k| rec.dissipated[k]),
+                time_series("input work", &|k| rec.trajectory.input_work[k]),
+                time_series("dissipated", &|k| rec.trajectory.dissipated[k]),
             ],
         ),
         fig(
@@ -309,24 +311,30 @@ mod tests {
     #[test]
     fn every_figure_has_one_series_per_wheel_or_its_curves() {
         let rec = Recording {
-            n_wheels: 2,
-            nq: 2,
-            nv: 0,
             q_names: vec!["x".into(), "y".into()],
-            t: vec![0.0, 1.0],
-            q: vec![0.0; 4],
-            kinetic: vec![0.0; 2],
-            potential: vec![0.0; 2],
-            input_work: vec![0.0; 2],
-            dissipated: vec![0.0; 2],
             balance_residual: vec![0.0; 2],
+            trajectory: naxle_core::Trajectory {
+                n_wheels: 2,
+                nq: 2,
+                nv: 0,
+                t: vec![0.0, 1.0],
+                q: vec![0.0; 4],
+                kinetic: vec![0.0; 2],
+                potential: vec![0.0; 2],
+                input_work: vec![0.0; 2],
+                dissipated: vec![0.0; 2],
+                ..Default::default()
+            },
             ..Default::default()
         };
-        let _ = rec.q_at(1);
+        let _ = rec.trajectory.q_at(1);
         // Only the shapes are checked here; a real recording is plotted by the e2e tests.
         let rec = Recording {
-            nq: 6,
-            q: vec![0.0; 12],
+            trajectory: naxle_core::Trajectory {
+                nq: 6,
+                q: vec![0.0; 12],
+                ..rec.trajectory
+            },
             ..rec
         };
         let figs = figures(&rec);

@@ -12,7 +12,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use naxle_core::integrate::{SolverError, Stats};
 use naxle_core::simulate::Tee;
-use naxle_core::{Method, NaxleError, Sample, SampleObserver, TorqueInput};
+use naxle_core::{NaxleError, Sample, SampleObserver, TorqueInput};
 use naxle_mcap::{Figures, McapRecorder, RunInfo, ScenarioFile};
 
 use crate::scenario::{self, Overrides, Source};
@@ -38,24 +38,12 @@ pub struct RunArgs {
     /// End time [s].
     #[arg(long, value_name = "SECONDS", value_parser = scenario::positive_f64)]
     pub t_end: Option<f64>,
-    /// Relative tolerance of RK45.
-    #[arg(long, value_parser = scenario::positive_f64)]
-    pub rtol: Option<f64>,
-    /// Absolute tolerance of RK45.
-    #[arg(long, value_parser = scenario::non_negative_f64)]
-    pub atol: Option<f64>,
-    /// Output period [s].
-    #[arg(long, value_name = "SECONDS", value_parser = scenario::positive_f64)]
-    pub dt_out: Option<f64>,
-    /// Step of RK4 [s].
-    #[arg(long, value_name = "SECONDS", value_parser = scenario::positive_f64)]
-    pub dt: Option<f64>,
-    /// Integration method: rk45 (adaptive) or rk4 (fixed step).
-    #[arg(long, value_parser = scenario::parse_method)]
-    pub method: Option<Method>,
-    /// Largest number of integrator steps.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-    pub max_steps: Option<u64>,
+    /// The solver options: `--method --rtol --atol --h0 --h-max --dt --max-steps --dt-out`.
+    #[command(
+        flatten,
+        next_help_heading = "Solver options (replace the scenario's [solver] values)"
+    )]
+    pub solver: scenario::SolverFlags,
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
@@ -67,12 +55,7 @@ impl RunArgs {
             surface: self.surface.clone(),
             terrain: self.terrain.clone(),
             t_end: self.t_end,
-            rtol: self.rtol,
-            atol: self.atol,
-            dt_out: self.dt_out,
-            dt: self.dt,
-            method: self.method,
-            max_steps: self.max_steps,
+            solver: self.solver.clone(),
         }
     }
 }

@@ -265,10 +265,9 @@ pub fn run(args: SweepArgs) -> Result<Outcome> {
     });
     let mut out = std::fs::File::create(&output)
         .with_context(|| format!("cannot create {}", output.display()))?;
-    let threads = args.threads.map_or_else(
-        || std::thread::available_parallelism().map_or(1, |p| p.get()),
-        |t| t as usize,
-    );
+    let threads = args
+        .threads
+        .map_or_else(naxle_core::sweep::default_threads, |t| t as usize);
     let n = variations.len();
     let bar = if args.quiet || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()

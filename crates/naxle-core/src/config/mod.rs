@@ -18,7 +18,9 @@ pub mod solver;
 pub mod surface;
 pub mod torque;
 
-pub use solver::{Method, SolverSettings};
+pub use solver::{
+    Method, MethodIntegrator, OptionValue, SolverOption, SolverSettings, SOLVER_OPTIONS,
+};
 pub use surface::{SurfaceConfig, SurfaceTable, SURFACE_PRESETS};
 pub use torque::{TorqueConfig, TorqueTable, TORQUE_PRESETS};
 

@@ -289,7 +289,8 @@ impl ScenarioConfig {
         })
     }
 
-    /// Validates every part.
+    /// Validates every part (robot, surface, terrain, torque, solver settings, end time,
+    /// initial state).
     pub fn build(&self) -> Result<Scenario> {
         let model = Model::new(&self.robot.resolve()?)?;
         let surface = Surface::new(&self.surface)?;
@@ -297,6 +298,7 @@ impl ScenarioConfig {
         let world = World::new(surface, terrain);
         world.check_model(&model)?;
         let torque = self.torque.resolve(model.n_wheels)?;
+        self.solver.validate()?;
         let mut options = SimOptions {
             t_end: self.t_end,
             solver: self.solver.clone(),

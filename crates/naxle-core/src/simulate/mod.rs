@@ -11,11 +11,13 @@
 //! fixed grid (dense output; steps are never shortened for it); [`Trajectory`] is the in-memory
 //! one.
 
+mod figures;
 mod input;
 mod output;
 
 use std::ops::ControlFlow;
 
+pub use figures::Figures;
 pub use input::{Controller, TorqueInput, TorqueSchedule};
 pub use output::{Sample, SampleObserver, SimOutput, Tee, Trajectory};
 // The schema types of the torque and solver tables live in `config`; re-exported here for the
@@ -27,10 +29,7 @@ use input::{next_break, set_torques};
 use crate::dynamics::{evaluate, evaluate_in, evaluate_rhs, Data};
 use crate::energy::{kinetic_energy_full, potential_energy, Energy};
 use crate::error::{check_vec, invalid, NaxleError, Result};
-use crate::integrate::{
-    AcceptedStep, Dopri5, Integrator, Observer, OdeSystem, Rk4, SolverConfig, SolverError, Stats,
-    Tolerance,
-};
+use crate::integrate::{AcceptedStep, Integrator, Observer, OdeSystem, SolverError, Stats};
 use crate::model::Model;
 use crate::terrain::World;
 
@@ -89,8 +88,6 @@ pub struct RunSummary {
 struct RobotOde<'a> {
     model: &'a Model,
     world: &'a World,
-    /// `tan α_p` of the surface's table model (see [`crate::Surface::table_tan_peak`]).
-    tan_peak: f64,
     tau: Vec<f64>,
 }
 
@@ -105,19 +102,72 @@ impl OdeSystem for RobotOde<'_> {
         let (qdot, rest) = dy.split_at_mut(nq);
         let (vdot, energy) = rest.split_at_mut(nv);
         // The integrator needs only q', v' and the power terms: no per-wheel outputs.
-        let (_, p) = evaluate_rhs(
-            self.model,
-            qdot,
-            vdot,
-            q,
-            v,
-            &self.tau,
-            self.world,
-            self.tan_peak,
-        );
+        let (_, p) = evaluate_rhs(self.model, qdot, vdot, q, v, &self.tau, self.world);
         energy[0] = p.input;
         energy[1] = p.damping - p.traction - p.rolling;
     }
+}
+
+/// Evaluates everything a [`Sample`] reports at `(q, v, τ)` into `data` (`v'`, `q'`, the
+/// per-wheel outputs, the power terms) and returns the energies: the one definition of a
+/// sample's content, used by the driver and by [`replay`].
+fn evaluate_sample(
+    model: &Model,
+    world: &World,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+) -> Energy {
+    evaluate_in(model, data, q, v, Some(tau), world);
+    Energy {
+        kinetic: kinetic_energy_full(model, q, &data.qdot),
+        potential: potential_energy(model, q, &world.terrain),
+        dissipation: 0.5 * data.power.damping,
+    }
+}
+
+/// Sends the samples of a finished `trajectory` of `model` in `world` to `observer`, as the run
+/// sent them: the quantities a [`Trajectory`] does not store (`v'`, the power terms) are
+/// recomputed from each sample's `(q, v, τ)`, the per-wheel outputs and energies too, so that
+/// an observer (an MCAP recorder, say) sees the same samples as it would have seen live.
+///
+/// # Errors
+/// [`NaxleError::DimensionMismatch`] when the trajectory was not made for `model` or its arrays
+/// have inconsistent lengths; [`NaxleError::InvalidParameter`] when `world` does not suit the
+/// model. `Ok(false)` when the observer stopped the replay early.
+pub fn replay(
+    model: &Model,
+    world: &World,
+    trajectory: &Trajectory,
+    observer: &mut dyn SampleObserver,
+) -> Result<bool> {
+    trajectory.check(model)?;
+    world.check_model(model)?;
+    let (nq, nv, w) = (model.nq, model.nv, model.n_wheels);
+    let mut data = Data::new(model);
+    for k in 0..trajectory.len() {
+        let (q, v) = (trajectory.q_at(k), trajectory.v_at(k));
+        let tau = &trajectory.tau[k * w..(k + 1) * w];
+        let energy = evaluate_sample(model, world, &mut data, q, v, tau);
+        let sample = Sample {
+            t: trajectory.t[k],
+            q,
+            v,
+            vdot: &data.vdot,
+            tau,
+            wheels: &data.wheels,
+            energy,
+            power: data.power,
+            input_work: trajectory.input_work[k],
+            dissipated: trajectory.dissipated[k],
+        };
+        debug_assert!(q.len() == nq && v.len() == nv);
+        if observer.on_sample(&sample).is_break() {
+            return Ok(false);
+        }
+    }
+    Ok(true)
 }
 
 /// Emits samples on the output grid from accepted steps.
@@ -159,19 +209,7 @@ impl Sampler<'_, '_> {
     fn emit(&mut self, t: f64, y: &[f64]) -> ControlFlow<()> {
         let (nq, nv) = (self.model.nq, self.model.nv);
         let (q, v) = (&y[..nq], &y[nq..nq + nv]);
-        evaluate_in(
-            self.model,
-            &mut self.data,
-            q,
-            v,
-            Some(&self.tau),
-            self.world,
-        );
-        let energy = Energy {
-            kinetic: kinetic_energy_full(self.model, q, &self.data.qdot),
-            potential: potential_energy(self.model, q, &self.world.terrain),
-            dissipation: 0.5 * self.data.power.damping,
-        };
+        let energy = evaluate_sample(self.model, self.world, &mut self.data, q, v, &self.tau);
         let sample = Sample {
             t,
             q,
@@ -266,41 +304,17 @@ pub fn run(
     let mut ode = RobotOde {
         model,
         world,
-        tan_peak: world.surface.table_tan_peak(),
         tau: vec![0.0; w],
     };
-    let dim = ode.dim();
-    match settings.method {
-        Method::Rk45 => {
-            let config = SolverConfig {
-                rtol: settings.rtol,
-                atol: Tolerance::Scalar(settings.atol),
-                max_steps: settings.max_steps,
-                h_max: settings.h_max.unwrap_or(f64::INFINITY),
-                ..SolverConfig::default()
-            };
-            let mut integrator = Dopri5::new(dim, config)?;
-            drive(
-                &mut integrator,
-                &mut ode,
-                &mut input,
-                &mut y,
-                options,
-                observer,
-            )
-        }
-        Method::Rk4 => {
-            let mut integrator = Rk4::with_max_steps(dim, settings.dt, settings.max_steps)?;
-            drive(
-                &mut integrator,
-                &mut ode,
-                &mut input,
-                &mut y,
-                options,
-                observer,
-            )
-        }
-    }
+    let mut integrator = settings.integrator(ode.dim())?;
+    drive(
+        &mut integrator,
+        &mut ode,
+        &mut input,
+        &mut y,
+        options,
+        observer,
+    )
 }
 
 fn drive<I: Integrator>(

@@ -2,10 +2,12 @@
 
 use std::ops::ControlFlow;
 
-use crate::dynamics::WheelOutputs;
-use crate::energy::{Energy, Power};
 use super::RunSummary;
+use crate::dynamics::WheelOutputs;
+use crate::energy::Energy;
+use crate::error::{NaxleError, Result};
 use crate::model::Model;
+use crate::outputs::Power;
 
 /// One output sample, handed to [`SampleObserver`]s.
 #[derive(Clone, Copy, Debug)]
@@ -122,7 +124,6 @@ impl Trajectory {
     /// An empty trajectory with room for `samples` samples (no reallocation while recording).
     pub fn with_capacity(model: &Model, samples: usize) -> Trajectory {
         let (w, k) = (model.n_wheels, samples);
-        let per_wheel = || Vec::with_capacity(k * w);
         Trajectory {
             nq: model.nq,
             nv: model.nv,
@@ -131,25 +132,51 @@ impl Trajectory {
             q: Vec::with_capacity(k * model.nq),
             v: Vec::with_capacity(k * model.nv),
             tau: Vec::with_capacity(k * w),
-            wheels: WheelOutputs {
-                normal_load: per_wheel(),
-                slip_ratio: per_wheel(),
-                slip_angle: per_wheel(),
-                slip_velocity: per_wheel(),
-                force_x: per_wheel(),
-                force_y: per_wheel(),
-                rolling_moment: per_wheel(),
-                rho_dot: per_wheel(),
-                eta_dot: per_wheel(),
-                upper_compression: per_wheel(),
-                lower_compression: per_wheel(),
-                terrain_height: per_wheel(),
-            },
+            wheels: WheelOutputs::with_capacity(k * w),
             kinetic: Vec::with_capacity(k),
             potential: Vec::with_capacity(k),
             input_work: Vec::with_capacity(k),
             dissipated: Vec::with_capacity(k),
         }
+    }
+
+    /// Checks that the trajectory was made for `model` and that every array has `len()` rows.
+    ///
+    /// # Errors
+    /// [`NaxleError::DimensionMismatch`] naming the first array of the wrong size.
+    pub fn check(&self, model: &Model) -> Result<()> {
+        let dims = [
+            ("trajectory nq", self.nq, model.nq),
+            ("trajectory nv", self.nv, model.nv),
+            ("trajectory n_wheels", self.n_wheels, model.n_wheels),
+        ];
+        for (what, found, expected) in dims {
+            if found != expected {
+                return Err(mismatch(what, expected, found));
+            }
+        }
+        let n = self.len();
+        let rows = [
+            ("trajectory q", &self.q, n * self.nq),
+            ("trajectory v", &self.v, n * self.nv),
+            ("trajectory tau", &self.tau, n * self.n_wheels),
+            ("trajectory kinetic", &self.kinetic, n),
+            ("trajectory potential", &self.potential, n),
+            ("trajectory input_work", &self.input_work, n),
+            ("trajectory dissipated", &self.dissipated, n),
+        ];
+        for (what, values, expected) in rows {
+            if values.len() != expected {
+                return Err(mismatch(what, expected, values.len()));
+            }
+        }
+        for (quantity, values) in WheelOutputs::QUANTITIES.iter().zip(self.wheels.columns()) {
+            if values.len() != n * self.n_wheels {
+                let what = format!("trajectory wheels.{}", quantity.name);
+                return Err(mismatch(&what, n * self.n_wheels, values.len()));
+            }
+        }
+        Ok(())
     }
 
     /// Number of samples.
@@ -190,21 +217,7 @@ impl SampleObserver for Trajectory {
         self.q.extend_from_slice(s.q);
         self.v.extend_from_slice(s.v);
         self.tau.extend_from_slice(s.tau);
-        let (src, dst) = (s.wheels, &mut self.wheels);
-        dst.normal_load.extend_from_slice(&src.normal_load);
-        dst.slip_ratio.extend_from_slice(&src.slip_ratio);
-        dst.slip_angle.extend_from_slice(&src.slip_angle);
-        dst.slip_velocity.extend_from_slice(&src.slip_velocity);
-        dst.force_x.extend_from_slice(&src.force_x);
-        dst.force_y.extend_from_slice(&src.force_y);
-        dst.rolling_moment.extend_from_slice(&src.rolling_moment);
-        dst.rho_dot.extend_from_slice(&src.rho_dot);
-        dst.eta_dot.extend_from_slice(&src.eta_dot);
-        dst.upper_compression
-            .extend_from_slice(&src.upper_compression);
-        dst.lower_compression
-            .extend_from_slice(&src.lower_compression);
-        dst.terrain_height.extend_from_slice(&src.terrain_height);
+        self.wheels.extend_from(s.wheels);
         self.kinetic.push(s.energy.kinetic);
         self.potential.push(s.energy.potential);
         self.input_work.push(s.input_work);
@@ -221,4 +234,12 @@ pub struct SimOutput {
     pub trajectory: Trajectory,
     /// How the run ended.
     pub summary: RunSummary,
+}
+
+fn mismatch(what: &str, expected: usize, found: usize) -> NaxleError {
+    NaxleError::DimensionMismatch {
+        what: what.into(),
+        expected,
+        found,
+    }
 }
