@@ -7,35 +7,33 @@ use crate::model::Model;
 
 /// Kinematics of the body for one state: everything the wheels share.
 #[derive(Clone, Copy, Debug)]
-pub struct BodyKinematics {
+pub(crate) struct BodyKinematics {
     /// Body velocities `(x', y', z', φ', θ', ψ')` (zeros for the held rates of the rigid variant).
-    pub vb: [f64; 6],
+    pub(crate) vb: [f64; 6],
     /// `cos ψ`, `sin ψ`.
-    pub cos_yaw: f64,
+    pub(crate) cos_yaw: f64,
     /// `sin ψ`.
-    pub sin_yaw: f64,
+    pub(crate) sin_yaw: f64,
     /// `sin φ, cos φ, sin θ, cos θ`.
-    pub trig: [f64; 4],
+    pub(crate) trig: [f64; 4],
     /// Rotation body → world, `R = Rz(ψ) Ry(θ) Rx(φ)`.
-    pub rot: Matrix3<f64>,
+    pub(crate) rot: Matrix3<f64>,
     /// Map of Euler rates to body angular velocity, `ω_B = E Θ'`.
-    pub e: Matrix3<f64>,
-    /// `R E`: Euler rates to world angular velocity.
-    pub re: Matrix3<f64>,
+    pub(crate) e: Matrix3<f64>,
     /// Body angular velocity in body axes `ω_B`.
-    pub omega_body: Vector3<f64>,
+    pub(crate) omega_body: Vector3<f64>,
     /// World angular velocity `R ω_B`.
-    pub omega_world: Vector3<f64>,
+    pub(crate) omega_world: Vector3<f64>,
     /// `Ė Θ'` (body axes): the velocity-product part of the angular acceleration.
-    pub edot_rates: Vector3<f64>,
+    pub(crate) edot_rates: Vector3<f64>,
     /// `R Ė Θ'`.
-    pub alpha_world: Vector3<f64>,
+    pub(crate) alpha_world: Vector3<f64>,
 }
 
 impl BodyKinematics {
     /// Computes the body kinematics from `q` (size `nq`) and the body velocities `vb`.
     #[inline(always)]
-    pub fn new(q: &[f64], vb: [f64; 6]) -> BodyKinematics {
+    pub(crate) fn new(q: &[f64], vb: [f64; 6]) -> BodyKinematics {
         let (phi, theta, psi) = (q[3], q[4], q[5]);
         let (sf, cf) = phi.sin_cos();
         let (st, ct) = theta.sin_cos();
@@ -60,7 +58,6 @@ impl BodyKinematics {
             -sf * fd * td + (cf * ct * fd - sf * st * td) * pd,
             -cf * fd * td - (sf * ct * fd + cf * st * td) * pd,
         );
-        let re = rot * e;
         BodyKinematics {
             vb,
             cos_yaw: cp,
@@ -68,7 +65,6 @@ impl BodyKinematics {
             trig: [sf, cf, st, ct],
             rot,
             e,
-            re,
             omega_body,
             omega_world: rot * omega_body,
             edot_rates,
@@ -80,31 +76,31 @@ impl BodyKinematics {
 /// Kinematics of a body-fixed point of one wheel: its suspension mount `P_j`, or its contact
 /// point `C_j` (MODEL.md v2 §3).
 #[derive(Clone, Copy, Debug)]
-pub struct MountKinematics {
+pub(crate) struct MountKinematics {
     /// World-frame offset `R a_j` of the mount from `G`.
-    pub offset: Vector3<f64>,
+    pub(crate) offset: Vector3<f64>,
     /// Travel rate `ρ'_j` (MODEL.md §4).
-    pub rho_dot: f64,
+    pub(crate) rho_dot: f64,
     /// Lateral rate `η'_j`.
-    pub eta_dot: f64,
+    pub(crate) eta_dot: f64,
     /// Horizontal world velocity of the point `(x', y')`.
-    pub velocity: [f64; 2],
+    pub(crate) velocity: [f64; 2],
     /// World height of the mount `P_j.z`.
-    pub height: f64,
+    pub(crate) height: f64,
     /// Its rate `P_j.z'`.
-    pub height_rate: f64,
+    pub(crate) height_rate: f64,
     /// `∂P_j.z/∂φ`, `∂P_j.z/∂θ`.
-    pub height_grad: [f64; 2],
+    pub(crate) height_grad: [f64; 2],
     /// Horizontal world Jacobian of the mount w.r.t. the Euler rates: rows x, y; columns φ', θ', ψ'.
-    pub jac_angular: [[f64; 3]; 2],
+    pub(crate) jac_angular: [[f64; 3]; 2],
     /// Horizontal world velocity-product acceleration of the mount.
-    pub accel_vp: [f64; 2],
+    pub(crate) accel_vp: [f64; 2],
 }
 
 impl MountKinematics {
     /// Kinematics of the mount at body-frame point `a`.
     #[inline(always)]
-    pub fn new(q: &[f64], bk: &BodyKinematics, a: &Vector3<f64>) -> MountKinematics {
+    pub(crate) fn new(q: &[f64], bk: &BodyKinematics, a: &Vector3<f64>) -> MountKinematics {
         let p = bk.rot * a;
         let w = bk.omega_world;
         let wxp = w.cross(&p);
@@ -135,18 +131,9 @@ impl MountKinematics {
         }
     }
 
-    /// Horizontal world velocity of the mount.
-    #[inline]
-    pub fn horizontal_velocity(&self, bk: &BodyKinematics) -> [f64; 2] {
-        [
-            bk.cos_yaw * self.rho_dot - bk.sin_yaw * self.eta_dot,
-            bk.sin_yaw * self.rho_dot + bk.cos_yaw * self.eta_dot,
-        ]
-    }
-
     /// Constraint rows `(gρ, gη)`: `ρ' = gρ · vb`, `η' = gη · vb` over the 6 body velocities.
     #[inline(always)]
-    pub fn constraint_rows(&self, bk: &BodyKinematics) -> ([f64; 6], [f64; 6]) {
+    pub(crate) fn constraint_rows(&self, bk: &BodyKinematics) -> ([f64; 6], [f64; 6]) {
         let (c, s) = (bk.cos_yaw, bk.sin_yaw);
         let j = &self.jac_angular;
         let g_rho = [
@@ -171,7 +158,7 @@ impl MountKinematics {
     /// `(ġρ · vb, ġη · vb)`: the rates of the constraint rows applied to the body velocities,
     /// i.e. `ρ''` and `η''` at zero body acceleration.
     #[inline]
-    pub fn constraint_bias(&self, bk: &BodyKinematics) -> (f64, f64) {
+    pub(crate) fn constraint_bias(&self, bk: &BodyKinematics) -> (f64, f64) {
         let (c, s) = (bk.cos_yaw, bk.sin_yaw);
         let [ax, ay] = self.accel_vp;
         let yaw_rate = bk.vb[5];
@@ -184,7 +171,7 @@ impl MountKinematics {
 
 /// Body velocities `(x', y', z', φ', θ', ψ')` from `v` (size `nv`).
 #[inline]
-pub fn body_velocities(model: &Model, v: &[f64]) -> [f64; 6] {
+pub(crate) fn body_velocities(model: &Model, v: &[f64]) -> [f64; 6] {
     if model.rigid {
         [v[0], v[1], 0.0, 0.0, 0.0, v[2]]
     } else {

@@ -25,32 +25,39 @@
 #[doc = include_str!("../../../README.md")]
 pub struct ReadmeDoctests;
 
+// The public API: the schema (`config`), the driver and its observers (`simulate`), terrain
+// and world (`terrain`), the generic integrators (`integrate`), the dense reference
+// formulation (`dense`), sweeps (`sweep`), and the items re-exported below. The other modules
+// are implementation; what users need of them is re-exported at the root
+// (docs/architecture.md lists where each concept lives).
 pub mod config;
 pub mod dense;
-pub mod dynamics;
-pub mod energy;
-pub mod equilibrium;
-pub mod error;
+mod dynamics;
+mod energy;
+mod equilibrium;
+mod error;
 pub mod integrate;
-pub mod kinematics;
-pub mod model;
-pub mod outputs;
+mod kinematics;
+mod model;
+mod outputs;
 pub mod simulate;
 /// The scenario: the schema of a scenario file and the runnable scenario built from it (lives in
 /// [`config::scenario`]).
 pub use config::scenario;
 pub mod sweep;
 pub mod terrain;
-pub mod traction;
+mod traction;
 
 pub use config::{RobotConfig, SurfaceConfig, SurfaceTable, SuspensionKind, TractionPoint};
 pub use config::{SolverOption, SOLVER_OPTIONS};
 pub use dynamics::{forward_dynamics, velocity, wheel_state, Data};
-pub use energy::{energy, power, Energy, Power};
+pub use energy::{
+    dissipation_full, energy, kinetic_energy_full, potential_energy, power, Energy, Power,
+};
 pub use equilibrium::equilibrium;
 pub use error::{NaxleError, Result};
-pub use model::Model;
-pub use outputs::{Quantity, WheelOutputs};
+pub use model::{Model, QLayout, VLayout, WheelParams};
+pub use outputs::{Quantity, WheelOutputs, WHEEL_QUANTITY_COUNT};
 pub use scenario::{RobotSpec, Scenario, ScenarioConfig, SCENARIO_PRESETS};
 pub use simulate::{
     replay, run, simulate, Controller, Figures, Method, RunSummary, Sample, SampleObserver,
@@ -58,5 +65,5 @@ pub use simulate::{
 };
 pub use terrain::{Terrain, TerrainConfig, World};
 pub use traction::{
-    DugoffParams, LinearParams, MagicFormulaParams, Surface, TableParams, TractionModel,
+    Contact, DugoffParams, LinearParams, MagicFormulaParams, Surface, TableParams, TractionModel,
 };

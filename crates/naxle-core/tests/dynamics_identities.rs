@@ -6,7 +6,7 @@ mod common_robots;
 use common_robots::*;
 use faer::Mat;
 use nalgebra::DMatrix;
-use naxle_core::{dense, energy, forward_dynamics, velocity, Data, Model, Terrain, World};
+use naxle_core::{dense, forward_dynamics, velocity, Data, Model, Terrain, World};
 
 const SEED: u64 = 0x5eed_0001;
 const STATES_PER_MODEL: usize = 3;
@@ -204,7 +204,7 @@ fn mass_matrix_is_hessian_of_kinetic_energy() {
         let nq = model.nq;
         let h = dense::mass_matrix(model, q).unwrap();
         let qd0: Vec<f64> = (0..nq).map(|_| rng.range(-1.0, 1.0)).collect();
-        let t = |qd: &[f64]| energy::kinetic_energy_full(model, q, qd);
+        let t = |qd: &[f64]| naxle_core::kinetic_energy_full(model, q, qd);
         let eps = 0.1;
         let mut hmax: f64 = 0.0;
         for a in 0..nq {
@@ -251,9 +251,9 @@ fn coriolis_matches_its_definition() {
         let mut dtdq = vec![0.0; nq];
         for k in 0..nq {
             qs[k] = q[k] + eps;
-            let tp = energy::kinetic_energy_full(model, &qs, &qd);
+            let tp = naxle_core::kinetic_energy_full(model, &qs, &qd);
             qs[k] = q[k] - eps;
-            let tm = energy::kinetic_energy_full(model, &qs, &qd);
+            let tm = naxle_core::kinetic_energy_full(model, &qs, &qd);
             qs[k] = q[k];
             dtdq[k] = (tp - tm) / (2.0 * eps);
         }
@@ -278,9 +278,9 @@ fn potential_and_damping_forces_are_gradients() {
         let mut grad = vec![0.0; nq];
         for k in 0..nq {
             qs[k] = q[k] + eps;
-            let up = energy::potential_energy(model, &qs, terrain);
+            let up = naxle_core::potential_energy(model, &qs, terrain);
             qs[k] = q[k] - eps;
-            let um = energy::potential_energy(model, &qs, terrain);
+            let um = naxle_core::potential_energy(model, &qs, terrain);
             qs[k] = q[k];
             grad[k] = (up - um) / (2.0 * eps);
         }
@@ -293,9 +293,9 @@ fn potential_and_damping_forces_are_gradients() {
         let h = 1e-3;
         for k in 0..nq {
             x[k] = qd[k] + h;
-            let dp = energy::dissipation_full(model, q, &x, terrain);
+            let dp = naxle_core::dissipation_full(model, q, &x, terrain);
             x[k] = qd[k] - h;
-            let dm = energy::dissipation_full(model, q, &x, terrain);
+            let dm = naxle_core::dissipation_full(model, q, &x, terrain);
             x[k] = qd[k];
             dgrad[k] = (dp - dm) / (2.0 * h);
         }

@@ -469,6 +469,32 @@ fn parameter_of_another_model_rejected() {
 }
 
 #[test]
+fn unknown_surface_key_or_non_number_rejected_when_read() {
+    let err = SurfaceConfig::from_json_value(serde_json::json!({"preset": "ice", "grip": 1.0}))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("unknown field `grip` = 1.0"), "{err}");
+    for key in [
+        "preset",
+        "model",
+        "lon_peak",
+        "B",
+        "mu",
+        "Cy",
+        "rolling_resistance",
+        "v_eps",
+    ] {
+        assert!(err.contains(&format!("`{key}`")), "{err} lacks {key}");
+    }
+    let err = SurfaceConfig::from_json_value(
+        serde_json::json!({"model": "table", "lon_peak": "x", "lat_peak": 1.0}),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("`lon_peak`: invalid type"), "{err}");
+}
+
+#[test]
 fn missing_required_parameter_rejected() {
     let err = surface(serde_json::json!({"model": "dugoff", "mu": 0.8, "Cx": 100.0})).unwrap_err();
     check_invalid(

@@ -7,8 +7,8 @@
 //! when the recorder is created. The tests check every message against the `serde_json::Value`
 //! built the straightforward way.
 
-use naxle_core::model::{QLayout, VLayout};
 use naxle_core::{Model, Sample, WheelOutputs};
+use naxle_core::{QLayout, VLayout};
 use serde_json::ser::{CompactFormatter, Formatter};
 use serde_json::{json, Value};
 
