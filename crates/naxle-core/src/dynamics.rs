@@ -322,6 +322,7 @@ fn evaluate_impl<const FULL: bool>(
     let params = &model.wheels[..w];
     let q_spin = &q[ql.spin..ql.spin + w];
     let q_motor = &q[ql.motor..ql.motor + w];
+    let (q_rho, q_eta) = (&q[ql.rho..ql.rho + w], &q[ql.eta..ql.eta + w]);
     let q_height = &q[ql.height..ql.height + w];
     let v_spin = &v[vl.spin..vl.spin + w];
     let v_motor = &v[vl.motor..vl.motor + w];
@@ -392,8 +393,8 @@ fn evaluate_impl<const FULL: bool>(
                 out.slip_ratio[j] = contact.slip_ratio;
                 out.slip_angle[j] = contact.slip_angle;
                 out.slip_velocity[j] = r * spin_rate - ck.rho_dot;
-                out.longitudinal_slip[j] = r * q[ql.spin + j] - q[ql.rho + j];
-                out.lateral_slip[j] = q[ql.eta + j];
+                out.longitudinal_slip[j] = r * q_spin[j] - q_rho[j];
+                out.lateral_slip[j] = q_eta[j];
                 out.force_x[j] = contact.force_x;
                 out.force_y[j] = contact.force_y;
                 out.rolling_moment[j] = contact.rolling_moment;
