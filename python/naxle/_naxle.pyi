@@ -665,7 +665,9 @@ def simulate_many(
 
     Arguments are checked before anything runs. If a run fails, with
     ``return_exceptions=False`` the first failure (in job order) is raised after every job has
-    finished; with ``True`` its entry in the list is the exception instance instead.
+    finished; with ``True`` its entry in the list is the exception instance instead. Every
+    error of a job (a bad argument or a failed run) names it: its ``job_index`` attribute is the
+    job's index in ``jobs`` and a note says "in simulate_many jobs[i]".
     """
 
 @final

@@ -37,16 +37,23 @@ _JOB_KEYS: tuple[str, ...] = (
 )
 
 
-def _plain(value: Any) -> Any:
-    """NumPy scalars and arrays as plain Python values (for JSON)."""
+_MAX_DEPTH = 64
+"""How deep a configuration value may nest: the limit of the Rust conversion too."""
+
+
+def _plain(value: Any, depth: int = 0) -> Any:
+    """NumPy scalars and arrays as plain Python values (for JSON); ``ConfigError`` for a value
+    nested deeper than ``_MAX_DEPTH`` levels (a value that contains itself is one)."""
+    if depth > _MAX_DEPTH:
+        raise _naxle.ConfigError(f"sweep input is nested deeper than {_MAX_DEPTH} levels (a cycle?)")
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): _plain(v, depth + 1) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [_plain(v, depth + 1) for v in value]
     return value
 
 
@@ -148,7 +155,13 @@ def base_config(base: Mapping[str, Any] | str) -> dict[str, Any]:
         )
     if terrain:
         config["terrain"] = [dict(c) for c in terrain]
-    initial: dict[str, Any] = dict(base.get("initial") or {})
+    given_initial = base.get("initial") or {}
+    if not isinstance(given_initial, Mapping):
+        raise _naxle.ConfigError(
+            "sweep base: `initial` must be a table (a dict with `q`, `v`), "
+            f"got {type(given_initial).__name__}"
+        )
+    initial: dict[str, Any] = dict(given_initial)
     for key, name in (("q0", "q"), ("v0", "v")):
         if base.get(key) is not None:
             initial[name] = np.asarray(base[key], dtype=float).ravel().tolist()

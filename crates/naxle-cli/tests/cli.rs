@@ -43,7 +43,7 @@ fn mcap_files(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.contains(".mcap"))
+        .filter(|n| n.contains(".mcap") || n.ends_with(".tmp"))
         .collect()
 }
 
@@ -541,4 +541,107 @@ fn bad_terrain_exits_2_naming_the_field() {
     let o = naxle(dir.path(), &["run", "scn.toml", "-o", "x.mcap"]);
     assert_usage_error(&o, &["terrain[0].file", "nothere.npy"]);
     assert!(mcap_files(dir.path()).is_empty());
+}
+
+#[test]
+fn an_output_grid_over_the_sample_limit_exits_2_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "paper-case1",
+            "--dt-out",
+            "1e-12",
+            "--quiet",
+        ],
+    );
+    assert_usage_error(&o, &["solver.dt_out", "1e-12", "t_end", "100000000"]);
+    assert!(
+        mcap_files(dir.path()).is_empty(),
+        "{:?}",
+        mcap_files(dir.path())
+    );
+}
+
+#[test]
+fn an_output_that_is_an_input_file_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scenario = std::fs::read_to_string(examples().join("paper_case1.toml")).unwrap();
+    write(d, "s.toml", &scenario);
+    // The same file by its name, another spelling, an absolute path and a symbolic link.
+    std::os::unix::fs::symlink(d.join("s.toml"), d.join("alias.mcap")).unwrap();
+    let absolute = d.join("s.toml").to_string_lossy().into_owned();
+    for output in ["s.toml", "./s.toml", absolute.as_str(), "alias.mcap"] {
+        let o = naxle(
+            d,
+            &["run", "s.toml", "-o", output, "--t-end", "0.01", "--quiet"],
+        );
+        assert_usage_error(&o, &["scenario file", "s.toml"]);
+        assert_eq!(std::fs::read_to_string(d.join("s.toml")).unwrap(), scenario);
+    }
+    // A hard link to the terrain file is the same file.
+    write(
+        d,
+        "t.toml",
+        "[[terrain]]\nkind = \"plane\"\nslope = [0.0, 0.0]\n",
+    );
+    std::fs::hard_link(d.join("t.toml"), d.join("link.mcap")).unwrap();
+    let o = naxle(
+        d,
+        &[
+            "run",
+            "s.toml",
+            "--terrain",
+            "t.toml",
+            "-o",
+            "link.mcap",
+            "--quiet",
+        ],
+    );
+    assert_usage_error(&o, &["terrain file", "t.toml"]);
+
+    let sweep = "preset = \"paper-case1\"\n[grid]\nt_end = [0.01]\n";
+    write(d, "sw.toml", sweep);
+    let o = naxle(d, &["sweep", "sw.toml", "-o", "sw.toml", "--quiet"]);
+    assert_usage_error(&o, &["sweep file", "sw.toml"]);
+    assert_eq!(std::fs::read_to_string(d.join("sw.toml")).unwrap(), sweep);
+    write(d, "sw2.toml", "base = \"s.toml\"\n[grid]\nt_end = [0.01]\n");
+    let o = naxle(d, &["sweep", "sw2.toml", "-o", "./s.toml", "--quiet"]);
+    assert_usage_error(&o, &["base scenario file", "s.toml"]);
+    assert_eq!(std::fs::read_to_string(d.join("s.toml")).unwrap(), scenario);
+}
+
+#[test]
+fn a_sweep_grid_over_the_run_limit_exits_2_before_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let values = (0..100)
+        .map(|i| format!("{}", 1.0 + i as f64 * 1e-3))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let axes = [
+        "t_end",
+        "solver.rtol",
+        "solver.atol",
+        "robot.body.mass",
+        "initial.yaw",
+        "solver.dt_out",
+    ];
+    let mut text = String::from("preset = \"paper-case1\"\n[grid]\n");
+    for a in axes {
+        text.push_str(&format!("\"{a}\" = [{values}]\n"));
+    }
+    write(dir.path(), "big.toml", &text);
+    let o = naxle(dir.path(), &["sweep", "big.toml", "--quiet"]);
+    assert_usage_error(
+        &o,
+        &[
+            "`t_end` (100)",
+            "`solver.dt_out` (100)",
+            "1000000000000 runs",
+        ],
+    );
+    assert!(!dir.path().join("big.csv").exists());
 }

@@ -22,7 +22,8 @@
 //! let variations = grid(vec![
 //!     ("surface".into(), vec![json!("loose_gravel"), json!("ice")]),
 //!     ("robot.body.mass".into(), vec![json!(10.0), json!(-1.0)]),
-//! ]);
+//! ])
+//! .unwrap();
 //! let rows = run_sweep(&base, &variations, 2, false).unwrap();
 //! assert_eq!(rows.len(), 4);
 //! assert!(rows[0].metrics.error.is_none() && rows[0].metrics.x.is_finite());
@@ -209,9 +210,57 @@ pub fn apply_variation(base: &Value, variation: &[(String, Value)]) -> Result<Va
     Ok(config)
 }
 
+/// The most runs of one sweep: a grid whose cartesian product is larger is refused by
+/// [`grid`] before anything is allocated, and [`prepare_sweep`] (so [`run_sweep`]) refuses
+/// more variations. Each run of a sweep holds its full configuration in memory (kilobytes), so a
+/// million runs are already gigabytes; split a larger study into several sweeps.
+pub const MAX_SWEEP_RUNS: usize = 1_000_000;
+
+/// The number of variations of the grid of `axes`, checked against [`MAX_SWEEP_RUNS`] with
+/// overflow-checked multiplication (an axis without values makes it 0).
+///
+/// # Errors
+/// [`NaxleError::InvalidParameter`] named `grid`, whose message lists the axes with their sizes
+/// and the product.
+pub fn grid_size(axes: &[(String, Vec<Value>)]) -> Result<usize> {
+    if axes.iter().any(|(_, values)| values.is_empty()) {
+        return Ok(0);
+    }
+    let count = axes
+        .iter()
+        .try_fold(1usize, |n, (_, values)| n.checked_mul(values.len()));
+    match count {
+        Some(n) if n <= MAX_SWEEP_RUNS => Ok(n),
+        _ => {
+            let factors = axes
+                .iter()
+                .map(|(path, values)| format!("`{path}` ({})", values.len()))
+                .collect::<Vec<_>>()
+                .join(" × ");
+            let count =
+                count.map_or_else(|| format!("more than {}", usize::MAX), |n| n.to_string());
+            Err(NaxleError::InvalidParameter {
+                name: "grid".into(),
+                value: format!("{count} runs"),
+                reason: format!(
+                    "the axes {factors} give {count} runs, more than the limit of \
+                     {MAX_SWEEP_RUNS} (MAX_SWEEP_RUNS) of one sweep; use fewer axes or values"
+                ),
+            })
+        }
+    }
+}
+
 /// The cartesian product of the axes `(path, values)`, first axis slowest. No axes give one empty
-/// variation (the base itself); an axis without values gives none.
-pub fn grid(axes: Vec<(String, Vec<Value>)>) -> Vec<Variation> {
+/// variation (the base itself); an axis without values gives none. The size is checked by
+/// [`grid_size`] before anything is allocated.
+///
+/// # Errors
+/// [`NaxleError::InvalidParameter`] when the product is over [`MAX_SWEEP_RUNS`].
+pub fn grid(axes: Vec<(String, Vec<Value>)>) -> Result<Vec<Variation>> {
+    if grid_size(&axes)? == 0 {
+        return Ok(Vec::new());
+    }
     let mut out: Vec<Variation> = vec![Vec::new()];
     for (path, values) in axes {
         let mut next = Vec::with_capacity(out.len() * values.len());
@@ -224,7 +273,7 @@ pub fn grid(axes: Vec<(String, Vec<Value>)>) -> Vec<Variation> {
         }
         out = next;
     }
-    out
+    Ok(out)
 }
 
 /// Summary figures of one run. Float figures are NaN for a run that failed.
@@ -563,6 +612,15 @@ fn run_one(config: &Value, keep: bool) -> RunOutcome {
 /// Checks the base and every override path of every variation, and returns the configurations
 /// to run. Nothing runs. The error of a bad path names the variation and the path.
 pub fn prepare_sweep(base: &Value, variations: &[Variation]) -> Result<Vec<Value>> {
+    if variations.len() > MAX_SWEEP_RUNS {
+        return Err(NaxleError::InvalidParameter {
+            name: "variations".into(),
+            value: format!("{} runs", variations.len()),
+            reason: format!(
+                "more than the limit of {MAX_SWEEP_RUNS} (MAX_SWEEP_RUNS) runs of one sweep"
+            ),
+        });
+    }
     serde_json::from_value::<ScenarioConfig>(base.clone()).map_err(|e| NaxleError::Parse {
         source_name: "the base scenario of the sweep".into(),
         message: e.to_string(),
@@ -709,12 +767,46 @@ mod tests {
         let g = grid(vec![
             ("a".into(), vec![json!(1), json!(2)]),
             ("b".into(), vec![json!("x"), json!("y"), json!("z")]),
-        ]);
+        ])
+        .unwrap();
         assert_eq!(g.len(), 6);
         assert_eq!(g[0], vec![("a".into(), json!(1)), ("b".into(), json!("x"))]);
         assert_eq!(g[1][1].1, json!("y"));
         assert_eq!(g[3][0].1, json!(2));
-        assert_eq!(grid(vec![]).len(), 1);
+        assert_eq!(grid(vec![]).unwrap().len(), 1);
+    }
+
+    #[test]
+    fn a_grid_over_the_run_limit_is_refused_before_allocating() {
+        let axis = |k: usize| (format!("axis{k}"), (0..100).map(|i| json!(i)).collect());
+        // 6 axes of 100 values: 10^12 runs.
+        let e = grid((0..6).map(axis).collect()).unwrap_err();
+        let msg = e.to_string();
+        for part in [
+            "`axis0` (100)",
+            "`axis5` (100)",
+            "1000000000000 runs",
+            "1000000",
+        ] {
+            assert!(msg.contains(part), "`{part}` not in `{msg}`");
+        }
+        assert!(matches!(e, NaxleError::InvalidParameter { ref name, .. } if name == "grid"));
+        // 20 axes of 100 values overflow usize; an empty axis makes any grid empty.
+        let e = grid((0..20).map(axis).collect()).unwrap_err();
+        assert!(e.to_string().contains("more than"), "{e}");
+        let mut axes: Vec<_> = (0..20).map(axis).collect();
+        axes.push(("empty".into(), vec![]));
+        assert_eq!(grid(axes).unwrap().len(), 0);
+        // At the limit exactly the size is accepted (not built here).
+        let at_limit: Vec<_> = (0..3).map(axis).collect();
+        assert_eq!(grid_size(&at_limit).unwrap(), MAX_SWEEP_RUNS);
+        let over: Vec<(String, Vec<Value>)> = vec![
+            axis(0),
+            axis(1),
+            axis(2),
+            ("b".into(), vec![json!(0), json!(1)]),
+        ];
+        assert!(grid_size(&over).is_err());
     }
 
     #[test]
@@ -785,7 +877,8 @@ mod tests {
         let vars = grid(vec![(
             "surface".into(),
             vec![json!("loose_gravel"), json!("ice"), json!("snow")],
-        )]);
+        )])
+        .unwrap();
         let a = run_sweep(&base(), &vars, 1, false).unwrap();
         let b = run_sweep(&base(), &vars, 3, false).unwrap();
         for (x, y) in a.iter().zip(&b) {

@@ -734,3 +734,95 @@ fn non_finite_inputs_rejected() {
         "{err:?}"
     );
 }
+
+fn short_scenario() -> naxle_core::Scenario {
+    let mut config = naxle_core::ScenarioConfig::preset("paper-case1").unwrap();
+    config.t_end = 0.01;
+    config.build().unwrap()
+}
+
+#[test]
+fn an_output_grid_over_the_sample_limit_is_refused_before_the_run() {
+    use naxle_core::simulate::MAX_SAMPLES;
+    use naxle_core::{simulate, TorqueInput};
+    let sc = short_scenario();
+    let limit = MAX_SAMPLES.to_string();
+    // t_end = 1e9 s on the 1 ms grid: 1e12 samples.
+    let mut options = sc.options.clone();
+    options.t_end = 1e9;
+    let err = simulate(
+        &sc.model,
+        &sc.world,
+        TorqueInput::Schedule(&sc.torque),
+        &options,
+    )
+    .expect_err("1e12 samples");
+    check_invalid(&err, "solver.dt_out", "0.001", "t_end");
+    let msg = err.to_string();
+    for part in ["1000000000", "1000000000002", &limit] {
+        assert!(msg.contains(part), "`{part}` not in `{msg}`");
+    }
+    // The smallest subnormal output period: t_end / dt_out overflows.
+    let mut options = sc.options.clone();
+    options.solver.dt_out = 5e-324;
+    let err = simulate(
+        &sc.model,
+        &sc.world,
+        TorqueInput::Schedule(&sc.torque),
+        &options,
+    )
+    .expect_err("infinitely many samples");
+    check_invalid(&err, "solver.dt_out", "5e-324", &limit);
+    // One sample over the limit.
+    let mut options = sc.options.clone();
+    options.solver.dt_out = options.t_end / (MAX_SAMPLES - 1) as f64 * (1.0 - 1e-9);
+    let err = simulate(
+        &sc.model,
+        &sc.world,
+        TorqueInput::Schedule(&sc.torque),
+        &options,
+    )
+    .expect_err("just over the limit");
+    assert!(err.to_string().contains(&limit), "{err}");
+    // A sweep of the same options fails the same way, not by filling memory.
+    let mut options = sc.options.clone();
+    options.solver.dt_out = 1e-12;
+    assert!(naxle_core::run(
+        &sc.model,
+        &sc.world,
+        TorqueInput::Schedule(&sc.torque),
+        &options,
+        &mut naxle_core::Trajectory::with_capacity(&sc.model, 0),
+    )
+    .is_err());
+}
+
+#[test]
+fn a_schedule_of_60000_breakpoints_runs_in_log_time_per_lookup() {
+    use naxle_core::{simulate, TorqueInput, TorqueSchedule};
+    let sc = short_scenario();
+    let w = sc.model.n_wheels;
+    let n = 60_000;
+    // Breakpoints every 1 µs over [0, 0.06): the 0.05 s run crosses 50 000 of them.
+    let segments = (0..n)
+        .map(|i| (i as f64 * 1e-6, vec![if i % 2 == 0 { 1.0 } else { 0.5 }; w]))
+        .collect();
+    let schedule = TorqueSchedule::new(segments, w).unwrap();
+    let mut options = sc.options.clone();
+    options.t_end = 0.05;
+    options.solver.dt_out = 0.01;
+    let start = std::time::Instant::now();
+    let out = simulate(
+        &sc.model,
+        &sc.world,
+        TorqueInput::Schedule(&schedule),
+        &options,
+    )
+    .unwrap();
+    eprintln!(
+        "60 000-breakpoint schedule, 0.05 s: {:.3} s wall",
+        start.elapsed().as_secs_f64()
+    );
+    assert!(out.summary.error.is_none(), "{:?}", out.summary.error);
+    assert_eq!(out.trajectory.len(), 6);
+}

@@ -63,7 +63,7 @@ mod writer;
 
 pub use figures::Figures;
 pub use info::{schedule_json, RunInfo, ScenarioFile};
-pub use reader::{read_recording, visit_messages, Recording, TopicInfo};
+pub use reader::{read_recording, visit_messages, Recording, TopicInfo, MAX_RECORD_BYTES};
 pub use writer::{write_trajectory, McapRecorder};
 
 /// The per-sample topics of a recording, in the order they are written for one sample (the

@@ -6,6 +6,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions};
@@ -88,12 +89,16 @@ pub struct McapRecorder {
     info: RunInfo,
 }
 
+/// Recorders created so far by this process: with the process id, it makes each temporary name
+/// unique, so that recorders of one process (threads writing the same path, say) never share one.
+static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// The temporary name of a recording being written to `path`: `.naxle-{pid}-{n}.tmp` in the same
+/// directory (so that the final rename stays on one file system), unique per recorder, and short,
+/// so that any valid final name has a valid temporary name.
 fn tmp_path_for(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "run.mcap".into());
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+    let n = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".naxle-{}-{n}.tmp", std::process::id()))
 }
 
 impl McapRecorder {

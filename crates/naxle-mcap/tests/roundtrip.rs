@@ -109,3 +109,44 @@ fn a_failed_run_is_recorded_with_its_error() {
     assert_eq!(rec.error.as_ref().unwrap()["kind"], "too_many_steps");
     assert_eq!(rec.len(), summary.samples);
 }
+
+#[test]
+fn recorders_of_one_process_writing_one_path_do_not_share_a_temporary_file() {
+    let (config, sc) = scenario(0.01);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("same.mcap");
+    std::thread::scope(|scope| {
+        for _ in 0..4 {
+            scope.spawn(|| {
+                let info = RunInfo::from_scenario("same", &config).unwrap();
+                let mut recorder =
+                    McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+                let input = TorqueInput::Schedule(&sc.torque);
+                let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
+                recorder.finish(&summary).unwrap();
+            });
+        }
+    });
+    let rec = read_recording(&path).unwrap();
+    assert!(rec.error.is_none());
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["same.mcap"], "no temporary file remains");
+}
+
+#[test]
+fn a_final_name_of_250_characters_is_accepted() {
+    let (config, sc) = scenario(0.005);
+    let dir = tempfile::tempdir().unwrap();
+    let name = format!("{}.mcap", "n".repeat(245));
+    assert_eq!(name.len(), 250);
+    let path = dir.path().join(&name);
+    let info = RunInfo::from_scenario("long", &config).unwrap();
+    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+    let input = TorqueInput::Schedule(&sc.torque);
+    let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
+    recorder.finish(&summary).unwrap();
+    read_recording(&path).unwrap();
+}

@@ -383,6 +383,19 @@ pub(crate) fn simulate<'py>(
     finish(py, &job, outcome)
 }
 
+/// The error `e` of job `index` of `simulate_many`, marked with the job: a note
+/// "in simulate_many jobs[index]" and the attribute `job_index`.
+fn job_error(index: usize, e: PyErr) -> PyErr {
+    Python::attach(|py| {
+        let value = e.value(py);
+        if value.getattr("job_index").is_err() {
+            let _ = value.call_method1("add_note", (format!("in simulate_many jobs[{index}]"),));
+            let _ = value.setattr("job_index", index);
+        }
+    });
+    e
+}
+
 /// Reads the job dict `jobs[index]`.
 fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
     let d = d.cast::<PyDict>().map_err(|_| {
@@ -404,14 +417,7 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
     let required = |k: &str| -> PyResult<Bound<'_, PyAny>> {
         get(k)?.ok_or_else(|| config_error(format!("jobs[{index}]: missing key `{k}`")))
     };
-    let note = |e: PyErr| -> PyErr {
-        Python::attach(|py| {
-            let _ = e
-                .value(py)
-                .call_method1("add_note", (format!("in simulate_many jobs[{index}]"),));
-        });
-        e
-    };
+    let note = |e: PyErr| job_error(index, e);
     let robot_obj = required("robot")?;
     let robot = robot_obj
         .cast::<Robot>()
@@ -455,25 +461,37 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
 ///
 /// Arguments are checked before anything runs. If a run fails, with
 /// ``return_exceptions=False`` the first failure (in job order) is raised after every job has
-/// finished; with ``True`` its entry in the list is the exception instance instead.
+/// finished; with ``True`` its entry in the list is the exception instance instead. Every
+/// error of a job (a bad argument or a failed run) names it: its ``job_index`` attribute is the
+/// job's index in ``jobs`` and a note says "in simulate_many jobs[i]".
 #[pyfunction]
 #[pyo3(signature = (jobs, threads = None, return_exceptions = false))]
 pub(crate) fn simulate_many<'py>(
     py: Python<'py>,
     jobs: &Bound<'py, PyAny>,
-    threads: Option<usize>,
+    threads: Option<Bound<'py, PyAny>>,
     return_exceptions: bool,
 ) -> PyResult<Bound<'py, PyList>> {
     let jobs: Vec<Job> = jobs
         .try_iter()
         .map_err(|_| config_error("`jobs` must be a list of dicts of simulate() arguments"))?
         .enumerate()
-        .map(|(i, d)| job_from_dict(i, &d?))
+        .map(|(i, d)| {
+            d.and_then(|d| job_from_dict(i, &d))
+                .map_err(|e| job_error(i, e))
+        })
         .collect::<PyResult<_>>()?;
-    let threads = match threads {
-        Some(0) => return Err(config_error("`threads` must be >= 1 (or None)")),
-        Some(t) => t,
+    let threads = match threads.filter(|t| !t.is_none()) {
         None => default_threads(),
+        Some(t) => match t.extract::<i64>() {
+            Ok(n) if n >= 1 => usize::try_from(n).unwrap_or(usize::MAX),
+            _ => {
+                return Err(config_error(format!(
+                    "`threads` must be an integer >= 1 (or None), got {}",
+                    t.repr()?
+                )))
+            }
+        },
     };
     // The sweep's thread pool; `execute` catches a panic of its own run, the pool any other.
     let outcomes: Vec<Outcome> = py.detach(|| {
@@ -489,8 +507,8 @@ pub(crate) fn simulate_many<'py>(
     });
     let results = PyList::empty(py);
     let mut first_error: Option<PyErr> = None;
-    for (job, outcome) in jobs.iter().zip(outcomes) {
-        match finish(py, job, outcome) {
+    for (index, (job, outcome)) in jobs.iter().zip(outcomes).enumerate() {
+        match finish(py, job, outcome).map_err(|e| job_error(index, e)) {
             Ok(t) => results.append(t)?,
             Err(e) if return_exceptions => results.append(e.into_value(py))?,
             Err(e) => {

@@ -159,7 +159,7 @@ pub(crate) fn grid<'py>(
         }
     }
     let out = PyList::empty(py);
-    for variation in core_grid(parsed) {
+    for variation in core_grid(parsed).map_err(core_err)? {
         let d = PyDict::new(py);
         for (path, value) in &variation {
             d.set_item(path, from_json(py, value)?)?;

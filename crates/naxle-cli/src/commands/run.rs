@@ -110,6 +110,14 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("{name}.mcap")));
     check_output_dir(&output)?;
+    let mut inputs: Vec<(&str, &Path)> = Vec::new();
+    if let Some(scenario) = &args.scenario {
+        inputs.push(("scenario file", scenario));
+    }
+    if let Some(terrain) = &args.terrain {
+        inputs.push(("terrain file", terrain));
+    }
+    check_output_not_input(&output, &inputs)?;
 
     let mut info = RunInfo::from_scenario(&name, &loaded.config)
         .map_err(|e| anyhow!("{}: {e}", loaded.source.label()))?;
@@ -212,6 +220,38 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
             Outcome::RunFailed
         }
     })
+}
+
+/// Whether `a` and `b` name the same existing file (the same inode on Unix, so hard links and
+/// symbolic links count; the same canonical path elsewhere). A path that does not exist is no
+/// existing file.
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return ma.dev() == mb.dev() && ma.ino() == mb.ino();
+        }
+    }
+    matches!(
+        (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+        (Ok(ca), Ok(cb)) if ca == cb
+    )
+}
+
+/// Refuses an output path that is one of the command's input files (`what` names each input),
+/// so that the output never replaces what was read.
+pub(crate) fn check_output_not_input(output: &Path, inputs: &[(&str, &Path)]) -> Result<()> {
+    for (what, input) in inputs {
+        if same_file(output, input) {
+            return Err(anyhow!(
+                "output {} is the {what} {}; choose another output file",
+                output.display(),
+                input.display()
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn check_output_dir(output: &Path) -> Result<()> {

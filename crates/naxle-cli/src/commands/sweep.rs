@@ -251,7 +251,7 @@ pub fn run(args: SweepArgs) -> Result<Outcome> {
     let base = load_base(&file, path)?;
     let axes = axes(&file, path, &text)?;
     let keys: Vec<String> = axes.iter().map(|(k, _)| k.clone()).collect();
-    let variations = grid(axes);
+    let variations = grid(axes).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     // Check every path before the output file is created or anything runs.
     naxle_core::sweep::prepare_sweep(&base, &variations)
         .map_err(|e| anyhow!("{}: {e}", path.display()))?;
@@ -263,6 +263,17 @@ pub fn run(args: SweepArgs) -> Result<Outcome> {
             .unwrap_or_else(|| "sweep".into());
         PathBuf::from(format!("{stem}.csv"))
     });
+    let base_file = match &file.base {
+        Some(toml::Value::String(name)) => {
+            Some(path.parent().unwrap_or_else(|| Path::new(".")).join(name))
+        }
+        _ => None,
+    };
+    let mut inputs = vec![("sweep file", path.as_path())];
+    if let Some(base_file) = &base_file {
+        inputs.push(("base scenario file", base_file.as_path()));
+    }
+    super::run::check_output_not_input(&output, &inputs)?;
     let mut out = std::fs::File::create(&output)
         .with_context(|| format!("cannot create {}", output.display()))?;
     let threads = args

@@ -66,16 +66,20 @@ impl TorqueSchedule {
     }
 
     /// The torques in force at time `t`.
+    ///
+    /// O(log n): the start times increase strictly, so the entries with `t_start <= t` are a
+    /// prefix, found by bisection.
     pub fn at(&self, t: f64) -> &[f64] {
-        match self.segments.iter().rposition(|(ts, _)| *ts <= t) {
-            Some(i) => &self.segments[i].1,
-            None => &self.zero,
+        match self.segments.partition_point(|(ts, _)| *ts <= t) {
+            0 => &self.zero,
+            n => &self.segments[n - 1].1,
         }
     }
 
-    /// The first breakpoint strictly after `t`, if any.
+    /// The first breakpoint strictly after `t`, if any. O(log n), as [`TorqueSchedule::at`].
     pub fn next_breakpoint(&self, t: f64) -> Option<f64> {
-        self.segments.iter().map(|(ts, _)| *ts).find(|ts| *ts > t)
+        let n = self.segments.partition_point(|(ts, _)| *ts <= t);
+        self.segments.get(n).map(|(ts, _)| *ts)
     }
 }
 
@@ -162,5 +166,64 @@ pub(crate) fn next_break(input: &TorqueInput<'_>, t: f64, t_end: f64) -> f64 {
         t_end
     } else {
         b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (xorshift64*), so that the test needs no dependency.
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        }
+
+        fn uniform(&mut self) -> f64 {
+            (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn bisection_matches_the_linear_definition_on_random_schedules() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        for case in 0..200 {
+            let n = 1 + (rng.next() % 40) as usize;
+            let mut t = -1.0 + rng.uniform();
+            let segments: Vec<(f64, Vec<f64>)> = (0..n)
+                .map(|i| {
+                    // Some steps are tiny (one ulp) to probe ties.
+                    t = if rng.next() % 5 == 0 {
+                        f64::from_bits(t.to_bits() + 1).max(t + f64::EPSILON * t.abs())
+                    } else {
+                        t + rng.uniform()
+                    };
+                    (t, vec![i as f64, case as f64])
+                })
+                .collect();
+            let s = TorqueSchedule::new(segments.clone(), 2).unwrap();
+            let mut probes: Vec<f64> = segments.iter().map(|(ts, _)| *ts).collect();
+            probes.extend(segments.iter().map(|(ts, _)| ts - 1e-12));
+            probes.extend((0..50).map(|_| -2.0 + (n as f64 + 3.0) * rng.uniform()));
+            probes.extend([f64::NEG_INFINITY, f64::INFINITY, -1e300, 1e300]);
+            for p in probes {
+                let linear_at = match segments.iter().rposition(|(ts, _)| *ts <= p) {
+                    Some(i) => segments[i].1.as_slice(),
+                    None => &[0.0, 0.0][..],
+                };
+                let linear_next = segments.iter().map(|(ts, _)| *ts).find(|ts| *ts > p);
+                assert_eq!(s.at(p), linear_at, "at({p}) in case {case}");
+                assert_eq!(
+                    s.next_breakpoint(p),
+                    linear_next,
+                    "next({p}) in case {case}"
+                );
+            }
+        }
     }
 }

@@ -33,6 +33,36 @@ use crate::integrate::{AcceptedStep, Integrator, Observer, OdeSystem, SolverErro
 use crate::model::Model;
 use crate::terrain::World;
 
+/// The most output samples one run may have: `t_end / solver.dt_out + 2` (the grid
+/// `0, dt_out, 2 dt_out, …` up to `t_end`, plus `t_end` itself, plus one for round-off) must not
+/// exceed it. [`run`] (and so [`simulate`], a sweep, `naxle run`) refuses a longer grid with
+/// [`NaxleError::InvalidParameter`] before anything runs, instead of filling memory or a disk for
+/// hours: 10⁸ samples are 27.8 hours of simulated time at the default 1 ms output period.
+pub const MAX_SAMPLES: u64 = 100_000_000;
+
+/// Checks the size of the output grid of a run against [`MAX_SAMPLES`]; `t_end` and `dt_out` are
+/// finite and > 0 (checked before).
+fn check_sample_count(t_end: f64, dt_out: f64) -> Result<()> {
+    let count = t_end / dt_out + 2.0;
+    if count.is_finite() && count <= MAX_SAMPLES as f64 {
+        return Ok(());
+    }
+    let count_text = if count.is_finite() {
+        format!("{count:.0}")
+    } else {
+        "infinitely many".to_string()
+    };
+    Err(invalid(
+        "solver.dt_out",
+        format!("{dt_out:?}"),
+        format!(
+            "with `t_end` = {t_end:?} the run would have t_end / dt_out + 2 = {count_text} \
+             output samples, more than the limit of {MAX_SAMPLES} (MAX_SAMPLES) for one run; \
+             raise `solver.dt_out` or lower `t_end`"
+        ),
+    ))
+}
+
 /// Options of a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimOptions {
@@ -277,6 +307,7 @@ pub fn run(
     }
     let settings = &options.solver;
     settings.validate()?;
+    check_sample_count(t_end, settings.dt_out)?;
     world.check_model(model)?;
     if let TorqueInput::Controller { period, .. } = &input {
         if !(period.is_finite() && *period > 0.0) {
