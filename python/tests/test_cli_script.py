@@ -139,7 +139,8 @@ def test_same_exit_codes_output_and_files(tmp_path: Path) -> None:
 
 def interrupt(exe: Path, args: list[str], cwd: Path, ready: str | None) -> tuple[int, str]:
     """Runs `exe args` in `cwd`, sends SIGINT once a file whose name contains `ready` is there
-    (the recording, under its temporary name), or after 2 s; returns (exit code, stderr)."""
+    (`.tmp`: the recording, under its temporary name), or after 2 s; returns (exit code,
+    stderr)."""
     # SIGINT at its default, even where this test runs with it ignored (a background job).
     p = subprocess.Popen([str(exe), *args], cwd=cwd, stdout=subprocess.DEVNULL,
                          stderr=subprocess.PIPE, text=True, env=ENV,
@@ -165,7 +166,7 @@ def test_ctrl_c_behaves_like_the_binary(tmp_path: Path) -> None:
         d.mkdir()
         # `naxle run` catches Ctrl-C: the recording is finalized and the exit code is 130.
         code, err = interrupt(exe, ["run", "--preset", "paper-case1", "--t-end", "10000", "-o",
-                                    "long.mcap", "--quiet"], d, "long.mcap")
+                                    "long.mcap", "--quiet"], d, ".tmp")
         assert code == 130, f"{name}: {code} {err}"
         assert err.startswith("interrupted at t = ") and "Traceback" not in err, f"{name}: {err}"
         info = subprocess.run([str(BINARY), "info", "long.mcap"], cwd=d, capture_output=True,
