@@ -87,7 +87,10 @@ class NonFinite(SolverError):
 
 class RecordingError(NaxleError, OSError):
     """An MCAP recording could not be written or read: a missing or unreadable file, or a file
-    that is not a finished naxle recording. The message names the file."""
+    that is not a finished naxle recording. The message names the file. For an error of the
+    operating system (no such directory, no space left on the device, permission denied)
+    ``errno``, ``strerror`` (the OS message) and ``filename`` are set, and the message reads
+    ``[Errno 28] No space left on device: 'run.mcap'``."""
 
 class _Energy(TypedDict):
     kinetic: float
@@ -586,6 +589,11 @@ def sweep(
     workers is unknown) to ``naxle._sweep_chunk`` as JSON text and dicts; results come back in
     order. ``trajectories=True`` (local only) keeps every run's ``Trajectory`` in
     ``result.trajectories``.
+
+    Ctrl-C (SIGINT) during a local sweep stops the running runs after their current step and
+    starts no other; the ``KeyboardInterrupt`` raised has ``.result``, the table of the runs
+    that ran (an interrupted one with ``error`` "interrupted at t = …"). With an executor,
+    Ctrl-C interrupts the wait for the results as Python does.
     """
 
 def _sweep_run(
@@ -647,7 +655,9 @@ def simulate(
     Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/
     ``NonFinite`` (``SolverError``) when the integration fails, with the partial trajectory as
     ``.trajectory``. An exception raised by the controller propagates unchanged; a controller
-    result of the wrong size raises ``ConfigError``.
+    result of the wrong size raises ``ConfigError``. Ctrl-C (SIGINT) stops the run within one
+    integrator step and raises ``KeyboardInterrupt`` with the samples so far as
+    ``.trajectory``.
     """
 
 def simulate_many(
@@ -668,6 +678,11 @@ def simulate_many(
     finished; with ``True`` its entry in the list is the exception instance instead. Every
     error of a job (a bad argument or a failed run) names it: its ``job_index`` attribute is the
     job's index in ``jobs`` and a note says "in simulate_many jobs[i]".
+
+    Ctrl-C (SIGINT) stops every running job after its current step, starts no other, and
+    raises ``KeyboardInterrupt`` whose ``.results`` has one entry per job: the ``Trajectory``
+    of a job that finished, the exception of one that failed or was interrupted (its
+    ``.trajectory`` holds the samples so far), ``None`` for one that never started.
     """
 
 @final

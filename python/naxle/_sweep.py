@@ -326,7 +326,19 @@ def sweep(
     pairs_json = _dumps(_pairs(variations))
     trajs: list[_naxle.Trajectory | None] | None = None
     if executor is None:
-        out = _naxle._sweep_run(base_json, pairs_json, threads, trajectories)
+        try:
+            out = _naxle._sweep_run(base_json, pairs_json, threads, trajectories)
+        except KeyboardInterrupt as e:
+            # Ctrl-C: the runs that were running end as interrupted, the others never start.
+            # `e.result` is the table of the runs that ran (interrupted ones with their error).
+            ran = [(v, r) for v, r in zip(variations, getattr(e, "rows", [])) if r is not None]
+            e.result = _table(  # type: ignore[attr-defined]
+                [v for v, _ in ran],
+                [m for _, (m, _) in ran],
+                selected,
+                [t for _, (_, t) in ran] if trajectories else None,
+            )
+            raise
         rows = [m for m, _ in out]
         if trajectories:
             trajs = [t for _, t in out]

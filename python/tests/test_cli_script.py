@@ -159,8 +159,8 @@ def interrupt(exe: Path, args: list[str], cwd: Path, ready: str | None) -> tuple
 
 def test_ctrl_c_behaves_like_the_binary(tmp_path: Path) -> None:
     long_sweep = (ROOT / "examples" / "sweep_surfaces.toml").read_text().replace(
-        "t_end = 2.0", "t_end = 300.0")
-    assert "t_end = 300.0" in long_sweep
+        "t_end = 2.0", "t_end = 3000.0")
+    assert "t_end = 3000.0" in long_sweep
     for name, exe in tools().items():
         d = tmp_path / name
         d.mkdir()
@@ -172,11 +172,16 @@ def test_ctrl_c_behaves_like_the_binary(tmp_path: Path) -> None:
         info = subprocess.run([str(BINARY), "info", "long.mcap"], cwd=d, capture_output=True,
                               text=True, timeout=60)
         assert info.returncode == 0 and "status     interrupted" in info.stdout, info
-        # Other commands do not: SIGINT ends the process, with no Python traceback.
+        # `naxle sweep` too: the runs under way end as interrupted rows, the CSV is renamed into
+        # place with the rows that ran, and the exit code is 130. No Python traceback.
         (d / "long_sweep.toml").write_text(long_sweep)
         code, err = interrupt(exe, ["sweep", "long_sweep.toml", "--quiet"], d, None)
-        assert code == -signal.SIGINT, f"{name}: {code} {err}"
+        assert code == 130, f"{name}: {code} {err}"
         assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+        lines = (d / "long_sweep.csv").read_text().splitlines()
+        assert lines and "error" in lines[0], lines
+        assert all("interrupted at t = " in row for row in lines[1:]), lines
+        assert not [p.name for p in d.iterdir() if p.name.endswith(".tmp")]
 
 
 @pytest.mark.parametrize(("inherited", "expected"), [

@@ -154,3 +154,40 @@ def test_bad_files(tmp_path) -> None:
     bad.write_text("axles = [0.2, \n")
     with pytest.raises(naxle.ConfigError, match="cannot parse TOML"):
         naxle.Robot.from_toml(bad)
+
+
+def test_recording_errors_keep_the_os_error(tmp_path) -> None:
+    import errno
+    import os
+
+    robot, surface, torque, _ = naxle.scenario("paper-case1")
+    traj = naxle.simulate(robot, surface, torque, 0.01, dt_out=0.01)
+    (tmp_path / "file").write_text("")
+    cases = [
+        (tmp_path / "no_such_dir" / "x.mcap", errno.ENOENT, "No such file or directory"),
+        (tmp_path / "file" / "x.mcap", errno.ENOTDIR, "Not a directory"),
+    ]
+    if os.path.exists("/dev/full"):
+        # Every write to /dev/full fails with ENOSPC (a device is written in place).
+        cases.append(("/dev/full", errno.ENOSPC, "No space left on device"))
+    for path, code, text in cases:
+        with pytest.raises(naxle.RecordingError) as info:
+            traj.to_mcap(path)
+        e = info.value
+        assert isinstance(e, OSError) and isinstance(e, naxle.NaxleError)
+        assert e.errno == code, (path, e.errno, str(e))
+        assert e.strerror == text, str(e)
+        assert e.filename == str(path)
+        assert text in str(e) and str(path) in str(e), str(e)
+    assert sorted(os.listdir(tmp_path)) == ["file"], "no temporary file remains"
+    if os.path.exists("/dev/full"):
+        assert not os.path.isfile("/dev/full")
+    with pytest.raises(naxle.RecordingError) as info:
+        naxle.read_mcap(tmp_path / "missing.mcap")
+    assert info.value.errno == errno.ENOENT and "missing.mcap" in str(info.value)
+    # Not an OS error: no errno, the message names the file.
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"not an mcap file at all")
+    with pytest.raises(naxle.RecordingError, match="garbage.mcap") as info:
+        naxle.read_mcap(garbage)
+    assert info.value.errno is None

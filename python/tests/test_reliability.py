@@ -185,6 +185,50 @@ def test_surface_parse_error_names_the_field_path() -> None:
     assert "mu_peak" in str(info.value), str(info.value)
 
 
+def test_surface_field_is_named_once() -> None:
+    with pytest.raises(naxle.ConfigError) as info:
+        naxle.Surface({"model": "table", "lon_peak": "x"})
+    assert "`lon_peak`: invalid type" in str(info.value)
+    assert str(info.value).count("lon_peak") == 1, str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("spec", "path"),
+    [
+        ({"kind": "waves", "amplitude": "big", "wavelength": 1.0}, "terrain[0].amplitude"),
+        (
+            [{"kind": "flat"}, {"kind": "bump", "center": [0, 0], "radius": 1, "height": "x"}],
+            "terrain[1].height",
+        ),
+        (
+            {"kind": "grid", "origin": [0, 0], "spacing": [1, 1], "heights": [[0, 1], [1, "a"]]},
+            "terrain[0].heights[1][1]",
+        ),
+    ],
+)
+def test_terrain_dict_errors_name_the_field(spec: Any, path: str) -> None:
+    """Terrain components are tagged by `kind`: the failing field is still named."""
+    with pytest.raises(naxle.ConfigError) as info:
+        naxle.Terrain(spec)
+    assert f"`{path}`: invalid type" in str(info.value), str(info.value)
+    with pytest.raises(naxle.ConfigError) as info:
+        naxle.simulate(naxle.Robot(), "ice", "paper", 0.01, terrain=spec)
+    assert f"`{path}`" in str(info.value), str(info.value)
+
+
+def test_sweep_row_errors_name_the_path() -> None:
+    result = naxle.sweep("paper-case1", [{"robot.motor.stiffness": "x"}])
+    assert "`robot.motor.stiffness`: invalid type" in result["error"][0]
+
+
+@pytest.mark.parametrize("key", ["t_end", "control_period"])
+def test_simulate_many_number_keys_are_config_errors(key: str) -> None:
+    job: dict[str, Any] = dict(robot=naxle.Robot(), surface="ice", torque="paper", t_end=0.05)
+    job[key] = "soon"
+    with pytest.raises(naxle.ConfigError, match=f"jobs\\[0\\]: `{key}` must be a number, not str"):
+        naxle.simulate_many([job])
+
+
 def test_simulate_many_names_the_failing_job() -> None:
     robot = naxle.Robot()
     good = dict(robot=robot, surface="ice", torque="paper", t_end=0.05)

@@ -8,7 +8,9 @@
 //!
 //! Exit codes: 0 success (and `--help`, `--version`); 1 a run that failed (the recording is
 //! still valid and holds the trajectory up to the failure plus an error record); 2 bad usage or
-//! invalid input; 130 a run stopped by Ctrl-C (the recording is finalized).
+//! invalid input; 3 an I/O failure (no space left on the device, permission denied, a read-only
+//! file system: the OS message is in the error); 130 a run or sweep stopped by SIGINT, SIGTERM
+//! or SIGHUP (the recording or the CSV is finalized).
 
 mod commands;
 mod output;
@@ -16,8 +18,10 @@ mod scenario;
 
 use std::ffi::OsString;
 use std::io::Write;
+use std::sync::{Mutex, Once};
 
 use clap::{Parser, Subcommand};
+use naxle_core::StopFlag;
 
 /// Simulate N-axle skid-steered robots and work with their MCAP recordings.
 #[derive(Debug, Parser)]
@@ -52,8 +56,37 @@ pub(crate) enum Outcome {
     Success,
     /// The run failed; the file was written (exit 1).
     RunFailed,
-    /// The run was stopped by Ctrl-C; the file was written (exit 130).
+    /// The run or sweep was stopped by SIGINT, SIGTERM or SIGHUP; the file was written (exit 130).
     Interrupted,
+}
+
+/// The exit code of an error: 3 for an I/O failure ([`output::is_io_failure`]), 2 for bad usage
+/// or input.
+pub(crate) const EXIT_IO: u8 = 3;
+
+/// The stop flag of the command running now, set by the signal handler.
+static CURRENT_STOP: Mutex<Option<StopFlag>> = Mutex::new(None);
+
+/// A new stop flag that SIGINT, SIGTERM and SIGHUP set (for the rest of the process, or until
+/// the next call replaces it). The handler is installed once per process, on the first call;
+/// it runs on a thread of its own (the `ctrlc` crate), not in the signal context.
+pub(crate) fn stop_on_signals() -> StopFlag {
+    static INSTALL: Once = Once::new();
+    let flag = StopFlag::new();
+    if let Ok(mut current) = CURRENT_STOP.lock() {
+        *current = Some(flag.clone());
+    }
+    INSTALL.call_once(|| {
+        // Fails only when another handler of the `ctrlc` crate exists in the process.
+        let _ = ctrlc::set_handler(|| {
+            if let Ok(current) = CURRENT_STOP.lock() {
+                if let Some(flag) = current.as_ref() {
+                    flag.stop();
+                }
+            }
+        });
+    });
+    flag
 }
 
 /// Runs the `naxle` command line `args` (the first item is the program name, as in
@@ -64,8 +97,9 @@ pub(crate) enum Outcome {
 /// stderr (exit 2), then what the subcommand prints. Stdout is flushed before returning, so a
 /// caller that is not a Rust `main` (the Python console script) loses nothing.
 ///
-/// `naxle run` installs a process-wide Ctrl-C handler (the first call in a process only) that
-/// stops the run cleanly, finalizes the recording and returns 130.
+/// `naxle run` and `naxle sweep` install a process-wide handler of SIGINT, SIGTERM and SIGHUP
+/// (once per process) that stops the run or the sweep cleanly, finalizes the recording or the
+/// CSV and returns 130.
 pub fn main_from_args<I, T>(args: I) -> u8
 where
     I: IntoIterator<Item = T>,
@@ -101,8 +135,52 @@ fn dispatch(cli: Cli) -> u8 {
         Ok(Outcome::Interrupted) => 130,
         Err(e) if output::is_broken_pipe(&e) => 0,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            2
+            eprintln!("error: {}", error_text(&e));
+            if output::is_io_failure(&e) {
+                EXIT_IO
+            } else {
+                2
+            }
         }
+    }
+}
+
+/// The message of an error and its causes, joined by ": " as `{:#}` does, without a cause that
+/// the text so far already ends with (an error that shows its source, like
+/// `naxle_mcap::McapError::Io`, would print the OS message twice).
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.ends_with(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_error_text_shows_each_cause_once() {
+        let mcap = naxle_mcap::McapError::Io {
+            path: "x.mcap".into(),
+            source: std::io::Error::from_raw_os_error(28),
+        };
+        let e = anyhow::Error::new(mcap).context("cannot write x.mcap");
+        let text = error_text(&e);
+        assert_eq!(text.matches("No space left on device").count(), 1, "{text}");
+        assert!(
+            text.starts_with("cannot write x.mcap: x.mcap: No space"),
+            "{text}"
+        );
+        let e = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(error_text(&e), "outer: inner");
     }
 }

@@ -69,7 +69,7 @@ pub fn load(source: Source) -> Result<Loaded> {
             })
         }
         Source::File(path) => {
-            let text = std::fs::read_to_string(path)
+            let text = naxle_core::config::read_config_text(path)
                 .with_context(|| format!("cannot read scenario file {}", path.display()))?;
             let label = path.display().to_string();
             let config = if is_json(path) {

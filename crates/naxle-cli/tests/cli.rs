@@ -563,6 +563,14 @@ fn an_output_grid_over_the_sample_limit_exits_2_before_running() {
         "{:?}",
         mcap_files(dir.path())
     );
+    // `check` refuses it too, with the same message.
+    std::fs::write(
+        dir.path().join("fine.toml"),
+        "robot = \"paper\"\nsurface = \"ice\"\ntorque = \"paper\"\nt_end = 4.0\n[solver]\ndt_out = 1e-12\n",
+    )
+    .unwrap();
+    let o = naxle(dir.path(), &["check", "fine.toml"]);
+    assert_usage_error(&o, &["solver.dt_out", "1e-12", "t_end", "100000000"]);
 }
 
 #[test]
@@ -644,4 +652,97 @@ fn a_sweep_grid_over_the_run_limit_exits_2_before_allocating() {
         ],
     );
     assert!(!dir.path().join("big.csv").exists());
+}
+
+#[test]
+fn torque_mistakes_are_named_by_check_and_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let head = "robot = \"paper\"\nsurface = \"ice\"\nt_end = 0.1\n";
+    let cases: &[(&str, &[&str])] = &[
+        (
+            "[torque]\npreset = \"paper\"\nfoo = 1\n",
+            &[
+                "unknown field `foo` in `torque`",
+                "`preset` or `schedule`",
+                "line 6",
+                "foo = 1",
+            ],
+        ),
+        (
+            "[torque]\nschedule = [[0.0, [1, 1, 1, 1]], [1.0, [1, 1, 1, 1]], [2.0, \"x\"]]\n",
+            &[
+                "`torque.schedule[2][1]`",
+                "string \"x\"",
+                "list of wheel torques",
+            ],
+        ),
+        (
+            "[torque]\nschedule = [[0.0, [1, 1, \"a\", 1]]]\n",
+            &["`torque.schedule[0][1][2]`", "string \"a\"", "a number"],
+        ),
+        (
+            "[torque]\nschedule = [[0.0]]\n",
+            &["`torque.schedule[0]` has 1 item; expected 2"],
+        ),
+        (
+            "torque = 7\n",
+            &["integer `7`", "torque preset name (`paper`)"],
+        ),
+        (
+            "[torque]\npreset = 7\n",
+            &["integer `7`", "`torque.preset`"],
+        ),
+    ];
+    for (i, (torque, needles)) in cases.iter().enumerate() {
+        let file = write(d, &format!("t{i}.toml"), &format!("{head}{torque}"));
+        for sub in ["check", "run"] {
+            let o = naxle(
+                d,
+                &[sub, &file, "-o", "never.mcap"][..if sub == "run" { 4 } else { 2 }],
+            );
+            assert_usage_error(&o, needles);
+            assert!(!stderr(&o).contains("untagged"), "{}", stderr(&o));
+        }
+    }
+    assert!(mcap_files(d).is_empty());
+    // The accepted forms still run.
+    for torque in [
+        "torque = \"paper\"\n",
+        "[torque]\npreset = \"paper\"\n",
+        "[torque]\nschedule = [[0.0, [1, 1, 1, 1]], [0.05, [2.0, 2.0, 0.0, 0.0]]]\n",
+    ] {
+        let file = write(d, "ok.toml", &format!("{head}{torque}"));
+        let o = naxle(d, &["check", &file]);
+        assert_eq!(o.status.code(), Some(0), "{torque}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn check_refuses_the_initial_state_that_run_refuses_with_the_same_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let head = "robot = \"paper\"\nsurface = \"ice\"\ntorque = \"paper\"\nt_end = 0.1\n[initial]\n";
+    for (i, (initial, needles)) in [
+        ("q = [0.0, 0.0, 0.1]\n", &["`initial.q`", "got 3"][..]),
+        ("v = [0.0]\n", &["`initial.v`", "got 1"][..]),
+        (
+            "q = [0.0, 0.0, 0.1, 0.0, 0.0, nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n",
+            &["`initial.q`"][..],
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let file = write(d, &format!("i{i}.toml"), &format!("{head}{initial}"));
+        let check = naxle(d, &["check", &file]);
+        let run = naxle(d, &["run", &file, "-o", "never.mcap", "--quiet"]);
+        assert_usage_error(&check, needles);
+        assert_usage_error(&run, needles);
+        assert_eq!(stderr(&check), stderr(&run), "the same message");
+        for o in [&check, &run] {
+            assert!(!stderr(o).contains("q0") && !stderr(o).contains("v0"), "{}", stderr(o));
+        }
+    }
+    assert!(mcap_files(d).is_empty());
 }

@@ -185,3 +185,43 @@ fn bad_paths_and_files_exit_two_before_running() {
     );
     assert_usage_error(&naxle(dir.path(), &["sweep", "unknownkey.toml"]), &["runs"]);
 }
+
+#[test]
+fn rows_are_in_grid_order_and_replace_the_old_output_at_the_end() {
+    // Runs of different lengths on three threads finish out of order; the CSV is in grid order.
+    // The old file is replaced by the complete new one, and no temporary file is left.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("s.toml"),
+        "preset = \"paper-case1\"\n[grid]\nt_end = [0.4, 0.01, 0.2, 0.02, 0.1, 0.03]\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("out.csv"), "old\n").unwrap();
+    let o = naxle(
+        dir.path(),
+        &[
+            "sweep",
+            "s.toml",
+            "-o",
+            "out.csv",
+            "--threads",
+            "3",
+            "--quiet",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (header, rows) = read_csv(&dir.path().join("out.csv"));
+    let t_end = column(&header, "t_end");
+    let order: Vec<&str> = rows.iter().map(|r| r[t_end].as_str()).collect();
+    assert_eq!(order, ["0.4", "0.01", "0.2", "0.02", "0.1", "0.03"]);
+    for r in &rows {
+        assert_eq!(r.len(), header.len());
+        assert_eq!(r[column(&header, "error")], "");
+    }
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["out.csv", "s.toml"]);
+}

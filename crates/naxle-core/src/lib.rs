@@ -61,7 +61,8 @@ pub use outputs::{Quantity, WheelOutputs, WHEEL_QUANTITY_COUNT};
 pub use scenario::{RobotSpec, Scenario, ScenarioConfig, SCENARIO_PRESETS};
 pub use simulate::{
     replay, run, simulate, Controller, Figures, Method, RunSummary, Sample, SampleObserver,
-    SimOptions, SimOutput, SolverSettings, TorqueConfig, TorqueInput, TorqueSchedule, Trajectory,
+    SimOptions, SimOutput, SolverSettings, StopFlag, TorqueConfig, TorqueInput, TorqueSchedule,
+    Trajectory,
 };
 pub use terrain::{Terrain, TerrainConfig, World};
 pub use traction::{

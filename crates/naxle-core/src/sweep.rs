@@ -45,8 +45,8 @@ use crate::error::{NaxleError, Result};
 use crate::model::Model;
 use crate::scenario::ScenarioConfig;
 use crate::simulate::{
-    run, Figures, RunSummary, Sample, SampleObserver, SimOptions, Tee, TorqueInput, TorqueSchedule,
-    Trajectory,
+    run, Figures, RunSummary, Sample, SampleObserver, SimOptions, StopFlag, Tee, TorqueInput,
+    TorqueSchedule, Trajectory,
 };
 use crate::terrain::World;
 
@@ -504,31 +504,50 @@ pub fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |p| p.get())
 }
 
+/// What became of one job of [`parallel_map`].
+#[derive(Debug)]
+pub enum JobResult<R> {
+    /// The job ran to its end and returned this.
+    Done(R),
+    /// The job panicked: the panic's message ([`panic_message`]).
+    Panicked(String),
+    /// The job was never started: the [`StopFlag`] was set first.
+    NotStarted,
+}
+
 /// The thread pool of sweeps and of Python's `simulate_many`: runs `job(i)` for every
 /// `i in 0..n` on `threads` worker threads (at least 1, at most `n`), each taking the next index
 /// when it is free, and returns the results in index order. `progress(done)` is called after
-/// each finished job (from the worker threads). A job that panics gives `Err(message)` of the
-/// panic ([`panic_message`]) in its place; the other jobs still run.
+/// each finished job (from the worker threads). A job that panics gives
+/// [`JobResult::Panicked`] in its place; the other jobs still run. Once `stop` is set no job
+/// starts ([`JobResult::NotStarted`]); the running ones stop themselves if they watch the same
+/// flag (through [`SimOptions::stop`]).
 pub fn parallel_map<R: Send>(
     n: usize,
     threads: usize,
     job: &(dyn Fn(usize) -> R + Sync),
     progress: &(dyn Fn(usize) + Sync),
-) -> Vec<std::result::Result<R, String>> {
+    stop: Option<&StopFlag>,
+) -> Vec<JobResult<R>> {
     let threads = threads.max(1).min(n.max(1));
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<std::result::Result<R, String>>>> =
-        (0..n).map(|_| Mutex::new(None)).collect();
+    let slots: Vec<Mutex<Option<JobResult<R>>>> = (0..n).map(|_| Mutex::new(None)).collect();
     let pool = catch_unwind(AssertUnwindSafe(|| {
         std::thread::scope(|s| {
             for _ in 0..threads {
                 s.spawn(|| loop {
+                    if stop.is_some_and(StopFlag::is_set) {
+                        break;
+                    }
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     if i >= n {
                         break;
                     }
-                    let out = catch_unwind(AssertUnwindSafe(|| job(i))).map_err(panic_message);
+                    let out = match catch_unwind(AssertUnwindSafe(|| job(i))) {
+                        Ok(r) => JobResult::Done(r),
+                        Err(p) => JobResult::Panicked(panic_message(p)),
+                    };
                     if let Ok(mut slot) = slots[i].lock() {
                         *slot = Some(out);
                     }
@@ -537,18 +556,21 @@ pub fn parallel_map<R: Send>(
             }
         })
     }));
-    // Only a panic outside a job (in `progress`) can leave a slot empty.
+    // A slot stays empty when the stop came first, or after a panic outside a job (in
+    // `progress`).
     let lost = match pool {
-        Ok(()) => "a worker thread ended early".to_owned(),
-        Err(p) => panic_message(p),
+        Ok(()) => None,
+        Err(p) => Some(panic_message(p)),
     };
     slots
         .into_iter()
-        .map(|slot| {
-            slot.into_inner()
-                .ok()
-                .flatten()
-                .unwrap_or_else(|| Err(lost.clone()))
+        .map(|slot| match slot.into_inner().ok().flatten() {
+            Some(r) => r,
+            None => match (&lost, stop.is_some_and(StopFlag::is_set)) {
+                (_, true) => JobResult::NotStarted,
+                (Some(m), false) => JobResult::Panicked(m.clone()),
+                (None, false) => JobResult::Panicked("a worker thread ended early".into()),
+            },
         })
         .collect()
 }
@@ -557,15 +579,13 @@ pub fn parallel_map<R: Send>(
 type RunOutcome = (Metrics, Option<Box<SweepRun>>);
 
 /// Runs one configuration; never fails (a failure is in `metrics.error`).
-fn run_one(config: &Value, keep: bool) -> RunOutcome {
+fn run_one(config: &Value, keep: bool, stop: Option<&StopFlag>) -> RunOutcome {
     let start = Instant::now();
     let result = catch_unwind(AssertUnwindSafe(|| -> Result<RunOutcome> {
         let config: ScenarioConfig =
-            serde_json::from_value(config.clone()).map_err(|e| NaxleError::Parse {
-                source_name: "the sweep configuration".into(),
-                message: e.to_string(),
-            })?;
-        let sc = config.build()?;
+            crate::config::from_json(config, "the sweep configuration", "")?;
+        let mut sc = config.build()?;
+        sc.options.stop = stop.cloned();
         let mut metrics = MetricsObserver::default();
         let input = TorqueInput::Schedule(&sc.torque);
         if keep {
@@ -621,10 +641,7 @@ pub fn prepare_sweep(base: &Value, variations: &[Variation]) -> Result<Vec<Value
             ),
         });
     }
-    serde_json::from_value::<ScenarioConfig>(base.clone()).map_err(|e| NaxleError::Parse {
-        source_name: "the base scenario of the sweep".into(),
-        message: e.to_string(),
-    })?;
+    crate::config::from_json::<ScenarioConfig>(base, "the base scenario of the sweep", "")?;
     variations
         .iter()
         .enumerate()
@@ -645,37 +662,65 @@ pub fn prepare_sweep(base: &Value, variations: &[Variation]) -> Result<Vec<Value
         .collect()
 }
 
-/// [`run_sweep`] with a callback `progress(done)` after each finished run (from the worker
-/// threads).
-pub fn run_sweep_with_progress(
+/// A callback with the index of a run and its row.
+pub type RowCallback<'a> = &'a (dyn Fn(usize, &SweepRow) + Sync);
+
+/// What a caller of [`run_sweep_with`] can watch and control. The default watches nothing.
+#[derive(Clone, Copy, Default)]
+pub struct SweepHooks<'a> {
+    /// Called with the number of finished runs after each run (from the worker threads).
+    pub progress: Option<&'a (dyn Fn(usize) + Sync)>,
+    /// Called with the index of each run and its row as soon as the run has finished (from the
+    /// worker threads, in the order the runs finish): to write rows as they come.
+    pub on_row: Option<RowCallback<'a>>,
+    /// Stops the sweep: the running runs end as interrupted (their rows say so), and no new
+    /// run starts (those rows say "not run").
+    pub stop: Option<&'a StopFlag>,
+}
+
+/// The error of a row whose run was never started because the sweep was stopped.
+pub const NOT_RUN: &str = "not run: the sweep was stopped first";
+
+/// [`run_sweep`] with [`SweepHooks`]: progress, each row as it finishes, and a stop flag.
+pub fn run_sweep_with(
     base: &Value,
     variations: &[Variation],
     threads: usize,
     keep_trajectories: bool,
-    progress: &(dyn Fn(usize) + Sync),
+    hooks: SweepHooks<'_>,
 ) -> Result<Vec<SweepRow>> {
     let configs = prepare_sweep(base, variations)?;
+    let row = |i: usize, (metrics, run): RunOutcome| SweepRow {
+        overrides: variations[i].clone(),
+        metrics,
+        run,
+    };
     let outcomes = parallel_map(
         configs.len(),
         threads,
-        &|i| run_one(&configs[i], keep_trajectories),
-        progress,
+        &|i| {
+            let r = row(i, run_one(&configs[i], keep_trajectories, hooks.stop));
+            if let Some(on_row) = hooks.on_row {
+                on_row(i, &r);
+            }
+            r
+        },
+        hooks.progress.unwrap_or(&|_| {}),
+        hooks.stop,
     );
     Ok(outcomes
         .into_iter()
-        .zip(variations)
-        .map(|(outcome, v)| {
-            let (metrics, run) = outcome.unwrap_or_else(|message| {
+        .enumerate()
+        .map(|(i, outcome)| match outcome {
+            JobResult::Done(r) => r,
+            JobResult::Panicked(message) => row(
+                i,
                 (
                     Metrics::failed(format!("internal error (Rust panic): {message}"), f64::NAN),
                     None,
-                )
-            });
-            SweepRow {
-                overrides: v.clone(),
-                metrics,
-                run,
-            }
+                ),
+            ),
+            JobResult::NotStarted => row(i, (Metrics::failed(NOT_RUN.into(), 0.0), None)),
         })
         .collect())
 }
@@ -690,7 +735,13 @@ pub fn run_sweep(
     threads: usize,
     keep_trajectories: bool,
 ) -> Result<Vec<SweepRow>> {
-    run_sweep_with_progress(base, variations, threads, keep_trajectories, &|_| {})
+    run_sweep_with(
+        base,
+        variations,
+        threads,
+        keep_trajectories,
+        SweepHooks::default(),
+    )
 }
 
 #[cfg(test)]
@@ -860,16 +911,89 @@ mod tests {
             &|_| {
                 done.fetch_add(1, Ordering::Relaxed);
             },
+            None,
         );
         assert_eq!(done.load(Ordering::Relaxed), 7);
         for (i, r) in out.iter().enumerate() {
             match r {
-                Ok(v) => assert_eq!(*v, i * i),
-                Err(m) => assert_eq!((i, m.as_str()), (4, "job 4 failed")),
+                JobResult::Done(v) => assert_eq!(*v, i * i),
+                JobResult::Panicked(m) => assert_eq!((i, m.as_str()), (4, "job 4 failed")),
+                JobResult::NotStarted => panic!("job {i} not started"),
             }
         }
-        assert!(out[4].is_err());
-        assert!(parallel_map(0, 4, &|i| i, &|_| {}).is_empty());
+        assert!(matches!(out[4], JobResult::Panicked(_)));
+        assert!(parallel_map(0, 4, &|i| i, &|_| {}, None).is_empty());
+    }
+
+    #[test]
+    fn parallel_map_starts_nothing_after_a_stop() {
+        let stop = StopFlag::new();
+        // One thread: job 2 sets the flag, so jobs 3.. never start.
+        let out = parallel_map(
+            6,
+            1,
+            &|i| {
+                if i == 2 {
+                    stop.stop();
+                }
+                i
+            },
+            &|_| {},
+            Some(&stop),
+        );
+        for (i, r) in out.iter().enumerate() {
+            match (i, r) {
+                (0..=2, JobResult::Done(v)) => assert_eq!(*v, i),
+                (3.., JobResult::NotStarted) => {}
+                _ => panic!("job {i}: {r:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_stopped_sweep_interrupts_its_runs_and_streams_the_rows() {
+        let vars = grid(vec![(
+            "surface".into(),
+            vec![json!("loose_gravel"), json!("ice"), json!("snow")],
+        )])
+        .unwrap();
+        let mut long = base();
+        long["t_end"] = json!(1000.0);
+        long["solver"]["dt_out"] = json!(1.0);
+        let stop = StopFlag::new();
+        let seen = Mutex::new(Vec::new());
+        // The first run stops the sweep from its progress bar's thread after some steps.
+        let rows = std::thread::scope(|s| {
+            s.spawn(|| {
+                std::thread::sleep(std::time::Duration::from_millis(200));
+                stop.stop();
+            });
+            run_sweep_with(
+                &long,
+                &vars,
+                1,
+                false,
+                SweepHooks {
+                    on_row: Some(&|i, r: &SweepRow| {
+                        seen.lock().unwrap().push((i, r.metrics.clone()))
+                    }),
+                    stop: Some(&stop),
+                    ..SweepHooks::default()
+                },
+            )
+            .unwrap()
+        });
+        assert_eq!(rows.len(), 3);
+        let first = rows[0].metrics.error.as_deref().unwrap();
+        assert!(first.contains("interrupted"), "{first}");
+        assert!(rows[0].metrics.accepted_steps > 0);
+        for r in &rows[1..] {
+            assert_eq!(r.metrics.error.as_deref(), Some(NOT_RUN));
+        }
+        let seen = seen.into_inner().unwrap();
+        assert_eq!(seen.len(), 1, "only the run that ran is streamed");
+        assert_eq!(seen[0].0, 0);
+        assert_eq!(seen[0].1.error, rows[0].metrics.error);
     }
 
     #[test]

@@ -329,12 +329,11 @@ impl Terrain {
                     }
                 }
             }
-            configs.push(serde_json::from_value::<TerrainConfig>(item).map_err(|e| {
-                NaxleError::Parse {
-                    source_name: format!("terrain[{k}]"),
-                    message: e.to_string(),
-                }
-            })?);
+            configs.push(crate::config::from_json::<TerrainConfig>(
+                &item,
+                "terrain",
+                &format!("terrain[{k}]"),
+            )?);
         }
         Terrain::new(&configs, base_dir)
     }
@@ -525,15 +524,14 @@ fn rows_to_grid(field: &str, rows: &[Vec<f64>]) -> Result<(usize, usize, Vec<f64
 
 fn read_grid_file(field: &str, path: &Path) -> Result<(usize, usize, Vec<f64>)> {
     let bad = |why: String| invalid(field, path.display(), why);
-    let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot read the file: {e}")))?;
-    // A CSV line holds at least 2 bytes per value; an .npy 8 (or 4) per value plus a header.
-    if meta.len() > (MAX_GRID_POINTS as u64) * 40 + 65_536 {
-        return Err(bad(format!(
-            "the file is {} bytes: larger than any grid of at most {MAX_GRID_POINTS} heights",
-            meta.len()
-        )));
-    }
-    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read the file: {e}")))?;
+    // A CSV value takes at most ~40 bytes; an .npy 8 (or 4) per value plus a header. A larger
+    // file (or a device, a pipe) is refused after that many bytes.
+    let bytes = crate::config::read_bounded(path, (MAX_GRID_POINTS as u64) * 40 + 65_536)
+        .map_err(|e| {
+            bad(format!(
+                "cannot read the file: {e} (no grid of at most {MAX_GRID_POINTS} heights is that large)"
+            ))
+        })?;
     let is_npy = bytes.starts_with(b"\x93NUMPY");
     let (nx, ny, values) = if is_npy {
         parse_npy(&bytes).map_err(bad)?
@@ -838,20 +836,16 @@ pub fn read_terrain_file(path: &Path) -> Result<(Vec<TerrainConfig>, PathBuf)> {
         terrain: Vec<TerrainConfig>,
     }
     let name = path.display().to_string();
-    let meta = std::fs::metadata(path).map_err(|e| NaxleError::Parse {
-        source_name: name.clone(),
-        message: format!("cannot read the terrain file: {e}"),
-    })?;
-    if meta.len() > 256 << 20 {
-        return Err(NaxleError::Parse {
-            source_name: name,
-            message: format!("{} bytes: a terrain file may have at most 256 MiB (put large grids in an .npy file)", meta.len()),
-        });
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| NaxleError::Parse {
-        source_name: name.clone(),
-        message: format!("cannot read the terrain file: {e}"),
-    })?;
+    // A terrain file may hold inline grids: up to 256 MiB (larger grids go in an .npy file).
+    let text = crate::config::read_bounded(path, 256 << 20)
+        .and_then(|b| {
+            String::from_utf8(b)
+                .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
+        })
+        .map_err(|e| NaxleError::Parse {
+            source_name: name.clone(),
+            message: format!("cannot read the terrain file: {e} (put large grids in an .npy file)"),
+        })?;
     let parse_err = |message: String| NaxleError::Parse {
         source_name: name.clone(),
         message,
@@ -875,13 +869,11 @@ pub fn read_terrain_file(path: &Path) -> Result<(Vec<TerrainConfig>, PathBuf)> {
         items
             .into_iter()
             .enumerate()
-            .map(|(k, item)| {
-                serde_json::from_value(item).map_err(|e| parse_err(format!("terrain[{k}]: {e}")))
-            })
+            .map(|(k, item)| crate::config::from_json(&item, &name, &format!("terrain[{k}]")))
             .collect::<Result<Vec<_>>>()?
     } else {
         toml::from_str::<File>(&text)
-            .map_err(|e| parse_err(e.to_string()))?
+            .map_err(|e| parse_err(crate::config::toml_message(&e)))?
             .terrain
     };
     let dir = path

@@ -166,7 +166,14 @@ fn terrain_presets_move_the_suspension() {
 fn invalid_name(e: &NaxleError) -> String {
     match e {
         NaxleError::InvalidParameter { name, .. } => name.clone(),
-        NaxleError::Parse { source_name, .. } => source_name.clone(),
+        // A parse error names the field path first (`terrain[0].slope`: …), when it has one.
+        NaxleError::Parse {
+            source_name,
+            message,
+        } => message
+            .strip_prefix('`')
+            .and_then(|m| m.split_once("`: "))
+            .map_or_else(|| source_name.clone(), |(path, _)| path.to_owned()),
         other => panic!("expected an invalid parameter, got {other:?}"),
     }
 }
@@ -209,7 +216,7 @@ fn bad_terrain_input_is_a_typed_error_naming_the_field() {
         (r#"[{"kind": "plane"}]"#, "terrain[0]"),
         (
             r#"[{"kind": "plane", "slope": [0, 0]}, {"kind": "volcano"}]"#,
-            "terrain[1]",
+            "terrain[1].kind",
         ),
         (
             r#"[{"kind": "plane", "slope": [0, 0], "tilt": 3}]"#,

@@ -64,7 +64,7 @@ mod writer;
 pub use figures::Figures;
 pub use info::{schedule_json, RunInfo, ScenarioFile};
 pub use reader::{read_recording, visit_messages, Recording, TopicInfo, MAX_RECORD_BYTES};
-pub use writer::{write_trajectory, McapRecorder};
+pub use writer::{temporary_path, write_trajectory, McapRecorder, OutputFile};
 
 /// The per-sample topics of a recording, in the order they are written for one sample (the
 /// recording also has [`TERRAIN_TOPIC`], one message per run).
@@ -101,8 +101,9 @@ pub enum McapError {
         /// The cause.
         source: std::io::Error,
     },
-    /// The MCAP library failed.
-    #[error("{path}: MCAP error: {source}")]
+    /// The MCAP library failed (an I/O error of the library is [`McapError::Io`] when this
+    /// crate makes the error, see [`McapError::from_mcap`]; its OS message is shown either way).
+    #[error("{path}: MCAP error: {}", mcap_message(source))]
     Mcap {
         /// The file.
         path: String,
@@ -120,6 +121,40 @@ pub enum McapError {
     /// The inputs disagree (e.g. a trajectory for another model).
     #[error("{0}")]
     Invalid(String),
+}
+
+/// The text of an error of the MCAP library, with the OS message of an I/O error (the
+/// library's own text, "I/O error from writing, or reading a compression stream", drops it).
+fn mcap_message(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
+}
+
+impl McapError {
+    /// The error of the MCAP library `source` on the file `path`: [`McapError::Io`] when it is an
+    /// I/O error (a full disk, ...), so that the OS error and its message are kept;
+    /// [`McapError::Mcap`] otherwise.
+    pub fn from_mcap(path: String, source: mcap::McapError) -> McapError {
+        match source {
+            mcap::McapError::Io(source) => McapError::Io { path, source },
+            source => McapError::Mcap { path, source },
+        }
+    }
+
+    /// The operating-system error behind this error, if there is one: a file that could not be
+    /// created, written, renamed or read (also inside an error of the MCAP library).
+    pub fn io_error(&self) -> Option<&std::io::Error> {
+        match self {
+            McapError::Io { source, .. } => Some(source),
+            McapError::Mcap {
+                source: mcap::McapError::Io(source),
+                ..
+            } => Some(source),
+            _ => None,
+        }
+    }
 }
 
 /// Simulated time [s] as MCAP nanoseconds (negative times clamp to 0).

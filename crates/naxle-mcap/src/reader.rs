@@ -118,6 +118,12 @@ fn extend(dst: &mut Vec<f64>, src: &[Option<f64>]) {
 }
 
 /// Reads a recording written by [`crate::McapRecorder`].
+///
+/// A recording read back is one consistent trajectory: every array has the length its sizes
+/// (`nq`, `nv`, `n_wheels` of the metadata) and the number of samples give, `q_names` and
+/// `v_names` are empty or name every entry. A file that is damaged, hostile or not a naxle
+/// recording is an error ([`McapError`]), never a panic and never an allocation larger than
+/// [`MAX_RECORD_BYTES`] per record.
 pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
     let path = path.as_ref();
     let shown = path.display().to_string();
@@ -130,6 +136,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         path: shown.clone(),
         reason,
     };
+    check_summary(&bytes).map_err(format)?;
     let summary = Summary::read(&bytes)
         .map_err(mcap_err)?
         .ok_or_else(|| format("no summary section: the file was not finished".into()))?;
@@ -139,6 +146,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         ..Default::default()
     };
     for mi in &summary.metadata_indexes {
+        check_index(&bytes, mi.offset, mi.length, METADATA).map_err(format)?;
         let md = mcap::read::metadata(&bytes, mi).map_err(mcap_err)?;
         if md.name == METADATA_NAME {
             let object: serde_json::Map<String, Value> = md
@@ -160,23 +168,52 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
             "no `{METADATA_NAME}` metadata record: not a naxle recording"
         )));
     }
+    // A size is a whole number no larger than a message can hold entries (each takes at least
+    // 2 bytes of JSON in a record of at most MAX_RECORD_BYTES): a consumer can then multiply it
+    // by the number of samples, or shape an array with it, without overflow.
     let size = |key: &str| -> Result<usize, McapError> {
-        rec.metadata[key]
-            .as_u64()
-            .map(|n| n as usize)
-            .ok_or_else(|| format(format!("metadata `{METADATA_NAME}` lacks `{key}`")))
+        match &rec.metadata[key] {
+            Value::Null => Err(format(format!("metadata `{METADATA_NAME}` lacks `{key}`"))),
+            value => value
+                .as_u64()
+                .and_then(|n| usize::try_from(n).ok())
+                .filter(|&n| n <= MAX_RECORD_BYTES / 2)
+                .ok_or_else(|| {
+                    let shown: String = value.to_string().chars().take(40).collect();
+                    format(format!(
+                        "metadata `{METADATA_NAME}`: `{key}` = {shown} is not a size (a whole \
+                         number from 0 to {})",
+                        MAX_RECORD_BYTES / 2
+                    ))
+                }),
+        }
     };
     let t = &mut rec.trajectory;
     t.nq = size("nq")?;
     t.nv = size("nv")?;
     t.n_wheels = size("n_wheels")?;
-    let names = |key: &str| -> Vec<String> {
-        serde_json::from_value(rec.metadata[key].clone()).unwrap_or_default()
+    // The names of the entries of `q` and `v`: absent from a file is no names; present, one per
+    // entry (a consumer looks entries up by name, so a longer list would point past `q`).
+    let names = |key: &str, n: usize| -> Result<Vec<String>, McapError> {
+        match &rec.metadata[key] {
+            Value::Null => Ok(Vec::new()),
+            value => match serde_json::from_value::<Vec<String>>(value.clone()) {
+                Ok(list) if list.len() == n => Ok(list),
+                Ok(list) => Err(format(format!(
+                    "metadata `{METADATA_NAME}` has {} `{key}` for {n} entries",
+                    list.len()
+                ))),
+                Err(_) => Err(format(format!(
+                    "metadata `{METADATA_NAME}`: `{key}` is not a list of names"
+                ))),
+            },
+        }
     };
-    rec.q_names = names("q_names");
-    rec.v_names = names("v_names");
+    rec.q_names = names("q_names", t.nq)?;
+    rec.v_names = names("v_names", t.nv)?;
 
     for ai in &summary.attachment_indexes {
+        check_index(&bytes, ai.offset, ai.length, ATTACHMENT).map_err(format)?;
         let a = mcap::read::attachment(&bytes, ai).map_err(mcap_err)?;
         rec.attachments.push(ScenarioFile {
             name: a.name.clone(),
@@ -194,6 +231,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
     );
     let traj = &mut rec.trajectory;
     let mut balance_residual = Vec::new();
+    let mut wheel_messages = 0usize;
     for_each_message(&bytes, &shown, |m| {
         *counts.entry(m.channel_id).or_default() += 1;
         first = first.min(m.log_time);
@@ -235,6 +273,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
                         msg.wheels.len()
                     )));
                 }
+                wheel_messages += 1;
                 for x in &msg.wheels {
                     let columns = traj.wheels.columns_mut();
                     for (quantity, column) in WheelOutputs::QUANTITIES.iter().zip(columns) {
@@ -249,6 +288,19 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         }
         Ok(())
     })?;
+    // Every sample has one message on each of the three topics (the writer writes them
+    // together): arrays of other lengths would not be one trajectory.
+    let samples = traj.t.len();
+    for (topic, n) in [
+        ("/naxle/energy", balance_residual.len()),
+        ("/naxle/wheels", wheel_messages),
+    ] {
+        if n != samples {
+            return Err(format(format!(
+                "{samples} samples on /naxle/state but {n} on {topic}: the topics disagree"
+            )));
+        }
+    }
     rec.balance_residual = balance_residual;
     let mut ids: Vec<_> = summary.channels.keys().copied().collect();
     ids.sort_unstable();
@@ -293,6 +345,225 @@ where
 /// message, an attachment): 256 MiB. naxle writes chunks of about 1 MiB; a larger claim is a
 /// damaged or hostile file, refused before anything is allocated for it.
 pub const MAX_RECORD_BYTES: usize = 1 << 28;
+
+// Opcodes of the MCAP records (https://mcap.dev/spec).
+const HEADER: u8 = 0x01;
+const FOOTER: u8 = 0x02;
+const SCHEMA: u8 = 0x03;
+const CHANNEL: u8 = 0x04;
+const MESSAGE: u8 = 0x05;
+const CHUNK: u8 = 0x06;
+const MESSAGE_INDEX: u8 = 0x07;
+const CHUNK_INDEX: u8 = 0x08;
+const ATTACHMENT: u8 = 0x09;
+const ATTACHMENT_INDEX: u8 = 0x0A;
+const STATISTICS: u8 = 0x0B;
+const METADATA: u8 = 0x0C;
+const METADATA_INDEX: u8 = 0x0D;
+const SUMMARY_OFFSET: u8 = 0x0E;
+
+/// A field of a record's content, as far as the MCAP library's parser is concerned.
+#[derive(Clone, Copy)]
+enum Field {
+    /// Fixed-size fields, `n` bytes in all.
+    Fixed(usize),
+    /// A string or bytes: a `u32` length, then the bytes.
+    Bytes32,
+    /// Bytes: a `u64` length, then the bytes.
+    Bytes64,
+    /// A map of strings to strings: a `u32` length in bytes, then key and value strings.
+    StringMap,
+    /// A map or list of fixed-size entries: a `u32` length in bytes, then the entries.
+    Table,
+}
+
+/// The layout of the content of a record with `opcode`, up to its last field with a length
+/// (none: a record of fixed size, or one the library does not parse).
+fn fields(opcode: u8) -> &'static [Field] {
+    use Field::*;
+    match opcode {
+        HEADER => &[Bytes32, Bytes32],
+        SCHEMA => &[Fixed(2), Bytes32, Bytes32, Bytes32],
+        CHANNEL => &[Fixed(4), Bytes32, Bytes32, StringMap],
+        CHUNK => &[Fixed(28), Bytes32, Bytes64],
+        MESSAGE_INDEX => &[Fixed(2), Table],
+        CHUNK_INDEX => &[Fixed(32), Table, Fixed(8), Bytes32, Fixed(16)],
+        ATTACHMENT => &[Fixed(16), Bytes32, Bytes32, Bytes64, Fixed(4)],
+        ATTACHMENT_INDEX => &[Fixed(40), Bytes32, Bytes32],
+        STATISTICS => &[Fixed(42), Table],
+        METADATA => &[Bytes32, StringMap],
+        METADATA_INDEX => &[Fixed(16), Bytes32],
+        _ => &[],
+    }
+}
+
+fn record_name(opcode: u8) -> String {
+    let name = match opcode {
+        HEADER => "header",
+        FOOTER => "footer",
+        SCHEMA => "schema",
+        CHANNEL => "channel",
+        MESSAGE => "message",
+        CHUNK => "chunk",
+        MESSAGE_INDEX => "message index",
+        CHUNK_INDEX => "chunk index",
+        ATTACHMENT => "attachment",
+        ATTACHMENT_INDEX => "attachment index",
+        STATISTICS => "statistics",
+        METADATA => "metadata",
+        METADATA_INDEX => "metadata index",
+        SUMMARY_OFFSET => "summary offset",
+        0x0F => "data end",
+        _ => return format!("opcode 0x{opcode:02x}"),
+    };
+    name.to_string()
+}
+
+/// Checks that every length inside the content `body` of a record fits in the record, before the
+/// MCAP library parses it: the library reserves the length a string declares before it reads
+/// the string, so a record of a few bytes declaring a 4 GiB string would ask for 4 GiB.
+fn check_record(opcode: u8, body: &[u8]) -> Result<(), String> {
+    let mut at = 0usize;
+    let bad = |claim: u64, at: usize| {
+        format!(
+            "a {} record of {} bytes declares a field of {claim} bytes at byte {at}, \
+             past its end: the file is damaged",
+            record_name(opcode),
+            body.len()
+        )
+    };
+    // Takes `n` bytes at `at`.
+    let take = |at: &mut usize, n: u64| -> Result<(), String> {
+        let left = (body.len() - *at) as u64;
+        if n > left {
+            return Err(bad(n, *at));
+        }
+        *at += n as usize;
+        Ok(())
+    };
+    let length = |at: &mut usize, width: usize| -> Result<u64, String> {
+        let start = *at;
+        take(at, width as u64)?;
+        let mut le = [0u8; 8];
+        le[..width].copy_from_slice(&body[start..start + width]);
+        Ok(u64::from_le_bytes(le))
+    };
+    for field in fields(opcode) {
+        match *field {
+            Field::Fixed(n) => take(&mut at, n as u64)?,
+            Field::Bytes32 | Field::Table => {
+                let n = length(&mut at, 4)?;
+                take(&mut at, n)?;
+            }
+            Field::Bytes64 => {
+                let n = length(&mut at, 8)?;
+                take(&mut at, n)?;
+            }
+            Field::StringMap => {
+                let n = length(&mut at, 4)?;
+                let start = at;
+                if n > (body.len() - at) as u64 {
+                    return Err(bad(n, at));
+                }
+                // Entries as the library reads them: key and value strings while the map lasts.
+                while ((at - start) as u64) < n {
+                    for _ in 0..2 {
+                        let len = length(&mut at, 4)?;
+                        take(&mut at, len)?;
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The records of `bytes[start..end]`, as `(opcode, offset, content)`, up to the first that does
+/// not fit (the MCAP library reports that one itself).
+fn records(bytes: &[u8], start: usize, end: usize) -> impl Iterator<Item = (u8, usize, &[u8])> {
+    let mut at = start;
+    std::iter::from_fn(move || {
+        let head = bytes.get(at..at.checked_add(9)?.min(end))?;
+        if head.len() < 9 {
+            return None;
+        }
+        let len = u64::from_le_bytes(head[1..9].try_into().ok()?);
+        let content = at + 9;
+        let stop = usize::try_from(len)
+            .ok()
+            .and_then(|len| content.checked_add(len))
+            .filter(|&stop| stop <= end)?;
+        let record = (head[0], at, &bytes[content..stop]);
+        at = stop;
+        Some(record)
+    })
+}
+
+/// Checks the summary section before the MCAP library reads it: only the records the format
+/// allows there (a chunk, whose records the library would decompress and parse unchecked, is
+/// refused), each with lengths that fit ([`check_record`]).
+fn check_summary(bytes: &[u8]) -> Result<(), String> {
+    // The footer (opcode, length, summary start, summary offset start, CRC) and the magic end
+    // the file; the library reports a file without them.
+    let Some(footer) = bytes.len().checked_sub(8 + 29).filter(|&f| f >= 8) else {
+        return Ok(());
+    };
+    if bytes[footer] != FOOTER {
+        return Ok(());
+    }
+    let start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().unwrap_or([0; 8]));
+    let Some(start) = usize::try_from(start)
+        .ok()
+        .filter(|&s| s != 0 && s < bytes.len())
+    else {
+        return Ok(());
+    };
+    for (opcode, offset, content) in records(bytes, start, bytes.len() - 8) {
+        match opcode {
+            SCHEMA | CHANNEL | CHUNK_INDEX | ATTACHMENT_INDEX | STATISTICS | METADATA_INDEX
+            | SUMMARY_OFFSET | FOOTER => {}
+            op if op >= 0x80 => {}
+            op => {
+                return Err(format!(
+                    "a {} record in the summary section (at byte {offset}), where the format \
+                     allows none: the file is damaged",
+                    record_name(op)
+                ))
+            }
+        }
+        check_record(opcode, content)?;
+    }
+    Ok(())
+}
+
+/// Checks the record an index of the summary points to, `offset..offset + length`, before the
+/// MCAP library reads it: it lies in the file (the library slices the file with it unchecked),
+/// it is one record of the kind `opcode`, and its lengths fit ([`check_record`]).
+fn check_index(bytes: &[u8], offset: u64, length: u64, opcode: u8) -> Result<(), String> {
+    let what = record_name(opcode);
+    let outside = || {
+        format!(
+            "the summary's index of a {what} record points outside the file ({length} bytes \
+             at offset {offset}, in a file of {} bytes)",
+            bytes.len()
+        )
+    };
+    let end = offset
+        .checked_add(length)
+        .filter(|&end| end <= bytes.len() as u64)
+        .ok_or_else(outside)?;
+    let (offset, end) = (offset as usize, end as usize);
+    let mut found = records(bytes, offset, end);
+    match (found.next(), found.next()) {
+        (Some((op, _, content)), None) if op == opcode && offset + 9 + content.len() == end => {
+            check_record(opcode, content)
+        }
+        _ => Err(format!(
+            "the summary's index of a {what} record at offset {offset} does not point to one \
+             {what} record: the file is damaged"
+        )),
+    }
+}
 
 /// One message, as [`for_each_message`] hands it over.
 struct Message<'a> {
@@ -371,7 +642,15 @@ where
                 reader.notify_read(len);
                 rest = &rest[len..];
             }
+            // Every record's lengths are checked; only channels and messages are parsed.
             LinearReadEvent::Record { data, opcode } => {
+                check_record(opcode, data).map_err(|reason| McapError::Format {
+                    path: shown.to_string(),
+                    reason,
+                })?;
+                if opcode != CHANNEL && opcode != MESSAGE {
+                    continue;
+                }
                 match mcap::parse_record(opcode, data).map_err(mcap_err)? {
                     Record::Channel(channel) => {
                         topics.insert(channel.id, channel.topic);

@@ -64,12 +64,11 @@ const TERRAIN_CHANNEL: usize = 6;
 
 /// Writes a run to an MCAP file as it goes (see the crate docs for the layout).
 ///
-/// The file is written under a temporary name in the same directory and renamed to its final
-/// name by [`McapRecorder::finish`]; a recorder dropped without `finish` removes it, so an
-/// aborted run never leaves a half-written file under the final name.
+/// The file is written through an [`OutputFile`]: under a temporary name in the same directory,
+/// renamed to its final name by [`McapRecorder::finish`]; a recorder dropped without `finish`
+/// removes it, so an aborted run never leaves a half-written file under the final name.
 pub struct McapRecorder {
-    writer: Option<mcap::Writer<BufWriter<File>>>,
-    tmp_path: PathBuf,
+    writer: Option<mcap::Writer<BufWriter<OutputFile>>>,
     path: PathBuf,
     geometry: Geometry,
     encoder: Encoder,
@@ -89,16 +88,137 @@ pub struct McapRecorder {
     info: RunInfo,
 }
 
-/// Recorders created so far by this process: with the process id, it makes each temporary name
-/// unique, so that recorders of one process (threads writing the same path, say) never share one.
+/// Output files created so far by this process: with the process id, it makes each temporary
+/// name unique, so that writers of one process (threads writing the same path, say) never share
+/// one.
 static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
-/// The temporary name of a recording being written to `path`: `.naxle-{pid}-{n}.tmp` in the same
-/// directory (so that the final rename stays on one file system), unique per recorder, and short,
+/// The temporary name of a file being written to `path`: `.naxle-{pid}-{n}.tmp` in the same
+/// directory (so that the final rename stays on one file system), unique per call, and short,
 /// so that any valid final name has a valid temporary name.
-fn tmp_path_for(path: &Path) -> PathBuf {
+pub fn temporary_path(path: &Path) -> PathBuf {
     let n = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
     path.with_file_name(format!(".naxle-{}-{n}.tmp", std::process::id()))
+}
+
+/// An output file that never leaves a partial file under its final name: it is written under
+/// [`temporary_path`] and moved into place by [`OutputFile::persist`]; dropped without
+/// `persist` (an error, a panic, a failed run), it removes the temporary file. What was at the
+/// final name before is replaced only by `persist`, and only by the complete file.
+///
+/// An output that exists and is not a regular file — a character device such as `/dev/null` or
+/// `/dev/full`, a named pipe — is written in place instead: there is no file to replace (a
+/// rename would replace the device node itself), and nothing to remove. A block device (a disk)
+/// is refused.
+///
+/// Recordings ([`McapRecorder`]) and the CSV of `naxle sweep` are written this way.
+#[derive(Debug)]
+pub struct OutputFile {
+    file: File,
+    path: PathBuf,
+    /// The temporary file, until it is persisted; `None` for an output written in place.
+    tmp: Option<PathBuf>,
+}
+
+impl OutputFile {
+    /// Creates the temporary file for `path` (or opens `path` itself when it exists and is not
+    /// a regular file).
+    ///
+    /// # Errors
+    /// The error of creating the file (a missing or unwritable directory, no space left, ...);
+    /// [`std::io::ErrorKind::InvalidInput`] for a block device (a disk), which is never
+    /// written.
+    pub fn create(path: impl AsRef<Path>) -> std::io::Result<OutputFile> {
+        let path = path.as_ref().to_path_buf();
+        let meta = std::fs::metadata(&path).ok();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            if meta
+                .as_ref()
+                .is_some_and(|m| m.file_type().is_block_device())
+            {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    "a block device (a disk): no recording or CSV is written onto one",
+                ));
+            }
+        }
+        let in_place = meta.is_some_and(|m| !m.is_file() && !m.is_dir());
+        if in_place {
+            let file = std::fs::OpenOptions::new().write(true).open(&path)?;
+            return Ok(OutputFile {
+                file,
+                path,
+                tmp: None,
+            });
+        }
+        let tmp = temporary_path(&path);
+        let file = File::create(&tmp)?;
+        Ok(OutputFile {
+            file,
+            path,
+            tmp: Some(tmp),
+        })
+    }
+
+    /// The final path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The path written to now: the temporary file, or the final path for an output written in
+    /// place.
+    pub fn writing_path(&self) -> &Path {
+        self.tmp.as_deref().unwrap_or(&self.path)
+    }
+
+    /// Flushes the file to the disk (`fsync`) and renames it to its final path, which it
+    /// returns.
+    ///
+    /// # Errors
+    /// The error of the `fsync` or of the rename; the temporary file is then removed.
+    pub fn persist(mut self) -> std::io::Result<PathBuf> {
+        match self.tmp.take() {
+            None => Ok(self.path.clone()),
+            Some(tmp) => {
+                let done = self
+                    .file
+                    .sync_all()
+                    .and_then(|()| std::fs::rename(&tmp, &self.path));
+                if done.is_err() {
+                    let _ = std::fs::remove_file(&tmp);
+                }
+                done.map(|()| self.path.clone())
+            }
+        }
+    }
+}
+
+impl Drop for OutputFile {
+    fn drop(&mut self) {
+        if let Some(tmp) = self.tmp.take() {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+impl std::io::Write for OutputFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file.write(buf)
+    }
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        self.file.write_all(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl std::io::Seek for OutputFile {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.file.seek(pos)
+    }
 }
 
 impl McapRecorder {
@@ -112,19 +232,14 @@ impl McapRecorder {
         info: RunInfo,
     ) -> Result<McapRecorder, McapError> {
         let path = path.as_ref().to_path_buf();
-        let tmp_path = tmp_path_for(&path);
         let shown = path.display().to_string();
-        let file = File::create(&tmp_path).map_err(|source| McapError::Io {
+        let file = OutputFile::create(&path).map_err(|source| McapError::Io {
             path: shown.clone(),
             source,
         })?;
-        let mcap_err = |source| McapError::Mcap {
-            path: shown.clone(),
-            source,
-        };
+        let mcap_err = |source| McapError::from_mcap(shown.clone(), source);
         let mut recorder = McapRecorder {
             writer: None,
-            tmp_path,
             path: path.clone(),
             encoder: Encoder::new(&Geometry::new(model)),
             geometry: Geometry::new(model),
@@ -233,10 +348,7 @@ impl McapRecorder {
             *sequence = sequence.wrapping_add(1);
             writer
                 .write_to_known_channel(&header, data)
-                .map_err(|source| McapError::Mcap {
-                    path: path.display().to_string(),
-                    source,
-                })
+                .map_err(|source| McapError::from_mcap(path.display().to_string(), source))
         };
         enc.begin(ns, s);
         put(0, enc.state())?;
@@ -276,10 +388,7 @@ impl McapRecorder {
             .take()
             .ok_or_else(|| McapError::Invalid("recorder already finished".into()))?;
         let path = self.path.display().to_string();
-        let mcap_err = |source| McapError::Mcap {
-            path: path.clone(),
-            source,
-        };
+        let mcap_err = |source| McapError::from_mcap(path.clone(), source);
         writer
             .write_metadata(&Metadata {
                 name: METADATA_NAME.into(),
@@ -314,10 +423,7 @@ impl McapRecorder {
             .into_inner()
             .into_inner()
             .map_err(|e| io_err(e.into_error()))?;
-        file.sync_all().map_err(io_err)?;
-        drop(file);
-        std::fs::rename(&self.tmp_path, &self.path).map_err(io_err)?;
-        Ok(self.path.clone())
+        file.persist().map_err(io_err)
     }
 
     /// Writes the one `/terrain` message, after the samples (its log time, the first sample's,
@@ -333,10 +439,7 @@ impl McapRecorder {
             .writer
             .as_mut()
             .ok_or_else(|| McapError::Invalid("recorder already finished".into()))?;
-        let mcap_err = |source| McapError::Mcap {
-            path: path.clone(),
-            source,
-        };
+        let mcap_err = |source| McapError::from_mcap(path.clone(), source);
         writer.flush().map_err(mcap_err)?;
         let header = MessageHeader {
             channel_id: self.channels[TERRAIN_CHANNEL],
@@ -424,14 +527,6 @@ fn error_kind(e: &naxle_core::NaxleError) -> &'static str {
     }
 }
 
-impl Drop for McapRecorder {
-    fn drop(&mut self) {
-        if self.writer.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp_path);
-        }
-    }
-}
-
 impl SampleObserver for McapRecorder {
     fn on_sample(&mut self, sample: &Sample<'_>) -> ControlFlow<()> {
         if self.failure.is_some() {
@@ -468,4 +563,110 @@ pub fn write_trajectory(
         return Err(e);
     }
     recorder.finish(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn an_output_file_appears_only_when_persisted() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.csv");
+        std::fs::write(&path, "old").unwrap();
+        let mut f = OutputFile::create(&path).unwrap();
+        let tmp = f.writing_path().to_path_buf();
+        let name = tmp.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(
+            name.starts_with(&format!(".naxle-{}-", std::process::id())) && name.ends_with(".tmp"),
+            "{name}"
+        );
+        f.write_all(b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+        assert_eq!(f.persist().unwrap(), path);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+        assert_eq!(names(dir.path()), ["out.csv"]);
+    }
+
+    #[test]
+    fn an_output_file_dropped_unpersisted_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.csv");
+        let mut f = OutputFile::create(&path).unwrap();
+        f.write_all(b"partial").unwrap();
+        assert_eq!(names(dir.path()).len(), 1);
+        drop(f);
+        assert!(names(dir.path()).is_empty());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_device_is_written_in_place_and_a_full_one_says_so() {
+        // `/dev/null` takes anything, and stays the device (a rename would replace it).
+        let mut f = OutputFile::create("/dev/null").unwrap();
+        assert_eq!(f.writing_path(), Path::new("/dev/null"));
+        f.write_all(b"x").unwrap();
+        assert_eq!(f.persist().unwrap(), Path::new("/dev/null"));
+        assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
+        // `/dev/full` fails every write with ENOSPC: the error is the OS's, with its message.
+        let mut f = OutputFile::create("/dev/full").unwrap();
+        let e = f.write_all(b"x").and_then(|()| f.flush()).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::StorageFull);
+        assert!(e.to_string().contains("No space left on device"), "{e}");
+        let e = McapError::Io {
+            path: "/dev/full".into(),
+            source: e,
+        };
+        assert!(e.io_error().is_some());
+        assert!(e.to_string().contains("No space left on device"), "{e}");
+        assert!(!std::fs::metadata("/dev/full").unwrap().is_file());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_block_device_is_refused() {
+        use std::os::unix::fs::FileTypeExt;
+        // An unattached loop device, if there is one: never a disk with data.
+        let Some(device) = std::fs::read_dir("/dev").ok().and_then(|entries| {
+            entries.filter_map(Result::ok).find_map(|e| {
+                let loop_device = e.file_name().to_string_lossy().starts_with("loop");
+                let block = e.file_type().is_ok_and(|t| t.is_block_device());
+                (loop_device && block).then(|| e.path())
+            })
+        }) else {
+            return;
+        };
+        let e = OutputFile::create(&device).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput, "{e}");
+        assert!(e.to_string().contains("block device"), "{e}");
+    }
+
+    #[test]
+    fn an_io_error_of_the_mcap_library_keeps_the_os_message() {
+        let io = std::io::Error::from_raw_os_error(28);
+        let e = McapError::from_mcap("x.mcap".into(), mcap::McapError::Io(io));
+        assert!(matches!(e, McapError::Io { .. }));
+        assert_eq!(e.io_error().and_then(|io| io.raw_os_error()), Some(28));
+        let kept = McapError::Mcap {
+            path: "x.mcap".into(),
+            source: mcap::McapError::Io(std::io::Error::from_raw_os_error(28)),
+        };
+        assert!(
+            kept.to_string().contains("No space left on device"),
+            "{kept}"
+        );
+        assert!(kept.io_error().is_some());
+        let other = McapError::from_mcap("x.mcap".into(), mcap::McapError::BadMagic);
+        assert!(other.io_error().is_none());
+    }
 }

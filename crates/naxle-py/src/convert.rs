@@ -1,6 +1,6 @@
 //! Conversions between Python objects and the core's types.
 
-use naxle_core::{NaxleError as CoreError, RobotConfig, SurfaceConfig};
+use naxle_core::{RobotConfig, SurfaceConfig};
 use numpy::ndarray::Array2;
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray2, PyArrayDescrMethods, PyArrayLike1, PyUntypedArray,
@@ -255,8 +255,7 @@ pub(crate) fn robot_config(obj: Option<&Bound<'_, PyAny>>) -> PyResult<RobotConf
             Ok(name) => RobotConfig::preset(name.to_str()?),
             Err(_) => {
                 let value = to_json(o, "the robot configuration")?;
-                RobotConfig::from_json_value(value.clone())
-                    .map_err(|e| with_path::<RobotConfig>(e, &value))
+                RobotConfig::from_json_value(value)
             }
         },
     };
@@ -269,30 +268,8 @@ pub(crate) fn surface_config(obj: &Bound<'_, PyAny>) -> PyResult<SurfaceConfig> 
         Ok(name) => Ok(SurfaceConfig::Preset(name.to_str()?.to_owned())),
         Err(_) => {
             let value = to_json(obj, "the surface configuration")?;
-            SurfaceConfig::from_json_value(value.clone())
-                .map_err(|e| crate::errors::core_err(with_path::<SurfaceConfig>(e, &value)))
+            SurfaceConfig::from_json_value(value).map_err(crate::errors::core_err)
         }
-    }
-}
-
-/// A parse error of the core with the path of the failing field (`motor.stiffness`) put in
-/// front of its message; serde's own errors of a `serde_json::Value` carry no path. The value is
-/// deserialized again as `T` (what the core's `from_json_value` does) with the path tracked.
-fn with_path<T: serde::de::DeserializeOwned>(e: CoreError, value: &Value) -> CoreError {
-    let CoreError::Parse {
-        source_name,
-        message,
-    } = e
-    else {
-        return e;
-    };
-    let message = match serde_path_to_error::deserialize::<_, T>(value) {
-        Err(err) if err.path().iter().next().is_some() => format!("`{}`: {message}", err.path()),
-        _ => message,
-    };
-    CoreError::Parse {
-        source_name,
-        message,
     }
 }
 

@@ -100,7 +100,10 @@ const CLASSES: &[ClassSpec] = &[
         Some(Kind::Naxle),
         Some("OSError"),
         "An MCAP recording could not be written or read: a missing or unreadable file, or a \
-         file that is not a finished naxle recording. The message names the file.",
+         file that is not a finished naxle recording. The message names the file. For an error \
+         of the operating system (no such directory, no space left on the device, permission \
+         denied) ``errno``, ``strerror`` (the OS message) and ``filename`` are set, and the \
+         message reads ``[Errno 28] No space left on device: 'run.mcap'``.",
     ),
 ];
 
@@ -173,6 +176,29 @@ pub(crate) fn new_err(kind: Kind, msg: impl Into<String>) -> PyErr {
             None => PyRuntimeError::new_err(msg),
         },
         Err(e) => e,
+    })
+}
+
+/// An exception of `kind` (an `OSError` subclass) for an error of the operating system:
+/// built as `kind(errno, strerror, filename)`, so that `errno`, `strerror` and `filename` are
+/// set and `str()` is Python's `[Errno N] strerror: 'filename'`. `fallback` is the message
+/// when the class cannot be called so.
+pub(crate) fn os_error(
+    kind: Kind,
+    errno: i32,
+    strerror: String,
+    filename: String,
+    fallback: String,
+) -> PyErr {
+    Python::attach(|py| {
+        let made = types(py).ok().and_then(|all| {
+            let (_, ty) = all.iter().find(|(k, _)| *k == kind)?;
+            ty.bind(py).call1((errno, strerror, filename)).ok()
+        });
+        match made {
+            Some(value) => PyErr::from_value(value),
+            None => new_err(kind, fallback),
+        }
     })
 }
 

@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod cli;
 mod convert;
 mod errors;
+mod interrupt;
 mod mcap;
 mod robot;
 mod sim;

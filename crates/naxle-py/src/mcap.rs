@@ -10,14 +10,41 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{array2, from_json};
-use crate::errors::{config_error, new_err, panic_err, Kind};
+use crate::errors::{config_error, new_err, os_error, panic_err, Kind};
 use crate::robot::{wheel_dict, Robot};
 
-/// The Python exception of an MCAP error: `RecordingError` (an `OSError`) naming the file.
+/// The Python exception of an MCAP error: `RecordingError` (an `OSError`) naming the file. An
+/// error of the operating system (a missing directory, no space left, permission denied) keeps
+/// its `errno`, its message as `strerror` and the file as `filename`, as Python's own `OSError`s
+/// do: `[Errno 28] No space left on device: 'run.mcap'`.
 pub(crate) fn mcap_err(e: McapError) -> PyErr {
-    match e {
-        McapError::Invalid(m) => config_error(m),
-        other => new_err(Kind::Recording, other.to_string()),
+    if let McapError::Invalid(m) = e {
+        return config_error(m);
+    }
+    let os = e.io_error().and_then(|io| {
+        let errno = io.raw_os_error()?;
+        Some((errno, os_message(io)))
+    });
+    let path = match &e {
+        McapError::Io { path, .. }
+        | McapError::Mcap { path, .. }
+        | McapError::Format { path, .. } => Some(path.clone()),
+        McapError::Invalid(_) => None,
+    };
+    match (os, path) {
+        (Some((errno, strerror)), Some(path)) => {
+            os_error(Kind::Recording, errno, strerror, path, e.to_string())
+        }
+        _ => new_err(Kind::Recording, e.to_string()),
+    }
+}
+
+/// The OS's text of an I/O error, without Rust's " (os error N)".
+fn os_message(io: &std::io::Error) -> String {
+    let text = io.to_string();
+    match text.rfind(" (os error ") {
+        Some(at) => text[..at].to_owned(),
+        None => text,
     }
 }
 

@@ -53,8 +53,10 @@ impl Robot {
     }
 }
 
-fn read_file(path: &PathBuf) -> PyResult<String> {
-    std::fs::read_to_string(path).map_err(PyErr::from)
+/// A configuration file, read with the core's size bound (a path to `/dev/zero` or a huge
+/// file is an `OSError`, not an exhausted memory).
+fn read_file(path: &std::path::Path) -> PyResult<String> {
+    naxle_core::config::read_config_text(path).map_err(PyErr::from)
 }
 
 #[pymethods]

@@ -7,12 +7,12 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use naxle_core::config::OptionValue;
+use naxle_core::config::{Method, OptionValue};
 use naxle_core::simulate::TorqueConfig;
-use naxle_core::sweep::{default_threads, panic_message, parallel_map};
+use naxle_core::sweep::{default_threads, panic_message, parallel_map, JobResult};
 use naxle_core::{
     simulate as core_simulate, Controller, Model, NaxleError as CoreError, RunSummary,
-    ScenarioConfig, SimOptions, SimOutput, SolverSettings, TorqueInput,
+    ScenarioConfig, SimOptions, SimOutput, SolverSettings, StopFlag, TorqueInput,
     TorqueSchedule as CoreSchedule, Trajectory as CoreTrajectory, World, SOLVER_OPTIONS,
 };
 use naxle_mcap::{write_trajectory, RunInfo};
@@ -22,6 +22,7 @@ use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 use crate::convert::{array2, from_json, vec1};
 use crate::errors::{config_error, core_err, guarded, new_err, panic_err, Kind};
+use crate::interrupt::run_interruptible;
 use crate::robot::{surface_arg, wheel_dict, Robot, Surface, TorqueSchedule};
 use crate::terrain::{terrain_arg, world, Terrain};
 
@@ -295,7 +296,11 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
             trajectory: out.trajectory,
             summary: out.summary,
             torque,
-            options: job.options.clone(),
+            // The stop flag belongs to the call that ran, not to the trajectory.
+            options: SimOptions {
+                stop: None,
+                ..job.options.clone()
+            },
         },
     )?;
     match error {
@@ -306,6 +311,24 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
             Err(err)
         }
     }
+}
+
+/// Whether a run is surely short (well under a millisecond of work, at about 0.1 µs per wheel
+/// and stage of a step, 0.2 µs per wheel and sample): it then runs on the calling thread,
+/// where a Ctrl-C is seen as soon as it returns ([`run_interruptible`]). Each estimate is a
+/// floor of the work (RK45 takes steps of 0.4-0.5 ms on the paper's robot, often fewer).
+fn is_short(job: &Job) -> bool {
+    let settings = &job.options.solver;
+    let t_end = job.options.t_end;
+    let step = match settings.method {
+        Method::Rk4 => settings.dt,
+        Method::Rk45 => settings.h_max.unwrap_or(f64::INFINITY).min(5e-4),
+    };
+    let wheels = job.model.n_wheels as f64;
+    let micros = (t_end / step) * 7.0 * (0.1 * wheels + 0.1)
+        + (t_end / settings.dt_out) * (0.2 * wheels + 0.5);
+    let controller = matches!(job.torque, Torque::Callable { .. });
+    micros.is_finite() && micros < 1000.0 && !controller
 }
 
 /// Simulates ``robot`` on ``surface`` over ``terrain`` (a ``Terrain``, a component dict or
@@ -331,7 +354,9 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
 /// Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/
 /// ``NonFinite`` (``SolverError``) when the integration fails, with the partial trajectory as
 /// ``.trajectory``. An exception raised by the controller propagates unchanged; a controller
-/// result of the wrong size raises ``ConfigError``.
+/// result of the wrong size raises ``ConfigError``. Ctrl-C (SIGINT) stops the run within one
+/// integrator step and raises ``KeyboardInterrupt`` with the samples so far as
+/// ``.trajectory``.
 #[pyfunction]
 #[pyo3(signature = (robot, surface, torque, t_end, *, terrain = None, q0 = None, v0 = None,
                     method = None, rtol = None, atol = None, h0 = None, h_max = None, dt = None,
@@ -368,7 +393,7 @@ pub(crate) fn simulate<'py>(
         ("max_steps", max_steps),
         ("dt_out", dt_out),
     ])?;
-    let job = prepare(&Args {
+    let mut job = prepare(&Args {
         robot: &robot,
         surface,
         terrain,
@@ -379,8 +404,22 @@ pub(crate) fn simulate<'py>(
         solver,
         control_period,
     })?;
-    let outcome = py.detach(|| execute(&job));
-    finish(py, &job, outcome)
+    let stop = StopFlag::new();
+    job.options.stop = Some(stop.clone());
+    let (outcome, interrupt) = run_interruptible(py, &stop, is_short(&job), || execute(&job))?;
+    let result = finish(py, &job, outcome);
+    match interrupt {
+        None => result,
+        Some(e) => {
+            // The run stopped at its next step: its samples so far go with the exception.
+            let partial = match &result {
+                Ok(t) => Some(t.clone_ref(py).into_any()),
+                Err(err) => err.value(py).getattr("trajectory").ok().map(Bound::unbind),
+            };
+            e.value(py).setattr("trajectory", partial)?;
+            Err(e)
+        }
+    }
 }
 
 /// The error `e` of job `index` of `simulate_many`, marked with the job: a note
@@ -425,7 +464,18 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
     let surface = required("surface")?;
     let terrain = get("terrain")?;
     let torque = required("torque")?;
-    let t_end: f64 = required("t_end")?.extract().map_err(note)?;
+    let number = |k: &str, x: Bound<'_, PyAny>| -> PyResult<f64> {
+        x.extract().map_err(|_| {
+            let type_name = x
+                .get_type()
+                .name()
+                .map_or_else(|_| "?".to_owned(), |n| n.to_string());
+            config_error(format!(
+                "jobs[{index}]: `{k}` must be a number, not {type_name}"
+            ))
+        })
+    };
+    let t_end = number("t_end", required("t_end")?).map_err(note)?;
     let q0 = get("q0")?;
     let v0 = get("v0")?;
     let solver = solver_settings(
@@ -435,8 +485,10 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
             .collect::<PyResult<Vec<_>>>()?,
     )
     .map_err(note)?;
-    let control_period: Option<f64> =
-        get("control_period")?.map_or(Ok(None), |x| x.extract().map_err(note))?;
+    let control_period = get("control_period")?
+        .filter(|x| !x.is_none())
+        .map(|x| number("control_period", x).map_err(note))
+        .transpose()?;
     prepare(&Args {
         robot: robot.get(),
         surface: &surface,
@@ -464,6 +516,11 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
 /// finished; with ``True`` its entry in the list is the exception instance instead. Every
 /// error of a job (a bad argument or a failed run) names it: its ``job_index`` attribute is the
 /// job's index in ``jobs`` and a note says "in simulate_many jobs[i]".
+///
+/// Ctrl-C (SIGINT) stops every running job after its current step, starts no other, and
+/// raises ``KeyboardInterrupt`` whose ``.results`` has one entry per job: the ``Trajectory``
+/// of a job that finished, the exception of one that failed or was interrupted (its
+/// ``.trajectory`` holds the samples so far), ``None`` for one that never started.
 #[pyfunction]
 #[pyo3(signature = (jobs, threads = None, return_exceptions = false))]
 pub(crate) fn simulate_many<'py>(
@@ -472,7 +529,7 @@ pub(crate) fn simulate_many<'py>(
     threads: Option<Bound<'py, PyAny>>,
     return_exceptions: bool,
 ) -> PyResult<Bound<'py, PyList>> {
-    let jobs: Vec<Job> = jobs
+    let mut jobs: Vec<Job> = jobs
         .try_iter()
         .map_err(|_| config_error("`jobs` must be a list of dicts of simulate() arguments"))?
         .enumerate()
@@ -493,22 +550,36 @@ pub(crate) fn simulate_many<'py>(
             }
         },
     };
+    let stop = StopFlag::new();
+    for job in &mut jobs {
+        job.options.stop = Some(stop.clone());
+    }
     // The sweep's thread pool; `execute` catches a panic of its own run, the pool any other.
-    let outcomes: Vec<Outcome> = py.detach(|| {
-        parallel_map(jobs.len(), threads, &|i| execute(&jobs[i]), &|_| {})
-            .into_iter()
-            .map(|r| {
-                r.unwrap_or_else(|message| Outcome {
-                    result: Err(Failure::Panic(message)),
-                    controller_error: None,
-                })
-            })
-            .collect()
-    });
+    let (outcomes, interrupt) = run_interruptible(py, &stop, false, || {
+        parallel_map(
+            jobs.len(),
+            threads,
+            &|i| execute(&jobs[i]),
+            &|_| {},
+            Some(&stop),
+        )
+    })?;
     let results = PyList::empty(py);
     let mut first_error: Option<PyErr> = None;
     for (index, (job, outcome)) in jobs.iter().zip(outcomes).enumerate() {
+        let outcome = match outcome {
+            JobResult::Done(outcome) => outcome,
+            JobResult::Panicked(message) => Outcome {
+                result: Err(Failure::Panic(message)),
+                controller_error: None,
+            },
+            JobResult::NotStarted => {
+                results.append(py.None())?;
+                continue;
+            }
+        };
         match finish(py, job, outcome).map_err(|e| job_error(index, e)) {
+            Err(e) if interrupt.is_some() => results.append(e.into_value(py))?,
             Ok(t) => results.append(t)?,
             Err(e) if return_exceptions => results.append(e.into_value(py))?,
             Err(e) => {
@@ -518,6 +589,10 @@ pub(crate) fn simulate_many<'py>(
                 results.append(py.None())?;
             }
         }
+    }
+    if let Some(e) = interrupt {
+        e.value(py).setattr("results", results)?;
+        return Err(e);
     }
     match first_error {
         Some(e) => Err(e),

@@ -1,12 +1,15 @@
 //! Parameter sweeps: the Python face of `naxle_core::sweep`.
 //!
 //! `sweep` is implemented in `naxle/_sweep.py` (executors, result table); it calls the functions
-//! here, which run the one Rust implementation (`naxle_core::sweep::run_sweep`) with the GIL
+//! here, which run the one Rust implementation (`naxle_core::sweep::run_sweep_with`) with the GIL
 //! released. Everything crossing this boundary is JSON text or plain Python values.
 
 use std::sync::Arc;
 
-use naxle_core::sweep::{grid as core_grid, prepare_sweep, run_sweep, Metrics, Variation};
+use naxle_core::sweep::{
+    grid as core_grid, prepare_sweep, run_sweep_with, Metrics, SweepHooks, Variation, NOT_RUN,
+};
+use naxle_core::StopFlag;
 use naxle_core::{NaxleError as CoreError, ScenarioConfig};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
@@ -14,6 +17,7 @@ use serde_json::Value;
 
 use crate::convert::{from_json, to_json};
 use crate::errors::{config_error, core_err, guarded, panic_err};
+use crate::interrupt::run_interruptible;
 use crate::sim::Trajectory;
 
 fn parse_json(text: &str, what: &str) -> PyResult<Value> {
@@ -77,16 +81,23 @@ pub(crate) fn _sweep_run<'py>(
         Some(t) => t,
         None => naxle_core::sweep::default_threads(),
     };
-    let rows = py
-        .detach(|| {
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                run_sweep(&base, &variations, threads, trajectories)
-            }))
-        })
-        .map_err(panic_err)?
-        .map_err(core_err)?;
+    let stop = StopFlag::new();
+    let hooks = SweepHooks {
+        stop: Some(&stop),
+        ..SweepHooks::default()
+    };
+    let (rows, interrupt) = run_interruptible(py, &stop, false, || {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            run_sweep_with(&base, &variations, threads, trajectories, hooks)
+        }))
+    })?;
+    let rows = rows.map_err(panic_err)?.map_err(core_err)?;
     let out = PyList::empty(py);
     for row in rows {
+        if interrupt.is_some() && row.metrics.error.as_deref() == Some(NOT_RUN) {
+            out.append(py.None())?;
+            continue;
+        }
         let metrics = metrics_dict(py, &row.metrics)?;
         let traj: Option<Py<Trajectory>> = match row.run {
             Some(run) => {
@@ -109,6 +120,11 @@ pub(crate) fn _sweep_run<'py>(
             py,
             [metrics.into_any(), traj.into_pyobject(py)?.into_any()],
         )?)?;
+    }
+    if let Some(e) = interrupt {
+        // `naxle._sweep` turns these into `.result`, a table of the rows that ran.
+        e.value(py).setattr("rows", out)?;
+        return Err(e);
     }
     Ok(out)
 }
@@ -202,6 +218,11 @@ pub(crate) fn grid<'py>(
 /// workers is unknown) to ``naxle._sweep_chunk`` as JSON text and dicts; results come back in
 /// order. ``trajectories=True`` (local only) keeps every run's ``Trajectory`` in
 /// ``result.trajectories``.
+///
+/// Ctrl-C (SIGINT) during a local sweep stops the running runs after their current step and
+/// starts no other; the ``KeyboardInterrupt`` raised has ``.result``, the table of the runs
+/// that ran (an interrupted one with ``error`` "interrupted at t = …"). With an executor,
+/// Ctrl-C interrupts the wait for the results as Python does.
 #[pyfunction]
 #[pyo3(signature = (base, variations, *, metrics = None, executor = None, chunk_size = None,
                     threads = None, trajectories = false, as_frame = false))]

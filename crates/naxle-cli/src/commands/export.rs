@@ -1,6 +1,6 @@
 //! `naxle export`: one CSV file per topic.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
@@ -32,7 +32,15 @@ struct Table {
 /// `naxle export`.
 pub fn run(args: ExportArgs) -> Result<Outcome> {
     // Read the file once before creating anything, so a bad file leaves no directory behind.
-    naxle_mcap::read_recording(&args.file)?;
+    let rec = naxle_mcap::read_recording(&args.file)?;
+    // File names for the topics in channel order, so that the same recording always gives the
+    // same names (topics first seen in the messages, if any, follow in message order).
+    let mut names = CsvNames::default();
+    for t in &rec.topics {
+        if t.topic != naxle_mcap::TERRAIN_TOPIC {
+            names.name(&t.topic);
+        }
+    }
     std::fs::create_dir_all(&args.csv)
         .with_context(|| format!("cannot create directory {}", args.csv.display()))?;
     let mut tables: BTreeMap<String, Table> = BTreeMap::new();
@@ -43,8 +51,9 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
         if topic == naxle_mcap::TERRAIN_TOPIC {
             return Ok(());
         }
+        let path = dir.join(names.name(topic));
         let io = |e: std::io::Error| McapError::Io {
-            path: dir.join(csv_name(topic)).display().to_string(),
+            path: path.display().to_string(),
             source: e,
         };
         let value: Value = serde_json::from_slice(data).map_err(|e| McapError::Format {
@@ -54,7 +63,6 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
         let mut cells = Vec::new();
         flatten("", &value, &mut cells);
         if !tables.contains_key(topic) {
-            let path = dir.join(csv_name(topic));
             let file = File::create(&path).map_err(io)?;
             let columns: Vec<String> = cells.iter().map(|(k, _)| k.clone()).collect();
             let mut out = BufWriter::new(file);
@@ -65,7 +73,7 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
             tables.insert(
                 topic.to_string(),
                 Table {
-                    path,
+                    path: path.clone(),
                     out,
                     columns,
                     rows: 0,
@@ -99,7 +107,13 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
     Ok(Outcome::Success)
 }
 
-/// `/naxle/state` → `naxle_state.csv`.
+/// The longest stem [`csv_name`] gives, in bytes: with a `-N` suffix and `.csv`, a file name stays
+/// under the 255 bytes file systems allow.
+const MAX_STEM: usize = 200;
+
+/// `/naxle/state` → `naxle_state.csv`: the topic without its leading `/`, every character but
+/// ASCII letters, digits and `-` as `_` (so no name leaves the directory), at most [`MAX_STEM`]
+/// bytes; `topic.csv` for an empty topic. Different topics may give one name: see [`CsvNames`].
 pub fn csv_name(topic: &str) -> String {
     let stem: String = topic
         .trim_start_matches('/')
@@ -111,8 +125,41 @@ pub fn csv_name(topic: &str) -> String {
                 '_'
             }
         })
+        .take(MAX_STEM)
         .collect();
     format!("{}.csv", if stem.is_empty() { "topic" } else { &stem })
+}
+
+/// The CSV file name of each topic, unique within the directory: the topic's [`csv_name`], or,
+/// when an earlier topic already has that name (`/naxle/state` and `/naxle_state` both give
+/// `naxle_state.csv`), the name with `-2`, `-3`, … appended. Names are compared ignoring case,
+/// so that no two files collide on a case-insensitive file system either. A topic keeps the name
+/// it was given first, so the names depend only on the order topics are named in.
+#[derive(Debug, Default)]
+pub struct CsvNames {
+    by_topic: BTreeMap<String, String>,
+    /// The names given, lowercased.
+    taken: BTreeSet<String>,
+}
+
+impl CsvNames {
+    /// The file name of `topic` (the same on every call).
+    pub fn name(&mut self, topic: &str) -> String {
+        if let Some(name) = self.by_topic.get(topic) {
+            return name.clone();
+        }
+        let first = csv_name(topic);
+        let stem = first.trim_end_matches(".csv").to_string();
+        let mut name = first;
+        let mut k = 2u64;
+        while self.taken.contains(&name.to_lowercase()) {
+            name = format!("{stem}-{k}.csv");
+            k += 1;
+        }
+        self.taken.insert(name.to_lowercase());
+        self.by_topic.insert(topic.to_string(), name.clone());
+        name
+    }
 }
 
 /// Flattens a JSON value into `(column, text)` cells: objects as `a.b`, arrays as `q_0, q_1…`,
@@ -200,5 +247,24 @@ mod tests {
         assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
         let row = csv_row(7, &["a".into(), "b".into()], vec![("b".into(), "2".into())]);
         assert_eq!(row, "7,,2");
+        assert_eq!(csv_name(""), "topic.csv");
+        assert_eq!(csv_name("/../../etc/passwd"), "______etc_passwd.csv");
+        assert_eq!(csv_name(&"x".repeat(1000)).len(), MAX_STEM + 4);
+    }
+
+    #[test]
+    fn topics_that_sanitize_alike_get_distinct_names() {
+        let mut names = CsvNames::default();
+        assert_eq!(names.name("/naxle/state"), "naxle_state.csv");
+        assert_eq!(names.name("/naxle_state"), "naxle_state-2.csv");
+        assert_eq!(names.name("/naxle-state"), "naxle-state.csv");
+        assert_eq!(names.name("naxle_state"), "naxle_state-3.csv");
+        // A topic whose own name is a suffixed one, and one that differs only in case.
+        assert_eq!(names.name("/naxle_state-2"), "naxle_state-2-2.csv");
+        assert_eq!(names.name("/NAXLE/state"), "NAXLE_state-4.csv");
+        // Asked again, a topic keeps its name.
+        assert_eq!(names.name("/naxle_state"), "naxle_state-2.csv");
+        assert_eq!(names.name(""), "topic.csv");
+        assert_eq!(names.name("/"), "topic-2.csv");
     }
 }

@@ -84,9 +84,27 @@ fn wheel_label(j: usize) -> String {
     format!("wheel {j} ({})", if j % 2 == 0 { "right" } else { "left" })
 }
 
+/// The most wheels a figure draws a curve for: a legend of more is unreadable (and a hostile
+/// file would make drawing it slow). The title says when some are left out.
+const MAX_PLOTTED_WHEELS: usize = 64;
+
+/// Entry `i` of row `k` of a row-major array of rows of `n` entries: NaN (not drawn) where the
+/// recording has none, so that a file whose arrays are shorter than its sizes say plots what it
+/// has instead of panicking.
+fn entry(values: &[f64], n: usize, k: usize, i: usize) -> f64 {
+    if i >= n {
+        return f64::NAN;
+    }
+    k.checked_mul(n)
+        .and_then(|row| row.checked_add(i))
+        .and_then(|at| values.get(at))
+        .copied()
+        .unwrap_or(f64::NAN)
+}
+
 /// Per-wheel series of `value(k, j)` against time.
 fn per_wheel(rec: &Recording, value: impl Fn(usize, usize) -> f64) -> Vec<Series> {
-    (0..rec.trajectory.n_wheels)
+    (0..rec.trajectory.n_wheels.min(MAX_PLOTTED_WHEELS))
         .map(|j| Series {
             label: wheel_label(j),
             points: rec
@@ -109,16 +127,25 @@ fn v_index(rec: &Recording, name: &str) -> Option<usize> {
 }
 
 /// The figures of a recording: the paper's Figs. 5–12, normal loads and the energy balance.
+///
+/// Every value is looked up with its bounds checked: an entry a recording lacks (a name beyond
+/// `nq`, a short array, no `x`, `y`, `z` in a model of fewer coordinates) is NaN and is not
+/// drawn.
 pub fn figures(rec: &Recording) -> Vec<Figure> {
-    let w = rec.trajectory.n_wheels;
-    let q = |k: usize, i: Option<usize>| i.map(|i| rec.trajectory.q_at(k)[i]).unwrap_or(f64::NAN);
-    let v = |k: usize, i: Option<usize>| i.map(|i| rec.trajectory.v_at(k)[i]).unwrap_or(f64::NAN);
+    let tr = &rec.trajectory;
+    let w = tr.n_wheels;
+    let q = |k: usize, i: Option<usize>| i.map_or(f64::NAN, |i| entry(&tr.q, tr.nq, k, i));
+    let v = |k: usize, i: Option<usize>| i.map_or(f64::NAN, |i| entry(&tr.v, tr.nv, k, i));
     let qi = |group: &str, j: usize| index(rec, &format!("{group}_{j}"));
     let vi = |group: &str, j: usize| v_index(rec, &format!("{group}_{j}"));
-    let wheel = |field: &Vec<f64>| {
-        per_wheel(rec, |k, j| {
-            field.get(k * w + j).copied().unwrap_or(f64::NAN)
-        })
+    let wheel = |field: &Vec<f64>| per_wheel(rec, |k, j| entry(field, w, k, j));
+    let at = |values: &[f64], k: usize| values.get(k).copied().unwrap_or(f64::NAN);
+    let wheels_title = |title: &str| {
+        if w > MAX_PLOTTED_WHEELS {
+            format!("{title}, wheels 0–{} of {w}", MAX_PLOTTED_WHEELS - 1)
+        } else {
+            title.to_string()
+        }
     };
     let fig = |file, title: &str, y_label, series| Figure {
         file,
@@ -129,36 +156,31 @@ pub fn figures(rec: &Recording) -> Vec<Figure> {
     };
     let time_series = |label: &str, f: &dyn Fn(usize) -> f64| Series {
         label: label.into(),
-        points: rec
-            .trajectory
-            .t
-            .iter()
-            .enumerate()
-            .map(|(k, &t)| (t, f(k)))
-            .collect(),
+        points: tr.t.iter().enumerate().map(|(k, &t)| (t, f(k))).collect(),
     };
+    let potential0 = tr.potential.first().copied().unwrap_or(f64::NAN);
     vec![
         fig(
             "wheel_angles.png",
-            "Wheel angles θw (paper Fig. 5)",
+            &wheels_title("Wheel angles θw (paper Fig. 5)"),
             "angle [rad]",
             per_wheel(rec, |k, j| q(k, qi("theta_w", j))),
         ),
         fig(
             "motor_angles.png",
-            "Motor angles θm (paper Fig. 6)",
+            &wheels_title("Motor angles θm (paper Fig. 6)"),
             "angle [rad]",
             per_wheel(rec, |k, j| q(k, qi("theta_m", j))),
         ),
         fig(
             "wheel_rates.png",
-            "Wheel rates θw' (paper Fig. 8)",
+            &wheels_title("Wheel rates θw' (paper Fig. 8)"),
             "rate [rad/s]",
             per_wheel(rec, |k, j| v(k, vi("theta_w_dot", j))),
         ),
         fig(
             "motor_rates.png",
-            "Motor rates θm' (paper Fig. 8)",
+            &wheels_title("Motor rates θm' (paper Fig. 8)"),
             "rate [rad/s]",
             per_wheel(rec, |k, j| v(k, vi("theta_m_dot", j))),
         ),
@@ -170,7 +192,7 @@ pub fn figures(rec: &Recording) -> Vec<Figure> {
             series: vec![Series {
                 label: "centre of mass".into(),
                 points: (0..rec.len())
-                    .map(|k| (rec.trajectory.q_at(k)[0], rec.trajectory.q_at(k)[1]))
+                    .map(|k| (q(k, Some(0)), q(k, Some(1))))
                     .collect(),
             }],
         },
@@ -178,57 +200,68 @@ pub fn figures(rec: &Recording) -> Vec<Figure> {
             "height_z.png",
             "Height of the centre of mass z (paper Fig. 12)",
             "z [m]",
-            vec![time_series("z", &|k| rec.trajectory.q_at(k)[2])],
+            vec![time_series("z", &|k| q(k, Some(2)))],
         ),
         fig(
             "lateral_slip.png",
-            "Lateral slip η (paper Fig. 9)",
+            &wheels_title("Lateral slip η (paper Fig. 9)"),
             "η [m]",
-            wheel(&rec.trajectory.wheels.lateral_slip),
+            wheel(&tr.wheels.lateral_slip),
         ),
         fig(
             "longitudinal_slip.png",
-            "Longitudinal slip r θw − ρ (paper Fig. 10)",
+            &wheels_title("Longitudinal slip r θw − ρ (paper Fig. 10)"),
             "slip [m]",
-            wheel(&rec.trajectory.wheels.longitudinal_slip),
+            wheel(&tr.wheels.longitudinal_slip),
         ),
         fig(
             "slip_velocity.png",
-            "Slip velocity r θw' − ρ' (paper Fig. 11)",
+            &wheels_title("Slip velocity r θw' − ρ' (paper Fig. 11)"),
             "slip velocity [m/s]",
-            wheel(&rec.trajectory.wheels.slip_velocity),
+            wheel(&tr.wheels.slip_velocity),
         ),
         fig(
             "normal_loads.png",
-            "Normal loads",
+            &wheels_title("Normal loads"),
             "N [N]",
-            wheel(&rec.trajectory.wheels.normal_load),
+            wheel(&tr.wheels.normal_load),
         ),
         fig(
             "energy.png",
             "Energy balance",
             "energy [J]",
             vec![
-                time_series("kinetic T", &|k| rec.trajectory.kinetic[k]),
+                time_series("kinetic T", &|k| at(&tr.kinetic, k)),
                 time_series("potential U − U(0)", &|k| {
-                    rec.trajectory.potential[k] - rec.trajectory.potential[0]
+                    at(&tr.potential, k) - potential0
                 }),
-                time_series("input work", &|k| rec.trajectory.input_work[k]),
-                time_series("dissipated", &|k| rec.trajectory.dissipated[k]),
+                time_series("input work", &|k| at(&tr.input_work, k)),
+                time_series("dissipated", &|k| at(&tr.dissipated, k)),
             ],
         ),
         fig(
             "energy_residual.png",
             "Energy balance residual E − E(0) − (W_in − W_diss)",
             "residual [J]",
-            vec![time_series("residual", &|k| rec.balance_residual[k])],
+            vec![time_series("residual", &|k| at(&rec.balance_residual, k))],
         ),
     ]
 }
 
+/// Whether a value is drawn: finite and at most [`LARGEST_PLOTTED`] in magnitude (a larger one
+/// is a damaged or diverged value; axis ranges near `f64::MAX` would overflow).
+fn plottable(x: f64) -> bool {
+    x.is_finite() && x.abs() <= LARGEST_PLOTTED
+}
+
+/// The largest magnitude drawn.
+const LARGEST_PLOTTED: f64 = 1e300;
+
+/// The axis range of `values`: the range of the [`plottable`] ones, padded; `(-1, 1)` when
+/// there is none.
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
-        .filter(|x| x.is_finite())
+        .filter(|&x| plottable(x))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
             (lo.min(x), hi.max(x))
         });
@@ -278,7 +311,7 @@ fn draw(path: &Path, fig: &Figure) -> Result<(), Box<dyn std::error::Error>> {
                 s.points
                     .iter()
                     .copied()
-                    .filter(|p| p.0.is_finite() && p.1.is_finite()),
+                    .filter(|p| plottable(p.0) && plottable(p.1)),
                 style,
             ))?
             .label(s.label.clone())
@@ -306,6 +339,57 @@ mod tests {
         let (lo, hi) = bounds([2.0, 2.0].into_iter());
         assert!(lo < 2.0 && hi > 2.0);
         assert_eq!(bounds([f64::NAN].into_iter()), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn bounds_of_extreme_values_are_finite_and_ordered() {
+        for values in [
+            vec![f64::MAX, -f64::MAX],
+            vec![1e300, -1e300],
+            vec![-1e300, -1e300],
+            vec![5e-324],
+            vec![0.0],
+            vec![1e-300, 2e-300],
+            vec![f64::INFINITY, f64::NEG_INFINITY, 1.0],
+            vec![1e15, 1e15 + 0.125],
+        ] {
+            let (lo, hi) = bounds(values.iter().copied());
+            assert!(
+                lo.is_finite() && hi.is_finite() && lo < hi,
+                "{values:?}: {lo}..{hi}"
+            );
+        }
+    }
+
+    #[test]
+    fn figures_of_a_recording_whose_sizes_disagree_do_not_panic() {
+        // Names beyond `nq`, fewer coordinates than x, y, z, arrays shorter than the samples,
+        // more wheels than a figure draws.
+        let rec = Recording {
+            q_names: (0..50).map(|j| format!("theta_w_{j}")).collect(),
+            v_names: vec!["theta_m_dot_0".into()],
+            trajectory: naxle_core::Trajectory {
+                n_wheels: 1000,
+                nq: 1,
+                nv: 0,
+                t: vec![0.0, 1.0, 2.0],
+                q: vec![1.0],
+                kinetic: vec![0.0],
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let figs = figures(&rec);
+        assert_eq!(figs.len(), 12);
+        assert_eq!(figs[0].series.len(), MAX_PLOTTED_WHEELS);
+        assert!(figs[0].title.contains("of 1000"), "{}", figs[0].title);
+        assert_eq!(figs[0].series[0].points[0].1, 1.0);
+        for fig in &figs {
+            for s in &fig.series {
+                assert_eq!(s.points.len(), 3, "{}", fig.file);
+                assert!(s.points[1..].iter().all(|p| p.1.is_nan()), "{}", fig.file);
+            }
+        }
     }
 
     #[test]

@@ -3,8 +3,6 @@
 use std::io::IsTerminal;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context, Result};
@@ -60,11 +58,10 @@ impl RunArgs {
     }
 }
 
-/// Shows simulated time and the real-time factor; stops the run on Ctrl-C.
+/// Shows simulated time and the real-time factor.
 struct Progress {
     bar: ProgressBar,
     start: Instant,
-    stop: Arc<AtomicBool>,
     last_draw: Instant,
 }
 
@@ -80,21 +77,7 @@ impl SampleObserver for Progress {
                     .set_message(format!("t = {:.3} s, {:.1}× real time", s.t, s.t / wall));
             }
         }
-        self.check_stop()
-    }
-
-    fn on_step(&mut self, _t_old: f64, _t: f64) -> ControlFlow<()> {
-        self.check_stop()
-    }
-}
-
-impl Progress {
-    fn check_stop(&self) -> ControlFlow<()> {
-        if self.stop.load(Ordering::Relaxed) {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
+        ControlFlow::Continue(())
     }
 }
 
@@ -103,7 +86,7 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
     let source = Source::new(args.scenario.clone(), args.preset.clone())?;
     let mut loaded = scenario::load(source)?;
     args.overrides().apply(&mut loaded.config)?;
-    let sc = loaded.build()?;
+    let mut sc = loaded.build()?;
     let name = loaded.source.name();
     let output = args
         .output
@@ -136,12 +119,9 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
         });
     }
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A second handler cannot be installed in one process; that only matters in tests.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    // SIGINT, SIGTERM and SIGHUP stop the run after its current step (checked by the core).
+    let stop = crate::stop_on_signals();
+    sc.options.stop = Some(stop.clone());
     let t_end = sc.options.t_end;
     let bar = if args.quiet || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()
@@ -162,7 +142,6 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
     let mut progress = Progress {
         bar: bar.clone(),
         start,
-        stop: stop.clone(),
         last_draw: start,
     };
     let summary = naxle_core::run(
@@ -183,7 +162,7 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
     let interrupted = matches!(
         summary.error,
         Some(NaxleError::Solver(SolverError::Interrupted { .. }))
-    ) && stop.load(Ordering::Relaxed);
+    ) && stop.is_set();
     let report = Report {
         interrupted,
         path: &path,
@@ -254,7 +233,8 @@ pub(crate) fn check_output_not_input(output: &Path, inputs: &[(&str, &Path)]) ->
     Ok(())
 }
 
-fn check_output_dir(output: &Path) -> Result<()> {
+/// Refuses an output whose directory does not exist, or that is a directory (exit 2).
+pub(crate) fn check_output_dir(output: &Path) -> Result<()> {
     let dir = match output.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -274,7 +254,7 @@ fn check_output_dir(output: &Path) -> Result<()> {
 
 /// What the end-of-run summary shows.
 pub struct Report<'a> {
-    /// Whether Ctrl-C stopped the run.
+    /// Whether a signal (SIGINT, SIGTERM, SIGHUP) stopped the run.
     pub interrupted: bool,
     /// The recording.
     pub path: &'a Path,
@@ -305,7 +285,7 @@ pub fn render_summary(r: &Report<'_>) -> String {
     let mut s = String::new();
     match &r.error {
         Some(_) if r.interrupted => s.push_str(&format!(
-            "run stopped by Ctrl-C at t = {} s of {} s; the recording ({} samples) is in {}\n",
+            "run stopped by a signal at t = {} s of {} s; the recording ({} samples) is in {}\n",
             r.t_final,
             r.t_end,
             f.samples,

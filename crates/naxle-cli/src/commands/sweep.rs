@@ -15,17 +15,29 @@
 //! The runs are the cartesian product of the axes (first axis slowest). Exit 2 for an invalid
 //! file or a path that is not in the configuration (nothing runs); a run that fails is a row
 //! with its `error` and NaN metrics, and the exit code stays 0.
+//!
+//! The CSV is streamed: the header is written at once, each row as soon as it and the rows
+//! before it have finished (in variation order), to a temporary file in the output's directory
+//! ([`OutputFile`]) that is renamed into place at the end. SIGINT, SIGTERM and SIGHUP stop the
+//! sweep: the running runs end as rows whose `error` says "interrupted at t = …", no new run
+//! starts, the file (header and the rows that ran, a prefix of the grid) is renamed into place,
+//! and the exit code is 130. A write error (a full disk) stops the sweep too: the temporary
+//! file is removed and the exit code is 3.
 
-use std::fmt::Write as _;
-use std::io::{IsTerminal, Write};
+use std::collections::BTreeMap;
+use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use naxle_core::sweep::{grid, run_sweep_with_progress, SweepRow, FLOAT_METRICS, INT_METRICS};
-use naxle_core::ScenarioConfig;
+use naxle_core::sweep::{
+    grid, run_sweep_with, SweepHooks, SweepRow, FLOAT_METRICS, INT_METRICS, NOT_RUN,
+};
+use naxle_core::{ScenarioConfig, StopFlag};
+use naxle_mcap::OutputFile;
 use serde::Deserialize;
 use serde_json::Value;
 
@@ -126,7 +138,7 @@ fn load_base(file: &SweepFile, path: &Path) -> Result<Value> {
                 .parent()
                 .unwrap_or_else(|| Path::new("."))
                 .join(file_name);
-            let text = std::fs::read_to_string(&scenario).with_context(|| {
+            let text = naxle_core::config::read_config_text(&scenario).with_context(|| {
                 format!(
                     "{label}: cannot read the base scenario file {}",
                     scenario.display()
@@ -210,9 +222,8 @@ fn number(x: f64) -> String {
     }
 }
 
-/// The CSV text: a header row, then one row per run.
-fn render_csv(keys: &[String], rows: &[SweepRow]) -> String {
-    let mut out = String::new();
+/// The header line of the CSV: the grid's paths, the metrics, `error`.
+fn header_line(keys: &[String]) -> String {
     let header: Vec<String> = keys
         .iter()
         .map(|k| csv_field(k))
@@ -220,34 +231,160 @@ fn render_csv(keys: &[String], rows: &[SweepRow]) -> String {
         .chain(INT_METRICS.iter().map(|m| m.to_string()))
         .chain(["error".to_string()])
         .collect();
-    let _ = writeln!(out, "{}", header.join(","));
-    for row in rows {
-        let mut fields: Vec<String> = keys
-            .iter()
-            .map(|k| {
-                row.overrides
-                    .iter()
-                    .find(|(p, _)| p == k)
-                    .map(|(_, v)| csv_field(&value_text(v)))
-                    .unwrap_or_default()
-            })
-            .collect();
-        let m = &row.metrics;
-        fields.extend(m.floats().iter().map(|(_, x)| number(*x)));
-        fields.extend(m.ints().iter().map(|(_, n)| n.to_string()));
-        fields.push(m.error.as_deref().map(csv_field).unwrap_or_default());
-        let _ = writeln!(out, "{}", fields.join(","));
+    format!("{}\n", header.join(","))
+}
+
+/// The CSV line of one run.
+fn row_line(keys: &[String], row: &SweepRow) -> String {
+    let mut fields: Vec<String> = keys
+        .iter()
+        .map(|k| {
+            row.overrides
+                .iter()
+                .find(|(p, _)| p == k)
+                .map(|(_, v)| csv_field(&value_text(v)))
+                .unwrap_or_default()
+        })
+        .collect();
+    let m = &row.metrics;
+    fields.extend(m.floats().iter().map(|(_, x)| number(*x)));
+    fields.extend(m.ints().iter().map(|(_, n)| n.to_string()));
+    fields.push(m.error.as_deref().map(csv_field).unwrap_or_default());
+    format!("{}\n", fields.join(","))
+}
+
+/// Whether a row is one of a run that never started (the sweep was stopped first): such rows
+/// are left out of the CSV.
+fn never_ran(row: &SweepRow) -> bool {
+    row.metrics.error.as_deref() == Some(NOT_RUN)
+}
+
+/// The CSV as it is written: the header at once, then the rows in variation order, each as soon
+/// as it and every row before it have finished (runs finish out of order on several threads:
+/// a row is held until the rows before it are written). Each batch is flushed to the file.
+/// The first write error stops the sweep (`stop`) and is kept for the end.
+struct CsvStream<'a> {
+    keys: &'a [String],
+    stop: &'a StopFlag,
+    state: Mutex<StreamState>,
+}
+
+struct StreamState {
+    out: BufWriter<OutputFile>,
+    /// The index of the next row to write.
+    next: usize,
+    /// Rows that finished before a row ahead of them.
+    held: BTreeMap<usize, String>,
+    /// Rows written.
+    written: usize,
+    /// The first write error.
+    error: Option<std::io::Error>,
+}
+
+impl StreamState {
+    /// Writes the held rows from `next` on, as far as they go, and flushes.
+    fn write_ready(&mut self) {
+        if self.error.is_some() {
+            return;
+        }
+        let mut wrote = false;
+        while let Some(line) = self.held.remove(&self.next) {
+            self.next += 1;
+            if line.is_empty() {
+                continue; // a run that never started
+            }
+            if let Err(e) = self.out.write_all(line.as_bytes()) {
+                self.error = Some(e);
+                return;
+            }
+            self.written += 1;
+            wrote = true;
+        }
+        if wrote {
+            if let Err(e) = self.out.flush() {
+                self.error = Some(e);
+            }
+        }
     }
-    out
+}
+
+impl<'a> CsvStream<'a> {
+    /// Creates the output (under a temporary name) and writes the header.
+    fn create(output: &Path, keys: &'a [String], stop: &'a StopFlag) -> std::io::Result<Self> {
+        let mut out = BufWriter::new(OutputFile::create(output)?);
+        out.write_all(header_line(keys).as_bytes())?;
+        out.flush()?;
+        Ok(CsvStream {
+            keys,
+            stop,
+            state: Mutex::new(StreamState {
+                out,
+                next: 0,
+                held: BTreeMap::new(),
+                written: 0,
+                error: None,
+            }),
+        })
+    }
+
+    fn state(&self) -> std::sync::MutexGuard<'_, StreamState> {
+        // A panic while the lock was held cannot leave the state half-changed in a way that
+        // matters here: go on with it.
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Row `i` has finished (from a worker thread).
+    fn row(&self, i: usize, row: &SweepRow) {
+        let line = if never_ran(row) {
+            String::new()
+        } else {
+            row_line(self.keys, row)
+        };
+        let mut state = self.state();
+        state.held.insert(i, line);
+        state.write_ready();
+        if state.error.is_some() {
+            self.stop.stop();
+        }
+    }
+
+    /// Writes the rows that did not come through [`CsvStream::row`] (never started, or lost to
+    /// a panic), in order, and moves the file into place. Returns the path and the number of
+    /// rows written.
+    fn finish(self, rows: &[SweepRow]) -> std::io::Result<(PathBuf, usize)> {
+        let mut state = self.state.into_inner().unwrap_or_else(|p| p.into_inner());
+        let keys = self.keys;
+        for (i, row) in rows.iter().enumerate().skip(state.next) {
+            state.held.entry(i).or_insert_with(|| {
+                if never_ran(row) {
+                    String::new()
+                } else {
+                    row_line(keys, row)
+                }
+            });
+        }
+        state.write_ready();
+        if let Some(e) = state.error.take() {
+            return Err(e);
+        }
+        let written = state.written;
+        let file = state.out.into_inner().map_err(|e| e.into_error())?;
+        Ok((file.persist()?, written))
+    }
 }
 
 /// `naxle sweep`.
 pub fn run(args: SweepArgs) -> Result<Outcome> {
     let path = &args.sweep;
-    let text = std::fs::read_to_string(path)
+    let text = naxle_core::config::read_config_text(path)
         .with_context(|| format!("cannot read sweep file {}", path.display()))?;
-    let file: SweepFile =
-        toml::from_str(&text).map_err(|e| anyhow!("cannot parse {}: {e}", path.display()))?;
+    let file: SweepFile = toml::from_str(&text).map_err(|e| {
+        anyhow!(
+            "cannot parse {}: {}",
+            path.display(),
+            naxle_core::config::toml_message(&e)
+        )
+    })?;
     let base = load_base(&file, path)?;
     let axes = axes(&file, path, &text)?;
     let keys: Vec<String> = axes.iter().map(|(k, _)| k.clone()).collect();
@@ -273,9 +410,13 @@ pub fn run(args: SweepArgs) -> Result<Outcome> {
     if let Some(base_file) = &base_file {
         inputs.push(("base scenario file", base_file.as_path()));
     }
+    super::run::check_output_dir(&output)?;
     super::run::check_output_not_input(&output, &inputs)?;
-    let mut out = std::fs::File::create(&output)
-        .with_context(|| format!("cannot create {}", output.display()))?;
+    // SIGINT, SIGTERM and SIGHUP stop the sweep: the running runs end as interrupted rows, no
+    // new run starts, and the CSV of the rows that ran is moved into place.
+    let stop = crate::stop_on_signals();
+    let csv = CsvStream::create(&output, &keys, &stop)
+        .with_context(|| format!("cannot write {}", output.display()))?;
     let threads = args
         .threads
         .map_or_else(naxle_core::sweep::default_threads, |t| t as usize);
@@ -291,21 +432,42 @@ pub fn run(args: SweepArgs) -> Result<Outcome> {
         bar
     };
     let start = Instant::now();
-    let rows = run_sweep_with_progress(&base, &variations, threads, false, &|done| {
-        bar.set_position(done as u64)
-    })
+    let progress = |done: usize| bar.set_position(done as u64);
+    let on_row = |i: usize, row: &SweepRow| csv.row(i, row);
+    let rows = run_sweep_with(
+        &base,
+        &variations,
+        threads,
+        false,
+        SweepHooks {
+            progress: Some(&progress),
+            on_row: Some(&on_row),
+            stop: Some(&stop),
+        },
+    )
     .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     bar.finish_and_clear();
-    out.write_all(render_csv(&keys, &rows).as_bytes())
-        .and_then(|_| out.flush())
+    let (written_to, written) = csv
+        .finish(&rows)
         .with_context(|| format!("cannot write {}", output.display()))?;
+    let failed = rows
+        .iter()
+        .filter(|r| r.metrics.error.is_some() && !never_ran(r))
+        .count();
+    if stop.is_set() {
+        eprintln!(
+            "sweep stopped by a signal: {written} of {n} runs ran ({failed} failed or \
+             interrupted); wrote them to {}",
+            written_to.display()
+        );
+        return Ok(Outcome::Interrupted);
+    }
     if !args.quiet {
-        let failed = rows.iter().filter(|r| r.metrics.error.is_some()).count();
         eprintln!(
             "{n} runs ({failed} failed) on {} threads in {:.2} s; wrote {}",
             threads.min(n.max(1)),
             start.elapsed().as_secs_f64(),
-            output.display()
+            written_to.display()
         );
     }
     Ok(Outcome::Success)

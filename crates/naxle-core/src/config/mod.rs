@@ -321,7 +321,7 @@ impl RobotConfig {
     pub fn from_toml_str(text: &str) -> Result<RobotConfig> {
         toml::from_str(text).map_err(|e| NaxleError::Parse {
             source_name: "TOML".into(),
-            message: e.to_string(),
+            message: toml_message(&e),
         })
     }
 
@@ -335,10 +335,7 @@ impl RobotConfig {
 
     /// Parses a JSON value (e.g. converted from a Python dict).
     pub fn from_json_value(value: serde_json::Value) -> Result<RobotConfig> {
-        serde_json::from_value(value).map_err(|e| NaxleError::Parse {
-            source_name: "robot configuration".into(),
-            message: e.to_string(),
-        })
+        from_json(&value, "robot configuration", "")
     }
 
     /// The configuration as a JSON value.
@@ -352,5 +349,282 @@ pub(crate) fn unknown(kind: &str, name: &str, table: &[(&str, &str)]) -> NaxleEr
         kind: kind.into(),
         name: name.into(),
         allowed: table.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+    }
+}
+
+/// The largest configuration file naxle reads as text (a scenario, sweep, robot or terrain
+/// file, TOML or JSON): 64 MiB. Height grids belong in `.npy` files, which have their own limit.
+pub const MAX_CONFIG_FILE_BYTES: u64 = 64 << 20;
+
+/// Reads at most `limit` bytes of the file at `path`. A file that holds more (also a pipe or a
+/// device such as `/dev/zero`, whose size is not known up front) is an error of kind
+/// `InvalidData` after `limit + 1` bytes have been read, never more: nothing a path points at can
+/// fill the memory.
+pub fn read_bounded(path: &std::path::Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path)?;
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than the limit of {limit} bytes"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// [`read_bounded`] for a UTF-8 text file of at most [`MAX_CONFIG_FILE_BYTES`].
+pub fn read_config_text(path: &std::path::Path) -> std::io::Result<String> {
+    String::from_utf8(read_bounded(path, MAX_CONFIG_FILE_BYTES)?)
+        .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
+}
+
+/// The message of a TOML parse error, with every line of it cut to 200 characters: the error
+/// quotes the source line, which may be a 500 kB one.
+pub fn toml_message(e: &toml::de::Error) -> String {
+    const MAX: usize = 200;
+    let text = e.to_string();
+    let mut out = String::with_capacity(text.len().min(4096));
+    for (i, line) in text.lines().enumerate() {
+        if i > 0 {
+            out.push('\n');
+        }
+        match line.char_indices().nth(MAX) {
+            Some((cut, _)) => {
+                out.push_str(&line[..cut]);
+                out.push_str(" …");
+            }
+            None => out.push_str(line),
+        }
+    }
+    out
+}
+
+/// Deserializes a configuration given as a JSON value (Python dicts, sweep rows, JSON files).
+/// A failure is a [`NaxleError::Parse`] from `source_name` whose message starts with the
+/// dotted path of the failing field under `root` (`` `motor.stiffness`: invalid type: … ``,
+/// `` `terrain[0].amplitude`: … ``).
+///
+/// The path is tracked while deserializing. Inside an internally tagged enum (`kind = …`,
+/// `model = …`) serde buffers the content and the path stops at the enum; the field is then
+/// found in the value: the one leaf below that point whose JSON type is the unexpected one
+/// named by the error (when exactly one matches).
+pub fn from_json<T: serde::de::DeserializeOwned>(
+    value: &serde_json::Value,
+    source_name: &str,
+    root: &str,
+) -> Result<T> {
+    let err = match serde_path_to_error::deserialize::<_, T>(value) {
+        Ok(t) => return Ok(t),
+        Err(e) => e,
+    };
+    let err_last = err.path().iter().next_back().cloned();
+    let mut path = root.to_owned();
+    let mut at = Some(value);
+    for segment in err.path().iter() {
+        use serde_path_to_error::Segment;
+        match segment {
+            Segment::Seq { index } => {
+                path.push_str(&format!("[{index}]"));
+                at = at.and_then(|v| v.get(index));
+            }
+            Segment::Map { key } | Segment::Enum { variant: key } => {
+                push_key(&mut path, key);
+                at = at.and_then(|v| v.get(key.as_str()));
+            }
+            Segment::Unknown => at = None,
+        }
+    }
+    let mut message = err.into_inner().to_string();
+    // Some fields name themselves in their own errors (for TOML, where no path is tracked):
+    // the path says it already.
+    if let Some(serde_path_to_error::Segment::Map { key }) = err_last.as_ref() {
+        if let Some(rest) = message.strip_prefix(&format!("`{key}`: ")) {
+            message = rest.to_owned();
+        }
+    }
+    if let (Some(at), Some(unexpected)) = (at, unexpected_part(&message)) {
+        let mut found = Vec::new();
+        let mut budget = 100_000;
+        find_leaves(
+            at,
+            unexpected,
+            &mut String::new(),
+            0,
+            &mut found,
+            &mut budget,
+        );
+        if let ([one], true) = (found.as_slice(), budget > 0) {
+            path.push_str(one);
+        }
+    }
+    if let Some(p) = path.strip_prefix('.') {
+        path = p.to_owned();
+    }
+    // A deserializer that names its own field paths (the torque table's) is not named twice.
+    let message = if path.is_empty() || message.contains(&format!("`{path}")) {
+        message
+    } else {
+        format!("`{path}`: {message}")
+    };
+    Err(NaxleError::Parse {
+        source_name: source_name.into(),
+        message,
+    })
+}
+
+fn push_key(path: &mut String, key: &str) {
+    if !path.is_empty() {
+        path.push('.');
+    }
+    path.push_str(key);
+}
+
+/// `string "big"` of `invalid type: string "big", expected f64` (also `invalid value: …`).
+fn unexpected_part(message: &str) -> Option<&str> {
+    let rest = message
+        .strip_prefix("invalid type: ")
+        .or_else(|| message.strip_prefix("invalid value: "))?;
+    rest.rsplit_once(", expected ").map(|(u, _)| u)
+}
+
+/// How serde names a JSON value in an "invalid type" error (`string "big"`, `integer `3``,
+/// `sequence`, `map`): the same words, from serde_json itself.
+fn describe(value: &serde_json::Value) -> Option<String> {
+    match value {
+        serde_json::Value::Array(_) => Some("sequence".into()),
+        serde_json::Value::Object(_) => Some("map".into()),
+        scalar => {
+            // A unit struct accepts no JSON scalar but `null`; its error names the value.
+            #[derive(Debug, serde::Deserialize)]
+            struct Nothing;
+            let e = serde_json::from_value::<Nothing>(scalar.clone()).err()?;
+            unexpected_part(&e.to_string()).map(str::to_owned)
+        }
+    }
+}
+
+/// Every place below `value` (relative paths, `.key` / `[i]`) whose description is
+/// `unexpected`. The search is bounded in depth and in the number of values looked at (a
+/// large height grid is not scanned to its end for an error message); it stops at a second
+/// match.
+fn find_leaves(
+    value: &serde_json::Value,
+    unexpected: &str,
+    path: &mut String,
+    depth: usize,
+    found: &mut Vec<String>,
+    budget: &mut usize,
+) {
+    if depth > 64 || found.len() > 1 || *budget == 0 {
+        return;
+    }
+    *budget -= 1;
+    if depth > 0 && describe(value).as_deref() == Some(unexpected) {
+        found.push(path.clone());
+    }
+    let len = path.len();
+    match value {
+        serde_json::Value::Object(map) => {
+            for (k, v) in map {
+                path.push('.');
+                path.push_str(k);
+                find_leaves(v, unexpected, path, depth + 1, found, budget);
+                path.truncate(len);
+            }
+        }
+        serde_json::Value::Array(items) => {
+            for (i, v) in items.iter().enumerate() {
+                path.push_str(&format!("[{i}]"));
+                find_leaves(v, unexpected, path, depth + 1, found, budget);
+                path.truncate(len);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::ScenarioConfig;
+    use crate::terrain::TerrainConfig;
+    use serde_json::json;
+
+    fn message<T: serde::de::DeserializeOwned + fmt::Debug>(v: serde_json::Value) -> String {
+        from_json::<T>(&v, "test", "").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn errors_name_the_field_path() {
+        let m = message::<RobotConfig>(json!({"motor": {"stiffness": "stiff"}}));
+        assert!(m.contains("`motor.stiffness`: invalid type"), "{m}");
+        // A field that names itself in its error is not named twice.
+        let m = message::<ScenarioConfig>(json!({"surface": {"preset": "ice", "lon_peak": "x"}}));
+        assert!(m.contains("`surface.lon_peak`: invalid type"), "{m}");
+        assert!(!m.contains("`lon_peak`: "), "{m}");
+        // The torque table names its own paths.
+        let m = message::<ScenarioConfig>(json!({"torque": {"schedule": [[0.0, [1, "a"]]]}}));
+        assert_eq!(m.matches("torque.schedule").count(), 1, "{m}");
+    }
+
+    #[test]
+    fn errors_inside_tagged_enums_are_located_in_the_value() {
+        let m = message::<TerrainConfig>(
+            json!({"kind": "waves", "amplitude": "big", "wavelength": 1.0}),
+        );
+        assert!(m.contains("`amplitude`: invalid type"), "{m}");
+        let m = message::<Vec<TerrainConfig>>(json!([
+            {"kind": "flat"},
+            {"kind": "grid", "origin": [0, 0], "spacing": [1, 1], "heights": [[0, 1], [1, "a"]]}
+        ]));
+        assert!(m.contains("`[1].heights[1][1]`: invalid type"), "{m}");
+        // Two candidates: no guess, the path stops at the enum.
+        let m = message::<Vec<TerrainConfig>>(json!([
+            {"kind": "waves", "amplitude": "x", "wavelength": "x"}
+        ]));
+        assert!(m.contains("`[0]`: invalid type"), "{m}");
+        // With a root, as the terrain reader gives it.
+        let v = json!({"kind": "bump", "center": [0, 0], "radius": 1, "height": true});
+        let e = from_json::<TerrainConfig>(&v, "terrain", "terrain[3]").unwrap_err();
+        assert!(e.to_string().contains("`terrain[3].height`"), "{e}");
+    }
+
+    #[test]
+    fn toml_errors_do_not_echo_long_lines() {
+        let text = format!("robot = \"paper\"\nsurface = [{}\n", "1, ".repeat(200_000));
+        let e = crate::scenario::ScenarioConfig::from_toml_str(&text, "long.toml").unwrap_err();
+        let m = e.to_string();
+        assert!(m.len() < 2000, "{} bytes", m.len());
+        assert!(m.contains("long.toml") && m.contains('…'), "{m}");
+    }
+
+    #[test]
+    fn bounded_reads_stop_at_the_limit() {
+        let dir = std::env::temp_dir().join(format!("naxle-bounded-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("ten.txt");
+        std::fs::write(&f, "0123456789").unwrap();
+        assert_eq!(read_bounded(&f, 10).unwrap().len(), 10);
+        let e = read_bounded(&f, 9).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
+        assert!(e.to_string().contains("limit of 9 bytes"), "{e}");
+        // A device that never ends is read up to the limit only.
+        if std::path::Path::new("/dev/zero").exists() {
+            let e = read_bounded(std::path::Path::new("/dev/zero"), 1 << 20).unwrap_err();
+            assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_huge_value_is_not_scanned_to_its_end() {
+        let heights: Vec<Vec<f64>> = vec![vec![0.0; 1000]; 200];
+        let mut v = json!({"kind": "grid", "origin": [0, 0], "spacing": [1, 1],
+                           "heights": heights});
+        v["heights"][199][999] = json!("a");
+        let m = message::<TerrainConfig>(v);
+        assert!(m.contains("invalid type: string \"a\""), "{m}");
     }
 }

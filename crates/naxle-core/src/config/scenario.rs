@@ -8,7 +8,7 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 
 use crate::config::{unknown, RobotConfig, StageConfig, SurfaceConfig, SuspensionKind};
-use crate::error::{NaxleError, Result};
+use crate::error::{check_vec, NaxleError, Result};
 use crate::model::Model;
 use crate::simulate::{SimOptions, SolverSettings, TorqueConfig, TorqueSchedule};
 use crate::terrain::{Terrain, TerrainConfig, World};
@@ -277,7 +277,7 @@ impl ScenarioConfig {
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<ScenarioConfig> {
         toml::from_str(text).map_err(|e| NaxleError::Parse {
             source_name: source_name.into(),
-            message: e.to_string(),
+            message: crate::config::toml_message(&e),
         })
     }
 
@@ -304,8 +304,17 @@ impl ScenarioConfig {
             solver: self.solver.clone(),
             q0: None,
             v0: None,
+            stop: None,
         };
         if let Some(init) = &self.initial {
+            // Checked here, under the names of the file, so that `naxle check` refuses what a
+            // run would (the run checks `q0`/`v0` again, for callers that set them directly).
+            if let Some(q) = &init.q {
+                check_vec("initial.q", q, model.nq)?;
+            }
+            if let Some(v) = &init.v {
+                check_vec("initial.v", v, model.nv)?;
+            }
             options.q0 = Some(match &init.q {
                 Some(q) => q.clone(),
                 None => crate::equilibrium::equilibrium(
@@ -325,6 +334,8 @@ impl ScenarioConfig {
                 "must be finite and > 0",
             ));
         }
+        // The limit `run` applies, so that `naxle check` refuses what `naxle run` would.
+        crate::simulate::check_sample_count(self.t_end, self.solver.dt_out)?;
         Ok(Scenario {
             config: self.clone(),
             model,
@@ -332,5 +343,58 @@ impl ScenarioConfig {
             torque,
             options,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with_initial(initial: &str) -> Result<Scenario> {
+        let text = format!(
+            "robot = \"paper\"\nsurface = \"ice\"\ntorque = \"paper\"\nt_end = 1\n[initial]\n{initial}\n"
+        );
+        ScenarioConfig::from_toml_str(&text, "s.toml")?.build()
+    }
+
+    #[test]
+    fn the_initial_state_is_checked_under_its_own_names() {
+        let nq = Model::new(&RobotConfig::preset("paper").unwrap())
+            .unwrap()
+            .nq;
+        let nv = Model::new(&RobotConfig::preset("paper").unwrap())
+            .unwrap()
+            .nv;
+        let zeros = |n: usize| vec!["0.0"; n].join(", ");
+        for (initial, needles) in [
+            (
+                "q = [0.0, 0.0]".to_string(),
+                vec!["`initial.q`".to_string(), format!("expected {nq}, got 2")],
+            ),
+            (
+                format!("q = [{}, nan]", zeros(nq - 1)),
+                vec![
+                    "`initial.q`".to_string(),
+                    format!("index {}", nq - 1),
+                    "NaN".into(),
+                ],
+            ),
+            (
+                "v = [1.0]".to_string(),
+                vec!["`initial.v`".to_string(), format!("expected {nv}, got 1")],
+            ),
+            (
+                format!("v = [inf, {}]", zeros(nv - 1)),
+                vec!["`initial.v`".to_string(), "index 0".into(), "inf".into()],
+            ),
+        ] {
+            let e = with_initial(&initial).unwrap_err().to_string();
+            for n in &needles {
+                assert!(e.contains(n.as_str()), "{initial}: expected {n:?} in: {e}");
+            }
+            assert!(!e.contains("q0") && !e.contains("v0"), "{e}");
+        }
+        let ok = with_initial(&format!("v = [{}]", zeros(nv))).unwrap();
+        assert_eq!(ok.options.v0.as_deref().map(<[f64]>::len), Some(nv));
     }
 }

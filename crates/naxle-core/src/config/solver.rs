@@ -321,10 +321,7 @@ impl SolverSettings {
     /// type are errors naming the key; the values are not range-checked here (see
     /// [`SolverSettings::validate`]). `source_name` says where they came from in errors.
     pub fn from_json_value(value: Value, source_name: &str) -> Result<SolverSettings> {
-        serde_json::from_value(value).map_err(|e| NaxleError::Parse {
-            source_name: source_name.into(),
-            message: e.to_string(),
-        })
+        super::from_json(&value, source_name, "")
     }
 
     /// The step-size controller of RK45 for these settings: `rtol`, `atol`, `h0`, `h_max` and

@@ -14,7 +14,7 @@ use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 
 use super::unknown;
-use crate::error::{invalid, NaxleError, Result};
+use crate::error::{invalid, Result};
 use crate::traction::{TractionModel, COMMON_KEYS};
 
 /// A surface as written: a preset name, or a table of parameters (optionally on top of a preset).
@@ -135,10 +135,7 @@ impl SurfaceTable {
 impl SurfaceConfig {
     /// Parses a JSON value: a string (preset name) or an object (table).
     pub fn from_json_value(value: serde_json::Value) -> Result<SurfaceConfig> {
-        serde_json::from_value(value).map_err(|e| NaxleError::Parse {
-            source_name: "surface configuration".into(),
-            message: e.to_string(),
-        })
+        super::from_json(&value, "surface configuration", "")
     }
 
     /// The configuration as a JSON value.

@@ -249,7 +249,7 @@ pub enum SolverError {
         reason: String,
     },
     /// An [`Observer`] returned [`ControlFlow::Break`]; the state is the one of that step.
-    #[error("stopped by an observer at t = {t}")]
+    #[error("interrupted at t = {t} (a stop request or an observer ended the run)")]
     Interrupted {
         /// End time of the step whose observer stopped the integration.
         t: f64,

@@ -19,7 +19,7 @@ use std::ops::ControlFlow;
 
 pub use figures::Figures;
 pub use input::{Controller, TorqueInput, TorqueSchedule};
-pub use output::{Sample, SampleObserver, SimOutput, Tee, Trajectory};
+pub use output::{Sample, SampleObserver, SimOutput, StopFlag, Tee, Trajectory};
 // The schema types of the torque and solver tables live in `config`; re-exported here for the
 // paths used before the split.
 pub use crate::config::{Method, SolverSettings, TorqueConfig, TorqueTable, TORQUE_PRESETS};
@@ -42,7 +42,7 @@ pub const MAX_SAMPLES: u64 = 100_000_000;
 
 /// Checks the size of the output grid of a run against [`MAX_SAMPLES`]; `t_end` and `dt_out` are
 /// finite and > 0 (checked before).
-fn check_sample_count(t_end: f64, dt_out: f64) -> Result<()> {
+pub(crate) fn check_sample_count(t_end: f64, dt_out: f64) -> Result<()> {
     let count = t_end / dt_out + 2.0;
     if count.is_finite() && count <= MAX_SAMPLES as f64 {
         return Ok(());
@@ -74,6 +74,10 @@ pub struct SimOptions {
     pub q0: Option<Vec<f64>>,
     /// Initial velocity (size `nv`); default zero.
     pub v0: Option<Vec<f64>>,
+    /// A stop request from another thread (Ctrl-C, a cancelled job): checked after every
+    /// accepted step; once set, the run ends with [`SolverError::Interrupted`] in
+    /// [`RunSummary::error`], the samples until then delivered. `None`: nothing stops the run.
+    pub stop: Option<StopFlag>,
 }
 
 impl SimOptions {
@@ -95,6 +99,7 @@ impl SimOptions {
             solver: SolverSettings::default(),
             q0: None,
             v0: None,
+            stop: None,
         }
     }
 }
@@ -215,6 +220,7 @@ struct Sampler<'a, 'o> {
     samples: usize,
     last_t: f64,
     user: &'o mut dyn SampleObserver,
+    stop: Option<&'a StopFlag>,
 }
 
 impl Sampler<'_, '_> {
@@ -285,6 +291,9 @@ impl Observer for Sampler<'_, '_> {
             let flow = self.emit(s, &buf);
             self.buf = buf;
             flow?;
+        }
+        if self.stop.is_some_and(StopFlag::is_set) {
+            return ControlFlow::Break(());
         }
         self.user.on_step(step.t_old(), step.t())
     }
@@ -373,6 +382,7 @@ fn drive<I: Integrator>(
         samples: 0,
         last_t: f64::NEG_INFINITY,
         user: observer,
+        stop: options.stop.as_ref(),
     };
     let initial_energy = {
         let q = &y[..nq];

@@ -1,6 +1,8 @@
 //! The output of a run: samples, observers, and the in-memory trajectory.
 
 use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use super::RunSummary;
 use crate::dynamics::WheelOutputs;
@@ -51,6 +53,36 @@ pub trait SampleObserver {
     /// Called after every accepted integrator step `[t_old, t]`.
     fn on_step(&mut self, _t_old: f64, _t: f64) -> ControlFlow<()> {
         ControlFlow::Continue(())
+    }
+}
+
+/// A request to stop, shared between threads: a signal handler or a supervising thread calls
+/// [`StopFlag::stop`], and every run whose [`SimOptions::stop`](super::SimOptions::stop) is
+/// this flag (or a clone of it) ends after its current step with
+/// [`SolverError::Interrupted`](crate::integrate::SolverError::Interrupted). Sweeps and
+/// [`parallel_map`](crate::sweep::parallel_map) also start no new job once it is set. Clones
+/// share one flag; two flags are equal when they are the same flag.
+#[derive(Clone, Debug, Default)]
+pub struct StopFlag(Arc<AtomicBool>);
+
+impl StopFlag {
+    /// A new flag, not set.
+    pub fn new() -> StopFlag {
+        StopFlag::default()
+    }
+    /// Requests the stop (safe from a signal handler: one atomic store).
+    pub fn stop(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+    /// Whether the stop was requested.
+    pub fn is_set(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+impl PartialEq for StopFlag {
+    fn eq(&self, other: &StopFlag) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
     }
 }
 
