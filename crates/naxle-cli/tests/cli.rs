@@ -1,19 +1,10 @@
 //! End-to-end tests of the real `naxle` binary: exit codes, messages and the files it writes.
 
+mod common;
+
+use common::{naxle, stderr};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn naxle(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_naxle"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the naxle binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Output;
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()

@@ -5,20 +5,11 @@
 
 #![cfg(unix)]
 
+mod common;
+
+use common::{naxle, stderr};
 use std::path::Path;
 use std::process::{Command, Output};
-
-fn naxle(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_naxle"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the naxle binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn assert_io_failure(o: &Output, needles: &[&str]) {
     let err = stderr(o);

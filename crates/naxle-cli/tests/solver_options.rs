@@ -5,21 +5,16 @@
 //! the integrator, not only the configuration). The Python front ends have the same test in
 //! `python/tests/test_solver_options.py`.
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
+use std::path::Path;
+use std::process::Output;
+
+use common::naxle;
 use naxle_core::{ScenarioConfig, SOLVER_OPTIONS};
 use serde_json::{json, Value};
 
 const T_END: f64 = 0.05;
-
-fn naxle(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_naxle"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the naxle binary runs")
-}
 
 /// How to show that option `name` reached the run: the settings it needs to take effect
 /// (`dt` is a step of RK4 only), a non-default value, and a check of the run with it against the

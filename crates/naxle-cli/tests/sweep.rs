@@ -1,19 +1,10 @@
 //! End-to-end tests of `naxle sweep`.
 
+mod common;
+
+use common::{naxle, stderr};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn naxle(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_naxle"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the naxle binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Output;
 
 fn examples() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
