@@ -26,6 +26,8 @@ __all__ = [
     "RecordingError",
     "Robot",
     "Scenario",
+    "Sim",
+    "SimBatch",
     "SolverError",
     "StepSizeTooSmall",
     "Surface",
@@ -186,6 +188,30 @@ class Robot:
     ) -> _Array:
         """The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
         ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7)."""
+
+    def linearize(
+        self,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        surface: _SurfaceLike,
+        terrain: _TerrainLike = None,
+    ) -> tuple[_Array, _Array]:
+        """The linearization ``(A, B)`` of the continuous dynamics ``x' = f(x, tau)`` at
+        ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat):
+        ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau`` (nq+nv, W).
+
+        The state ``x`` is ``q`` (nq,) followed by ``v`` (nv,), in the order of ``q_names()`` and
+        ``v_names()``: the pose ``x, y, z, roll, pitch, yaw``; the lateral and longitudinal
+        travels ``eta_j``, ``rho_j`` (integrated constraint coordinates: their rates follow from
+        the body velocities, nothing depends on their values, their columns of ``A`` are zero);
+        the wheel and motor angles ``theta_w_j``, ``theta_m_j``; the particle heights ``h_j``;
+        then the independent velocities. ``f = (q', v')`` with ``q' = S(q) v`` (``velocity``) and
+        ``v'`` the forward dynamics. The energy accumulators of a simulation are not part of
+        ``x``. Central finite differences with steps ``eps**(1/3) * max(1, |x_i|)``; at a kink of
+        the dynamics (traction table saturation, backlash dead zone) they average the one-sided
+        slopes. ``ConfigError`` naming ``q``, ``v`` or ``tau`` for a wrong size or a non-finite
+        entry."""
 
     def velocity(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Array:
         """``q' = S(q) v`` (nq,) for ``q`` (nq,) and ``v`` (nv,)."""
@@ -612,6 +638,183 @@ def _sweep_check(base_json: str, variations_json: str) -> None:
 
 def _scenario_config(name: str) -> dict[str, Any]:
     """The scenario configuration (JSON form) of a scenario preset."""
+
+@final
+class Sim:
+    """A stepping simulator of one robot: ``reset`` it, then ``step(tau)`` advances exactly ``dt``
+    seconds with the torques ``tau`` (W,) held.
+
+    ``dt`` [s] is the step period; the solver options are those of ``simulate``
+    (``solver_options()``), except that RK4's fixed step is ``rk4_dt`` (``simulate``'s ``dt``)
+    and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
+    with RK45), so ``N`` steps with torques ``tau_k`` give what ``simulate`` gives with the
+    schedule ``[(k * dt, tau_k)]``. ``max_steps`` is a budget per step. Starts at the
+    equilibrium (``reset()``). Bad arguments raise ``ConfigError`` naming the argument.
+    """
+
+    def __new__(
+        cls,
+        robot: Robot,
+        surface: _SurfaceLike,
+        *,
+        terrain: _TerrainLike = None,
+        dt: float,
+        method: str | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+        h0: float | None = None,
+        h_max: float | None = None,
+        rk4_dt: float | None = None,
+        max_steps: int | None = None,
+    ) -> Sim: ...
+    def reset(self, q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None) -> None:
+        """Resets to ``t = 0`` at ``q0`` (nq,) (default: the equilibrium at the origin on the
+        terrain) and ``v0`` (nv,) (default zero); the energy integrals and statistics restart.
+
+        ``ConfigError`` naming ``q0``/``v0`` for a wrong size or a non-finite value."""
+
+    def step(self, tau: npt.ArrayLike) -> tuple[_Array, _Array]:
+        """Advances exactly ``dt`` with the torques ``tau`` (W,) [N·m] held; returns the new
+        ``(q, v)`` (copies).
+
+        ``ConfigError`` for a ``tau`` of the wrong size or with NaN/inf (nothing changes then).
+        A failed integration raises the ``SolverError`` subclass (``TooManySteps``,
+        ``StepSizeTooSmall``, ``NonFinite``) and leaves the state, ``t`` and the energies at the
+        start of the failed step, so the caller may retry with other torques or ``reset``."""
+
+    def set_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
+        """Sets the state to ``(q, v)`` without resetting ``t``, the energy integrals or the
+        integrator's step-size proposal (``reset`` restarts all of them)."""
+
+    def transition_jacobians(self, tau: npt.ArrayLike) -> tuple[_Array, _Array]:
+        """The discrete Jacobians ``(A_d, B_d)`` of one step from the current state with torques
+        ``tau`` (W,): ``A_d`` (nq+nv, nq+nv) and ``B_d`` (nq+nv, W) of ``x+ = step(x, tau)`` with
+        ``x = (q, v)``.
+
+        Central finite differences with scaled steps ``h_i = eps**(1/3) * max(1, |x_i|)``
+        (about 6e-6), on copies of the simulator (this one is unchanged); about 1e-10 relative
+        for a smooth step map (RK4); with RK45 the adaptive step choice adds an error of about
+        the local error estimate over ``h`` (use ``rtol <= 1e-8``). The travels ``eta_j, rho_j``
+        of ``q`` are integrated constraint coordinates (their rates follow from ``v``; nothing
+        depends on their values): their columns of ``A_d`` are unit vectors. Costs
+        ``2 (nq + nv + W)`` steps."""
+
+    @property
+    def t(self) -> float:
+        """Simulated time [s]: ``k * dt`` after ``k`` steps since the last reset."""
+
+    @property
+    def dt(self) -> float:
+        """The step period [s]."""
+
+    @property
+    def q(self) -> _Array:
+        """The configuration (nq,) (a copy)."""
+
+    @property
+    def v(self) -> _Array:
+        """The independent velocity (nv,) (a copy)."""
+
+    @property
+    def tau(self) -> _Array:
+        """The torques of the last step (W,) (zero after a reset)."""
+
+    @property
+    def wheels(self) -> dict[str, _Array]:
+        """Per-wheel outputs at the current state, each (W,), keyed as ``wheel_quantities()`` lists
+        them (evaluated with the torques of the last step)."""
+
+    @property
+    def energy(self) -> dict[str, float]:
+        """Energies [J]: ``kinetic``, ``potential`` (now), ``input_work``, ``dissipated`` (since the
+        last reset) and ``balance_residual`` (``E − E(0) − (input_work − dissipated)``)."""
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """Solver statistics since the last reset: ``rhs_evaluations``, ``accepted_steps``,
+        ``rejected_steps``."""
+
+    @property
+    def robot(self) -> Robot:
+        """The robot."""
+
+@final
+class SimBatch:
+    """``n`` independent stepping simulators stepped together in Rust threads (the GIL released).
+
+    ``robots`` is one ``Robot`` (shared by all ``n``) or a list of ``n`` robots with the same
+    ``nq``, ``nv`` and ``W``; the other arguments as for ``Sim`` (``threads``: default the number
+    of CPUs, at most ``n``). ``step(tau)`` takes ``(n, W)`` torques (or ``(W,)`` for all) and
+    returns the stacked ``(q (n, nq), v (n, nv))``. A robot whose step fails is marked
+    (``failed``, ``errors``) and skipped until the next ``reset``; the others go on.
+    """
+
+    def __new__(
+        cls,
+        robots: Robot | Sequence[Robot],
+        n: int,
+        surface: _SurfaceLike,
+        *,
+        terrain: _TerrainLike = None,
+        dt: float,
+        threads: int | None = None,
+        method: str | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+        h0: float | None = None,
+        h_max: float | None = None,
+        rk4_dt: float | None = None,
+        max_steps: int | None = None,
+    ) -> SimBatch: ...
+    def reset(self, q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None) -> None:
+        """Resets every robot to ``t = 0`` and clears the failure marks: ``q0`` (nq,) for all or
+        (n, nq) per robot (default: each robot's equilibrium), ``v0`` (nv,) or (n, nv) (default
+        zero). ``ConfigError`` naming ``q0``/``v0`` for other shapes or non-finite values."""
+
+    def step(self, tau: npt.ArrayLike) -> tuple[_Array, _Array]:
+        """Steps every robot that has not failed by ``dt`` with its row of ``tau`` ((n, W), or
+        (W,) for all), in Rust threads with the GIL released; returns the stacked
+        ``(q (n, nq), v (n, nv))`` (copies).
+
+        ``ConfigError`` for another shape or a NaN/inf torque (then no robot moves). A robot
+        whose integration fails is marked in ``failed`` with its message in ``errors``, keeps
+        its last state and is skipped until ``reset``; the others go on."""
+
+    @property
+    def n(self) -> int:
+        """Number of robots."""
+
+    @property
+    def threads(self) -> int:
+        """Threads used by ``step``."""
+
+    @property
+    def dt(self) -> float:
+        """The step period [s]."""
+
+    @property
+    def t(self) -> _Array:
+        """Times (n,) [s] (a failed robot stays at its last completed step)."""
+
+    @property
+    def q(self) -> _Array:
+        """Configurations (n, nq) (a copy)."""
+
+    @property
+    def v(self) -> _Array:
+        """Velocities (n, nv) (a copy)."""
+
+    @property
+    def failed(self) -> npt.NDArray[np.bool_]:
+        """Whether each robot has failed since the last reset (n,) bool."""
+
+    @property
+    def errors(self) -> list[str | None]:
+        """The error message of each robot's failed step since the last reset (``None`` where it
+        has not failed)."""
+
+    def __len__(self) -> int:
+        """Number of robots."""
 
 def simulate(
     robot: Robot,

@@ -149,3 +149,33 @@ fn other_evaluations_allocate_nothing() {
         }
     }
 }
+
+#[test]
+fn sim_step_allocates_nothing() {
+    use naxle_core::{Method, Sim, SolverSettings, Surface, World};
+    for method in [Method::Rk45, Method::Rk4] {
+        for name in ["paper", "paper_rigid"] {
+            let model = Model::preset(name).unwrap();
+            let world = World::flat(Surface::preset("loose_gravel").unwrap());
+            let solver = SolverSettings {
+                method,
+                dt: 1e-4,
+                ..SolverSettings::default()
+            };
+            let mut sim = Sim::new(model.clone(), world, solver, 0.01).unwrap();
+            let tau = vec![1.0; model.n_wheels];
+            sim.step(&tau).unwrap();
+            let (count, x) = allocations(|| {
+                for _ in 0..50 {
+                    sim.step(black_box(&tau)).unwrap();
+                }
+                sim.q()[0]
+            });
+            assert!(x.is_finite());
+            assert_eq!(
+                count, 0,
+                "{name}, {method:?}: {count} allocations in 50 Sim::step"
+            );
+        }
+    }
+}

@@ -13,6 +13,7 @@ mod interrupt;
 mod mcap;
 mod robot;
 mod sim;
+mod step;
 mod sweep;
 mod terrain;
 
@@ -27,6 +28,8 @@ fn _naxle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::TorqueSchedule>()?;
     m.add_class::<sim::Trajectory>()?;
     m.add_class::<sim::Scenario>()?;
+    m.add_class::<step::Sim>()?;
+    m.add_class::<step::SimBatch>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::scenario, m)?)?;

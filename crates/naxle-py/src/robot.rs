@@ -5,14 +5,14 @@ use std::sync::Arc;
 
 use naxle_core::config::ROBOT_PRESETS;
 use naxle_core::{
-    dense, energy, equilibrium, forward_dynamics, power, velocity, wheel_state, Data, Model,
-    RobotConfig, Surface as CoreSurface, TorqueSchedule as CoreSchedule, WheelOutputs,
+    dense, energy, equilibrium, forward_dynamics, linearize, power, velocity, wheel_state, Data,
+    Model, RobotConfig, Surface as CoreSurface, TorqueSchedule as CoreSchedule, WheelOutputs,
 };
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 
-use crate::convert::{from_json, matrix, robot_config, surface_config, vec1};
+use crate::convert::{array2, from_json, matrix, robot_config, surface_config, vec1};
 use crate::errors::{config_error, core_err, guarded};
 use crate::terrain::{terrain_arg, world};
 
@@ -169,6 +169,53 @@ impl Robot {
             forward_dynamics(&self.model, &mut data, &q, &v, &tau, &world).map(|x| x.to_vec())
         })?;
         Ok(vdot.into_pyarray(py))
+    }
+
+    /// The linearization ``(A, B)`` of the continuous dynamics ``x' = f(x, tau)`` at
+    /// ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat):
+    /// ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau`` (nq+nv, W).
+    ///
+    /// The state ``x`` is ``q`` (nq,) followed by ``v`` (nv,), in the order of ``q_names()`` and
+    /// ``v_names()``: the pose ``x, y, z, roll, pitch, yaw``; the lateral and longitudinal
+    /// travels ``eta_j``, ``rho_j`` (integrated constraint coordinates: their rates follow from
+    /// the body velocities, nothing depends on their values, their columns of ``A`` are zero);
+    /// the wheel and motor angles ``theta_w_j``, ``theta_m_j``; the particle heights ``h_j``;
+    /// then the independent velocities. ``f = (q', v')`` with ``q' = S(q) v`` (``velocity``) and
+    /// ``v'`` the forward dynamics. The energy accumulators of a simulation are not part of
+    /// ``x``. Central finite differences with steps ``eps**(1/3) * max(1, |x_i|)``; at a kink of
+    /// the dynamics (traction table saturation, backlash dead zone) they average the one-sided
+    /// slopes. ``ConfigError`` naming ``q``, ``v`` or ``tau`` for a wrong size or a non-finite
+    /// entry.
+    #[pyo3(signature = (q, v, tau, surface, terrain = None))]
+    #[allow(clippy::type_complexity)]
+    fn linearize<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        surface: &Bound<'py, PyAny>,
+        terrain: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+        let q = vec1(q, "q")?;
+        let v = vec1(v, "v")?;
+        let tau = vec1(tau, "tau")?;
+        let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
+        let lin = guarded(|| linearize(&self.model, &world, &q, &v, &tau))?;
+        // The core's matrices are column-major: their transposes' storage is row-major.
+        let a = array2(
+            py,
+            lin.a.nrows(),
+            lin.a.ncols(),
+            lin.a.transpose().as_slice(),
+        );
+        let b = array2(
+            py,
+            lin.b.nrows(),
+            lin.b.ncols(),
+            lin.b.transpose().as_slice(),
+        );
+        Ok((a, b))
     }
 
     /// ``q' = S(q) v`` (nq,) for ``q`` (nq,) and ``v`` (nv,).

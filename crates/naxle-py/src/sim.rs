@@ -70,7 +70,7 @@ fn job_keys() -> Vec<&'static str> {
 /// `None` (or no entry) for the core's default. Each value is read as its option's kind
 /// (`naxle_core::SolverOption::kind`), set through `SolverSettings::set` (the conversion of a
 /// scenario file) and the whole checked by `SolverSettings::validate`: no default or rule here.
-fn solver_settings<'py>(
+pub(crate) fn solver_settings<'py>(
     given: impl IntoIterator<Item = (&'static str, Option<Bound<'py, PyAny>>)>,
 ) -> PyResult<SolverSettings> {
     let mut settings = SolverSettings::default();

@@ -356,7 +356,7 @@ impl SolverSettings {
 
 /// The integrator of a [`Method`], built by [`SolverSettings::integrator`]. It dispatches once
 /// per [`Integrator::integrate`] call (one segment of a run), not per step.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 // One value per run, on the driver's stack: boxing the larger variant would save nothing.
 #[allow(clippy::large_enum_variant)]
 pub enum MethodIntegrator {

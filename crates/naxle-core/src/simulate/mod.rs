@@ -11,15 +11,19 @@
 //! fixed grid (dense output; steps are never shortened for it); [`Trajectory`] is the in-memory
 //! one.
 
+mod drive;
 mod figures;
 mod input;
 mod output;
+mod step;
 
 use std::ops::ControlFlow;
 
+pub use drive::{SetpointSchedule, TwistConfig, TwistController, WheelSpeedPi, WheelSpeedPiConfig};
 pub use figures::Figures;
 pub use input::{Controller, TorqueInput, TorqueSchedule};
 pub use output::{Sample, SampleObserver, SimOutput, StopFlag, Tee, Trajectory};
+pub use step::{Sim, SimBatch, SimEnergy};
 // The schema types of the torque and solver tables live in `config`; re-exported here for the
 // paths used before the split.
 pub use crate::config::{Method, SolverSettings, TorqueConfig, TorqueTable, TORQUE_PRESETS};
@@ -132,15 +136,22 @@ impl OdeSystem for RobotOde<'_> {
     }
 
     fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        let (nq, nv) = (self.model.nq, self.model.nv);
-        let (q, v) = (&y[..nq], &y[nq..nq + nv]);
-        let (qdot, rest) = dy.split_at_mut(nq);
-        let (vdot, energy) = rest.split_at_mut(nv);
-        // The integrator needs only q', v' and the power terms: no per-wheel outputs.
-        let (_, p) = evaluate_rhs(self.model, qdot, vdot, q, v, &self.tau, self.world);
-        energy[0] = p.input;
-        energy[1] = p.damping - p.traction - p.rolling;
+        robot_rhs(self.model, self.world, &self.tau, y, dy);
     }
+}
+
+/// The right-hand side of the simulation state `y = (q, v, W_in, W_diss)` with the torques `tau`
+/// held: `(q', v', P_in, P_diss)`. The one definition, used by the driver ([`run`]) and by the
+/// stepping simulator ([`Sim`]). The integrator needs only q', v' and the power terms: no
+/// per-wheel outputs are computed.
+pub(crate) fn robot_rhs(model: &Model, world: &World, tau: &[f64], y: &[f64], dy: &mut [f64]) {
+    let (nq, nv) = (model.nq, model.nv);
+    let (q, v) = (&y[..nq], &y[nq..nq + nv]);
+    let (qdot, rest) = dy.split_at_mut(nq);
+    let (vdot, energy) = rest.split_at_mut(nv);
+    let (_, p) = evaluate_rhs(model, qdot, vdot, q, v, tau, world);
+    energy[0] = p.input;
+    energy[1] = p.damping - p.traction - p.rolling;
 }
 
 /// Evaluates everything a [`Sample`] reports at `(q, v, τ)` into `data` (`v'`, `q'`, the

@@ -1,0 +1,316 @@
+//! Drive controllers that run inside the integration loop: a per-wheel speed PI
+//! ([`WheelSpeedPi`]) and a twist controller ([`TwistController`]: commanded `(v, ω)` → wheel
+//! rates by skid-steer kinematics with an ICR expansion factor, then the wheel PI). Both
+//! implement [`Controller`]; run them with [`TorqueInput::Controller`](super::TorqueInput).
+//! docs/control.md gives the equations, units and conventions.
+//!
+//! Their configurations ([`WheelSpeedPiConfig`], [`TwistConfig`]) are serde structs
+//! (`deny_unknown_fields`) validated by `build`, whose errors name the field. They live here, next
+//! to the controllers they configure, until they are wired into the scenario schema.
+
+use serde::{Deserialize, Serialize};
+
+use super::input::Controller;
+use crate::error::{check_vec, invalid, Result};
+use crate::model::Model;
+
+/// A validated piecewise-constant schedule of set-point vectors: `(t_start, values)` pairs with
+/// `t_start` strictly increasing and every `values` of the same length; `values` holds from its
+/// `t_start` to the next one, zero before the first (the rule of
+/// [`TorqueSchedule`](super::TorqueSchedule), for set points instead of torques).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SetpointSchedule {
+    segments: Vec<(f64, Vec<f64>)>,
+    zero: Vec<f64>,
+}
+
+impl SetpointSchedule {
+    /// Validates `segments` whose vectors have `width` entries; errors name `field[i]`.
+    pub fn new(field: &str, segments: Vec<(f64, Vec<f64>)>, width: usize) -> Result<Self> {
+        if segments.is_empty() {
+            return Err(invalid(
+                field,
+                "[]",
+                "give at least one (t_start, values) entry",
+            ));
+        }
+        for (i, (t, values)) in segments.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(invalid(
+                    format!("{field}[{i}].t_start"),
+                    t,
+                    "must be finite",
+                ));
+            }
+            if i > 0 && *t <= segments[i - 1].0 {
+                return Err(invalid(
+                    format!("{field}[{i}].t_start"),
+                    t,
+                    "start times must increase strictly",
+                ));
+            }
+            check_vec(&format!("{field}[{i}] values"), values, width)?;
+        }
+        Ok(SetpointSchedule {
+            segments,
+            zero: vec![0.0; width],
+        })
+    }
+
+    /// The `(t_start, values)` entries.
+    pub fn segments(&self) -> &[(f64, Vec<f64>)] {
+        &self.segments
+    }
+
+    /// The values in force at `t` (zero before the first `t_start`). O(log n).
+    pub fn at(&self, t: f64) -> &[f64] {
+        match self.segments.partition_point(|(ts, _)| *ts <= t) {
+            0 => &self.zero,
+            n => &self.segments[n - 1].1,
+        }
+    }
+}
+
+fn check_gains(kp: f64, ki: f64, tau_max: f64) -> Result<()> {
+    if !(kp.is_finite() && kp >= 0.0) {
+        return Err(invalid("kp", kp, "must be finite and >= 0"));
+    }
+    if !(ki.is_finite() && ki >= 0.0) {
+        return Err(invalid("ki", ki, "must be finite and >= 0"));
+    }
+    if !(tau_max.is_finite() && tau_max > 0.0) {
+        return Err(invalid("tau_max", tau_max, "must be finite and > 0"));
+    }
+    Ok(())
+}
+
+/// The per-wheel PI law with conditional integration, shared by both controllers.
+#[derive(Clone, Debug, PartialEq)]
+struct PiCore {
+    kp: f64,
+    ki: f64,
+    tau_max: f64,
+    /// `∫ e dt` per wheel [rad].
+    integral: Vec<f64>,
+    /// Time of the previous tick.
+    last_t: Option<f64>,
+    /// Offset of the wheel spin rates `θw'_j` in `v`.
+    spin: usize,
+}
+
+impl PiCore {
+    fn new(model: &Model, kp: f64, ki: f64, tau_max: f64) -> PiCore {
+        PiCore {
+            kp,
+            ki,
+            tau_max,
+            integral: vec![0.0; model.n_wheels],
+            last_t: None,
+            spin: model.v_layout.spin,
+        }
+    }
+
+    /// One tick: `τ_j = sat(kp e_j + ki I_j)`, `e_j = ω*_j − θw'_j`; `I_j += e_j Δt` only when the
+    /// output so obtained is not saturated or the error drives it back from the limit.
+    fn update(&mut self, t: f64, v: &[f64], setpoint: &[f64], tau: &mut [f64]) {
+        let dt = self.last_t.map_or(0.0, |t0| (t - t0).max(0.0));
+        self.last_t = Some(t);
+        for (j, out) in tau.iter_mut().enumerate() {
+            let e = setpoint[j] - v[self.spin + j];
+            let candidate = self.integral[j] + e * dt;
+            let u = self.kp * e + self.ki * candidate;
+            if u.abs() <= self.tau_max || e * u < 0.0 {
+                self.integral[j] = candidate;
+            }
+            let u = self.kp * e + self.ki * self.integral[j];
+            *out = u.clamp(-self.tau_max, self.tau_max);
+        }
+    }
+
+    fn reset(&mut self) {
+        self.integral.iter_mut().for_each(|x| *x = 0.0);
+        self.last_t = None;
+    }
+}
+
+/// Configuration of [`WheelSpeedPi`] (serde, unknown keys rejected).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelSpeedPiConfig {
+    /// Proportional gain `k_p` [N·m·s/rad] (≥ 0).
+    pub kp: f64,
+    /// Integral gain `k_i` [N·m/rad] (≥ 0).
+    pub ki: f64,
+    /// Torque limit `τ_max` [N·m] (> 0): `|τ_j| ≤ τ_max`.
+    pub tau_max: f64,
+    /// Wheel-rate set points `[(t_start, [ω*_0 … ω*_{W−1}]), …]` [s, rad/s], piecewise
+    /// constant, `t_start` strictly increasing; zero before the first entry.
+    pub schedule: Vec<(f64, Vec<f64>)>,
+}
+
+impl WheelSpeedPiConfig {
+    /// Validates the configuration for `model` and builds the controller. Errors
+    /// ([`crate::NaxleError::InvalidParameter`], `DimensionMismatch`, `NonFiniteInput`) name
+    /// `kp`, `ki`, `tau_max` or `schedule[i]`.
+    pub fn build(&self, model: &Model) -> Result<WheelSpeedPi> {
+        check_gains(self.kp, self.ki, self.tau_max)?;
+        let schedule = SetpointSchedule::new("schedule", self.schedule.clone(), model.n_wheels)?;
+        Ok(WheelSpeedPi {
+            pi: PiCore::new(model, self.kp, self.ki, self.tau_max),
+            schedule,
+        })
+    }
+}
+
+/// Per-wheel PI control of the wheel spin rates `θw'_j` (the entries `v[v_layout.spin + j]`):
+/// `e_j = ω*_j(t) − θw'_j`, `τ_j = sat_{τ_max}(k_p e_j + k_i I_j)`, `I_j = ∫ e_j dt` (rectangle
+/// rule over the control period) with **conditional integration** as anti-windup: `I_j` is
+/// updated only if the output with the update is within `±τ_max`, or if the error drives the
+/// output back from the limit. Built by [`WheelSpeedPiConfig::build`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct WheelSpeedPi {
+    pi: PiCore,
+    schedule: SetpointSchedule,
+}
+
+impl WheelSpeedPi {
+    /// The integrator states `I_j = ∫ e_j dt`, in rad.
+    pub fn integral(&self) -> &[f64] {
+        &self.pi.integral
+    }
+
+    /// The set-point schedule.
+    pub fn schedule(&self) -> &SetpointSchedule {
+        &self.schedule
+    }
+
+    /// Clears the integrators (before a new run).
+    pub fn reset(&mut self) {
+        self.pi.reset();
+    }
+}
+
+impl Controller for WheelSpeedPi {
+    fn torques(
+        &mut self,
+        t: f64,
+        _q: &[f64],
+        v: &[f64],
+        tau: &mut [f64],
+    ) -> std::result::Result<(), String> {
+        self.pi.update(t, v, self.schedule.at(t), tau);
+        Ok(())
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Configuration of [`TwistController`] (serde, unknown keys rejected).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TwistConfig {
+    /// Proportional gain of the wheel PI `k_p` [N·m·s/rad] (≥ 0).
+    pub kp: f64,
+    /// Integral gain of the wheel PI `k_i` [N·m/rad] (≥ 0).
+    pub ki: f64,
+    /// Torque limit `τ_max` [N·m] (> 0).
+    pub tau_max: f64,
+    /// ICR expansion factor `χ` (≥ 1; default 1: the kinematic track `2b`).
+    #[serde(default = "one")]
+    pub chi: f64,
+    /// Commands `[(t_start, v, ω), …]` [s, m/s, rad/s]: forward speed and yaw rate, piecewise
+    /// constant, `t_start` strictly increasing; zero before the first entry.
+    pub schedule: Vec<(f64, f64, f64)>,
+}
+
+impl TwistConfig {
+    /// Validates the configuration for `model` and builds the controller. Errors name `kp`,
+    /// `ki`, `tau_max`, `chi` or `schedule[i]`.
+    pub fn build(&self, model: &Model) -> Result<TwistController> {
+        check_gains(self.kp, self.ki, self.tau_max)?;
+        if !(self.chi.is_finite() && self.chi >= 1.0) {
+            return Err(invalid("chi", self.chi, "must be finite and >= 1"));
+        }
+        let segments = self
+            .schedule
+            .iter()
+            .map(|&(t, v, w)| (t, vec![v, w]))
+            .collect();
+        let schedule = SetpointSchedule::new("schedule", segments, 2)?;
+        // Left (+1) or right (−1) from the sign of the mount's lateral position.
+        let side = model
+            .wheels
+            .iter()
+            .map(|p| if p.mount.y > 0.0 { 1.0 } else { -1.0 })
+            .collect();
+        Ok(TwistController {
+            pi: PiCore::new(model, self.kp, self.ki, self.tau_max),
+            schedule,
+            chi: self.chi,
+            half_width: model.half_width,
+            wheel_radius: model.wheel_radius,
+            side,
+            setpoint: vec![0.0; model.n_wheels],
+        })
+    }
+}
+
+/// Twist control: the command `(v, ω)` (forward speed [m/s], yaw rate [rad/s], counter-clockwise
+/// positive) gives each wheel the rate `ω*_j = (v − s_j χ b ω) / r`, `s_j = +1` for a left wheel
+/// (mount `y_j > 0`), `−1` for a right one, `b` the half-width, `r` the wheel radius, `χ ≥ 1` the
+/// ICR expansion factor (Mandow et al. 2007); the wheel PI of [`WheelSpeedPi`] tracks them.
+/// Built by [`TwistConfig::build`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct TwistController {
+    pi: PiCore,
+    schedule: SetpointSchedule,
+    chi: f64,
+    half_width: f64,
+    wheel_radius: f64,
+    side: Vec<f64>,
+    setpoint: Vec<f64>,
+}
+
+impl TwistController {
+    /// The wheel-rate set points `ω*_j` [rad/s] for the command `(v, ω)`.
+    pub fn wheel_rates(&self, v: f64, omega: f64, out: &mut [f64]) {
+        for (o, s) in out.iter_mut().zip(&self.side) {
+            *o = (v - s * self.chi * self.half_width * omega) / self.wheel_radius;
+        }
+    }
+
+    /// The side of each wheel: `+1` left, `−1` right.
+    pub fn sides(&self) -> &[f64] {
+        &self.side
+    }
+
+    /// The integrator states of the wheel PI, in rad.
+    pub fn integral(&self) -> &[f64] {
+        &self.pi.integral
+    }
+
+    /// Clears the integrators (before a new run).
+    pub fn reset(&mut self) {
+        self.pi.reset();
+    }
+}
+
+impl Controller for TwistController {
+    fn torques(
+        &mut self,
+        t: f64,
+        _q: &[f64],
+        v: &[f64],
+        tau: &mut [f64],
+    ) -> std::result::Result<(), String> {
+        let cmd = self.schedule.at(t);
+        let (lin, ang) = (cmd[0], cmd[1]);
+        let mut setpoint = std::mem::take(&mut self.setpoint);
+        self.wheel_rates(lin, ang, &mut setpoint);
+        self.pi.update(t, v, &setpoint, tau);
+        self.setpoint = setpoint;
+        Ok(())
+    }
+}
