@@ -8,7 +8,7 @@ use std::ops::ControlFlow;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use naxle_core::{run, simulate, Sample, SampleObserver, ScenarioConfig, TorqueInput};
+use naxle_core::{run, simulate, Sample, SampleObserver, ScenarioConfig};
 use naxle_mcap::{McapRecorder, RunInfo};
 
 /// Discards every sample.
@@ -36,7 +36,7 @@ fn case1(c: &mut Criterion) {
             let summary = run(
                 &sc.model,
                 &sc.world,
-                TorqueInput::Schedule(&sc.torque),
+                sc.torque_input(),
                 &sc.options,
                 &mut NoOp,
             )
@@ -47,13 +47,8 @@ fn case1(c: &mut Criterion) {
     });
     group.bench_function("trajectory_1ms", |b| {
         b.iter(|| {
-            let out = simulate(
-                &sc.model,
-                &sc.world,
-                TorqueInput::Schedule(&sc.torque),
-                &sc.options,
-            )
-            .expect("a run");
+            let out =
+                simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options).expect("a run");
             assert!(out.summary.error.is_none());
             black_box(out.trajectory.len())
         })
@@ -69,7 +64,7 @@ fn case1(c: &mut Criterion) {
             let summary = run(
                 &sc.model,
                 &sc.world,
-                TorqueInput::Schedule(&sc.torque),
+                sc.torque_input(),
                 &sc.options,
                 &mut rec,
             )

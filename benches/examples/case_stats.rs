@@ -4,7 +4,7 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use naxle_core::{run, Sample, SampleObserver, ScenarioConfig, TorqueInput};
+use naxle_core::{run, Sample, SampleObserver, ScenarioConfig};
 
 struct NoOp;
 
@@ -26,7 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let summary = run(
                 &sc.model,
                 &sc.world,
-                TorqueInput::Schedule(&sc.torque),
+                sc.torque_input(),
                 &sc.options,
                 &mut NoOp,
             )?;

@@ -2,8 +2,7 @@
 //! shared machine does not (docs/performance.md): `instruction_count fd` runs 100 000 forward-dynamics
 //! evaluations of the paper robot, `instruction_count case` one second of paper case 1 without recording.
 use naxle_core::{
-    equilibrium, forward_dynamics, Data, Model, ScenarioConfig, Surface, Terrain, TorqueInput,
-    World,
+    equilibrium, forward_dynamics, Data, Model, ScenarioConfig, Surface, Terrain, World,
 };
 fn main() {
     let which = std::env::args().nth(1).unwrap_or_default();
@@ -29,7 +28,7 @@ fn main() {
         let s = naxle_core::run(
             &sc.model,
             &sc.world,
-            TorqueInput::Schedule(&sc.torque),
+            sc.torque_input(),
             &sc.options,
             &mut traj,
         )

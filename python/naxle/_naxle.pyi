@@ -55,7 +55,11 @@ _TerrainLike: TypeAlias = Terrain | Mapping[str, Any] | Sequence[Mapping[str, An
 _FloatOrArray: TypeAlias = float | _Array
 _Controller: TypeAlias = Callable[[float, _Array, _Array], npt.ArrayLike]
 _TorqueLike: TypeAlias = (
-    str | TorqueSchedule | Sequence[tuple[float, npt.ArrayLike]] | _Controller
+    str
+    | TorqueSchedule
+    | Sequence[tuple[float, npt.ArrayLike]]
+    | Mapping[str, Any]
+    | _Controller
 )
 
 class NaxleError(Exception):
@@ -187,7 +191,8 @@ class Robot:
         terrain: _TerrainLike = None,
     ) -> _Array:
         """The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
-        ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7)."""
+        ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7). ``tau`` is the
+        delivered torque: ``motor.limits`` is not applied here."""
 
     def linearize(
         self,
@@ -199,7 +204,8 @@ class Robot:
     ) -> tuple[_Array, _Array]:
         """The linearization ``(A, B)`` of the continuous dynamics ``x' = f(x, tau)`` at
         ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat):
-        ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau`` (nq+nv, W).
+        ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau`` (nq+nv, W); ``tau`` is the commanded
+        torque, taken through the robot's ``motor.limits`` (a saturated wheel's column is ~0).
 
         The state ``x`` is ``q`` (nq,) followed by ``v`` (nv,), in the order of ``q_names()`` and
         ``v_names()``: the pose ``x, y, z, roll, pitch, yaw``; the lateral and longitudinal
@@ -436,7 +442,8 @@ class Trajectory:
 
     @property
     def tau(self) -> _Array:
-        """Motor torques in force (T, W) [N·m]."""
+        """Motor torques in force (T, W) [N·m]: the delivered torques (the commanded ones
+        clamped by the robot's ``motor.limits``, if any)."""
 
     @property
     def wheels(self) -> dict[str, _Array]:
@@ -516,7 +523,8 @@ class Recording:
 
     @property
     def tau(self) -> _Array:
-        """Motor torques in force (T, W) [N·m]."""
+        """Motor torques in force (T, W) [N·m]: the delivered torques (the commanded ones
+        clamped by the robot's ``motor.limits``, if any)."""
 
     @property
     def wheels(self) -> dict[str, _Array]:
@@ -839,10 +847,21 @@ def simulate(
     list of them; default flat) from ``t = 0`` to ``t_end`` [s].
 
     ``torque``: ``"paper"`` (the paper's schedule), a ``TorqueSchedule``, a list of
-    ``(t_start, tau)`` pairs, or a controller: a callable ``(t, q, v) -> tau`` (W,) called every
-    ``control_period`` seconds from ``t = 0`` and held in between (zero-order hold);
-    ``control_period`` is required for a callable and rejected otherwise. The integrator
-    restarts at every breakpoint and control tick.
+    ``(t_start, tau)`` pairs, a drive controller run in Rust, or a controller: a callable
+    ``(t, q, v) -> tau`` (W,) called every ``control_period`` seconds from ``t = 0`` and held in
+    between (zero-order hold); ``control_period`` is required for a callable and rejected
+    otherwise. The integrator restarts at every breakpoint and control tick.
+
+    A drive controller is a dict with the keys of a scenario's ``[drive]`` table
+    (docs/control.md), called every ``period`` seconds inside the integration loop with no
+    Python call: ``{"controller": "twist", "kp": 0.05, "ki": 1.0, "tau_max": 1.5, "chi": 1.0,
+    "period": 0.001, "schedule": [(t_start, v, omega), ...]}`` (commanded forward speed [m/s]
+    and yaw rate [rad/s]; ``chi`` the ICR expansion factor, default 1; ``period`` default
+    0.001 s) or ``{"controller": "wheel_speed", "kp", "ki", "tau_max", "period", "schedule":
+    [(t_start, [omega_0, ..., omega_{W-1}]), ...]}`` (wheel rates [rad/s]): a per-wheel PI
+    (gains ``kp`` [N·m·s/rad], ``ki`` [N·m/rad] ``>= 0``) with anti-windup and the torque limit
+    ``tau_max`` [N·m] ``> 0``. A bad value raises ``ConfigError`` naming ``torque.<field>``
+    (``torque.kp``, ``torque.schedule[1].t_start``).
 
     ``q0`` (nq,): initial configuration (default: ``robot.equilibrium(terrain=terrain)``);
     ``v0`` (nv,):
@@ -907,8 +926,9 @@ class Scenario:
         """The surface."""
 
     @property
-    def torque(self) -> TorqueSchedule:
-        """The torque schedule."""
+    def torque(self) -> TorqueSchedule | dict[str, Any]:
+        """The torque input: a ``TorqueSchedule``, or the drive controller as a dict
+        (``{"controller": "twist", ...}``, the schema of a scenario's ``[drive]`` table)."""
 
     @property
     def t_end(self) -> float:
@@ -953,8 +973,9 @@ def solver_options() -> dict[str, _SolverOption]:
     """
 
 def scenarios() -> list[str]:
-    """Names of the scenario presets (``paper-case1`` … ``paper-case4``, and the terrain presets
-    ``ridge``, ``grade``, ``washboard``, ``uneven-turn``)."""
+    """Names of the scenario presets (``paper-case1`` … ``paper-case4``, the terrain presets
+    ``ridge``, ``grade``, ``washboard``, ``uneven-turn``, and the twist-driven squares
+    ``square-gravel``, ``square-ice``)."""
 
 class _WheelQuantity(TypedDict):
     unit: str

@@ -97,7 +97,8 @@ def test_scenario_tuple() -> None:
     assert torque == naxle.TorqueSchedule.paper(4) and t_end == 4.0
     assert naxle.scenario("paper-case4")[0].nv == 11
     assert naxle.scenarios() == ["paper-case1", "paper-case2", "paper-case3", "paper-case4",
-                                 "ridge", "grade", "washboard", "uneven-turn"]
+                                 "ridge", "grade", "washboard", "uneven-turn",
+                                 "square-gravel", "square-ice"]
 
 
 def test_equilibrium_is_static(robot, gravel) -> None:

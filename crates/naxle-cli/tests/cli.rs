@@ -737,3 +737,72 @@ fn check_refuses_the_initial_state_that_run_refuses_with_the_same_message() {
     }
     assert!(mcap_files(d).is_empty());
 }
+
+#[test]
+fn drive_scenarios_run_check_and_refuse_bad_gains() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = naxle(dir.path(), &["presets"]);
+    for name in ["square-gravel", "square-ice"] {
+        assert!(stdout(&o).contains(name), "{name} in {}", stdout(&o));
+    }
+    let text = "robot = \"paper\"\nsurface = \"loose_gravel\"\nt_end = 0.2\n\n[drive]\n\
+                controller = \"twist\"\nkp = 0.05\nki = 1.0\ntau_max = 1.5\nchi = 1.2\n\
+                schedule = [[0.0, 0.5, 0.0], [0.1, 0.0, 1.0]]\n";
+    let p = write(dir.path(), "drive.toml", text);
+    let o = naxle(dir.path(), &["check", &p]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let printed = stdout(&o);
+    assert!(
+        printed.contains("[drive]") && printed.contains("controller = \"twist\""),
+        "{printed}"
+    );
+    let o = naxle(dir.path(), &["run", &p, "-q", "-o", "drive.mcap"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rec = naxle_mcap::read_recording(dir.path().join("drive.mcap")).unwrap();
+    assert_eq!(
+        rec.metadata["torque"]["controller"], "twist",
+        "{}",
+        rec.metadata
+    );
+    assert_eq!(rec.metadata["torque"]["chi"], 1.2);
+    // The controller's torques are recorded and within the limit.
+    assert!(rec.trajectory.tau.iter().all(|t| t.abs() <= 1.5));
+    assert!(rec.trajectory.tau.iter().any(|t| t.abs() > 0.0));
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "square-gravel",
+            "--t-end",
+            "0.1",
+            "-q",
+            "-o",
+            "sq.mcap",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+
+    let bad = write(
+        dir.path(),
+        "bad.toml",
+        &text.replace("kp = 0.05", "kp = -0.05"),
+    );
+    for cmd in ["check", "run"] {
+        let o = naxle(
+            dir.path(),
+            &[cmd, &bad, "-o", "bad.mcap"][..if cmd == "run" { 4 } else { 2 }],
+        );
+        assert_usage_error(&o, &["`drive.kp`", "-0.05"]);
+    }
+    assert!(!dir.path().join("bad.mcap").exists());
+    let both = write(
+        dir.path(),
+        "both.toml",
+        &text.replace("t_end = 0.2", "t_end = 0.2\ntorque = \"paper\""),
+    );
+    assert_usage_error(
+        &naxle(dir.path(), &["check", &both]),
+        &["`torque` or `drive`"],
+    );
+}

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use naxle_core::{run, ScenarioConfig, TorqueInput};
+use naxle_core::{run, ScenarioConfig};
 use naxle_mcap::{read_recording, visit_messages, McapRecorder, RunInfo};
 use serde_json::{json, Value};
 
@@ -236,7 +236,7 @@ fn real() -> Crafted {
     let sc = config.build().unwrap();
     let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
     let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
-    let input = TorqueInput::Schedule(&sc.torque);
+    let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();
     let rec = read_recording(&path).unwrap();

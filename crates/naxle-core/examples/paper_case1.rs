@@ -1,15 +1,10 @@
 //! Runs the paper's case 1 and prints a summary.
-use naxle_core::{simulate, ScenarioConfig, TorqueInput};
+use naxle_core::{simulate, ScenarioConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sc = ScenarioConfig::preset("paper-case1")?.build()?;
     let t0 = std::time::Instant::now();
-    let out = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &sc.options,
-    )?;
+    let out = simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options)?;
     let wall = t0.elapsed();
     let tr = &out.trajectory;
     let k = tr.len() - 1;

@@ -39,6 +39,9 @@ pub struct Data {
     pub body_rhs: Vector6<f64>,
     /// The power terms of MODEL.md §10 of the last forward dynamics.
     pub power: Power,
+    /// Scratch for the delivered torques ([`Model::delivered_torques`]) of a sample or a
+    /// linearization (size `W`).
+    pub(crate) tau_delivered: Vec<f64>,
 }
 
 impl Data {
@@ -54,6 +57,7 @@ impl Data {
             body_mass_matrix: Matrix6::zeros(),
             body_rhs: Vector6::zeros(),
             power: Power::default(),
+            tau_delivered: vec![0.0; model.n_wheels],
         }
     }
 

@@ -58,16 +58,17 @@ pub use energy::{
 pub use equilibrium::equilibrium;
 pub use error::{NaxleError, Result};
 pub use linearize::{linearize, Linearization};
-pub use model::{Model, QLayout, VLayout, WheelParams};
+pub use model::{Model, MotorLimits, QLayout, VLayout, WheelParams};
 pub use outputs::{Quantity, WheelOutputs, WHEEL_QUANTITY_COUNT};
-pub use scenario::{RobotSpec, Scenario, ScenarioConfig, SCENARIO_PRESETS};
+pub use scenario::{RobotSpec, Scenario, ScenarioConfig, ScenarioInput, SCENARIO_PRESETS};
 pub use simulate::{
     replay, run, simulate, Controller, Figures, Method, RunSummary, Sample, SampleObserver, Sim,
     SimBatch, SimEnergy, SimOptions, SimOutput, SolverSettings, StopFlag, TorqueConfig,
     TorqueInput, TorqueSchedule, Trajectory,
 };
 pub use simulate::{
-    SetpointSchedule, TwistConfig, TwistController, WheelSpeedPi, WheelSpeedPiConfig,
+    Drive, DriveConfig, DriveController, SetpointSchedule, TwistConfig, TwistController,
+    WheelSpeedPi, WheelSpeedPiConfig,
 };
 pub use terrain::{Terrain, TerrainConfig, World};
 pub use traction::{

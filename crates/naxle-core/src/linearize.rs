@@ -51,7 +51,9 @@ use crate::terrain::World;
 pub struct Linearization {
     /// `A = ∂f/∂x`, `(nq + nv) × (nq + nv)`; rows and columns in the order of `x = (q, v)`.
     pub a: DMatrix<f64>,
-    /// `B = ∂f/∂τ`, `(nq + nv) × W`; column `j` is the motor torque of wheel `j`.
+    /// `B = ∂f/∂τ`, `(nq + nv) × W`; column `j` is the motor torque of wheel `j` (the commanded
+    /// torque: with `motor.limits`, through the motor envelope, so a saturated wheel's column
+    /// is ~0).
     pub b: DMatrix<f64>,
 }
 
@@ -71,7 +73,12 @@ fn eval_f(
 ) -> bool {
     let nq = model.nq;
     let (q, v) = x.split_at(nq);
-    if !evaluate_in(model, data, q, v, Some(tau), world) {
+    // The motor envelope maps the commanded torques to the delivered ones: B = ∂f/∂τ_cmd.
+    let mut delivered = std::mem::take(&mut data.tau_delivered);
+    model.delivered_torques(tau, v, &mut delivered);
+    let ok = evaluate_in(model, data, q, v, Some(&delivered), world);
+    data.tau_delivered = delivered;
+    if !ok {
         return false;
     }
     out[..nq].copy_from_slice(&data.qdot);

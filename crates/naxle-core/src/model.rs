@@ -61,6 +61,40 @@ pub struct WheelParams {
     pub static_upper_force: f64,
 }
 
+/// The validated torque–speed envelope of the motors (`motor.limits`), per wheel; see
+/// [`Model::delivered_torques`] and `docs/model.md` ("Motor limits"). An extension beyond
+/// MODEL.md, which treats the motors as ideal torque sources.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotorLimits {
+    /// Stall torque `τ_s` [N·m] (> 0), `W` entries.
+    pub stall_torque: Vec<f64>,
+    /// No-load speed `ω_0` [rad/s] (> 0), `W` entries.
+    pub no_load_speed: Vec<f64>,
+    /// Power limit `P` [W], `W` entries (`+∞` where none is given).
+    pub power_limit: Vec<f64>,
+}
+
+impl MotorLimits {
+    /// The delivered torque of wheel `j` for the commanded `tau` at rotor rate `omega`:
+    /// `clamp(clamp(τ, −c, c), −τ_s (1 + ω/ω_0), τ_s (1 − ω/ω_0))` with `c = min(τ_s, P/|ω|)`.
+    /// Continuous in `(τ, ω)`, piecewise linear in `τ`.
+    #[inline]
+    pub fn delivered(&self, j: usize, tau: f64, omega: f64) -> f64 {
+        let stall = self.stall_torque[j];
+        let ratio = omega / self.no_load_speed[j];
+        let p = self.power_limit[j];
+        // Current (stall) and power limit: |τ| ≤ min(τ_s, P/|ω|) (P/0 = ∞).
+        let c = if p.is_finite() {
+            stall.min(p / omega.abs())
+        } else {
+            stall
+        };
+        let t = tau.clamp(-c, c);
+        // Voltage band of the DC motor line (width 2 τ_s > 0, so the clamp is well defined).
+        t.clamp(-stall * (1.0 + ratio), stall * (1.0 - ratio))
+    }
+}
+
 /// A robot model: sizes, geometry and parameters, validated once, immutable afterwards.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
@@ -110,6 +144,8 @@ pub struct Model {
     pub motor_damping: f64,
     /// Total backlash `β`.
     pub backlash: f64,
+    /// The motors' torque–speed envelope (`None`: ideal torque sources, as in MODEL.md).
+    pub motor_limits: Option<MotorLimits>,
     /// Per-wheel parameters, `W` entries.
     pub wheels: Vec<WheelParams>,
     /// Static normal loads `F_u,j + (m_L + m_w) g` (used by the rigid variant) [N].
@@ -267,6 +303,27 @@ impl Model {
         let motor_stiffness = check("motor.stiffness", config.motor.stiffness, Rule::Positive)?;
         let motor_damping = check("motor.damping", config.motor.damping, Rule::NonNegative)?;
         let backlash = check("motor.backlash", config.motor.backlash, Rule::NonNegative)?;
+        let motor_limits = match &config.motor.limits {
+            None => None,
+            Some(l) => Some(MotorLimits {
+                stall_torque: per_wheel(
+                    "motor.limits.stall_torque",
+                    &l.stall_torque,
+                    w,
+                    Rule::Positive,
+                )?,
+                no_load_speed: per_wheel(
+                    "motor.limits.no_load_speed",
+                    &l.no_load_speed,
+                    w,
+                    Rule::Positive,
+                )?,
+                power_limit: match &l.power_limit {
+                    None => vec![f64::INFINITY; w],
+                    Some(p) => per_wheel("motor.limits.power_limit", p, w, Rule::Positive)?,
+                },
+            }),
+        };
 
         let rigid = config.suspension == SuspensionKind::Rigid;
         let particle_mass = match &config.particle {
@@ -404,6 +461,7 @@ impl Model {
             motor_stiffness,
             motor_damping,
             backlash,
+            motor_limits,
             wheels,
             static_normal_load,
             held_body: [wheel_radius - mount_z, 0.0, 0.0],
@@ -471,6 +529,24 @@ impl Model {
             &[0, 1, 5]
         } else {
             &[0, 1, 2, 3, 4, 5]
+        }
+    }
+
+    /// The torques the motors deliver (size `W`, into `out`) for the commanded `tau_cmd`
+    /// (size `W`) at the velocity `v` (size `nv`; the rotor rates `θm'` are read from it):
+    /// the commanded torques themselves without `motor.limits`, otherwise each clamped to its
+    /// motor's envelope ([`MotorLimits::delivered`], `docs/model.md`, "Motor limits"). The one
+    /// map from commanded to delivered torques; allocates nothing, O(W).
+    pub fn delivered_torques(&self, tau_cmd: &[f64], v: &[f64], out: &mut [f64]) {
+        let w = self.n_wheels;
+        match &self.motor_limits {
+            None => out[..w].copy_from_slice(&tau_cmd[..w]),
+            Some(l) => {
+                let rates = &v[self.v_layout.motor..self.v_layout.motor + w];
+                for j in 0..w {
+                    out[j] = l.delivered(j, tau_cmd[j], rates[j]);
+                }
+            }
         }
     }
 

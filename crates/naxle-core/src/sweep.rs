@@ -43,10 +43,9 @@ use serde_json::{Map, Value};
 use crate::config::{RobotConfig, SurfaceTable};
 use crate::error::{NaxleError, Result};
 use crate::model::Model;
-use crate::scenario::ScenarioConfig;
+use crate::scenario::{ScenarioConfig, ScenarioInput};
 use crate::simulate::{
-    run, Figures, RunSummary, Sample, SampleObserver, SimOptions, StopFlag, Tee, TorqueInput,
-    TorqueSchedule, Trajectory,
+    run, Figures, RunSummary, Sample, SampleObserver, SimOptions, StopFlag, Tee, Trajectory,
 };
 use crate::terrain::World;
 
@@ -467,8 +466,8 @@ pub struct SweepRun {
     pub model: Model,
     /// The world: surface and terrain.
     pub world: World,
-    /// The torque schedule.
-    pub torque: TorqueSchedule,
+    /// The torque input: schedule or drive controller.
+    pub input: ScenarioInput,
     /// The run options (end time, solver settings, initial state).
     pub options: SimOptions,
     /// Every output sample (up to the failure for a failed run).
@@ -587,7 +586,7 @@ fn run_one(config: &Value, keep: bool, stop: Option<&StopFlag>) -> RunOutcome {
         let mut sc = config.build()?;
         sc.options.stop = stop.cloned();
         let mut metrics = MetricsObserver::default();
-        let input = TorqueInput::Schedule(&sc.torque);
+        let input = sc.torque_input();
         if keep {
             let mut trajectory = Trajectory::new(&sc.model);
             let summary = {
@@ -601,7 +600,7 @@ fn run_one(config: &Value, keep: bool, stop: Option<&StopFlag>) -> RunOutcome {
                     config,
                     model: sc.model,
                     world: sc.world,
-                    torque: sc.torque,
+                    input: sc.input.clone(),
                     options: sc.options,
                     trajectory,
                     summary,

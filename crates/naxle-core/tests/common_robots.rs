@@ -200,6 +200,7 @@ pub fn random_robot(
             } else {
                 rng.range(0.005, 0.03)
             },
+            limits: None,
         },
         particle,
         upper,

@@ -10,7 +10,7 @@
 use naxle_core::config::{SurfaceTable, ROBOT_PRESETS, SURFACE_PRESETS};
 use naxle_core::{
     simulate, Model, RobotConfig, ScenarioConfig, SolverSettings, Surface, SurfaceConfig,
-    TorqueInput, TractionModel, SCENARIO_PRESETS,
+    TractionModel, SCENARIO_PRESETS,
 };
 
 fn read_doc(name: &str) -> String {
@@ -78,7 +78,7 @@ fn check_scenario(body: &str) -> Result<(), String> {
     let out = simulate(
         &scenario.model,
         &scenario.world,
-        TorqueInput::Schedule(&scenario.torque),
+        scenario.torque_input(),
         &options,
     )
     .map_err(|e| e.to_string())?;

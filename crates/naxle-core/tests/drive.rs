@@ -1,9 +1,11 @@
 //! Drive controllers: the wheel-speed PI (tracking, torque limit, anti-windup) and the twist
-//! controller (straight driving, turning with the ICR expansion factor), on loose gravel.
+//! controller (straight driving, turning with the ICR expansion factor), on loose gravel; the
+//! `[drive]` table of scenarios (parsing, validation, runs through `Scenario` and sweeps); the
+//! twist controller tracking `(v, ω) = (1 m/s, 0.5 rad/s)` on dry asphalt and on ice.
 
 use naxle_core::{
-    simulate, Controller, Model, NaxleError, SimOptions, Surface, Terrain, TorqueInput, Trajectory,
-    TwistConfig, WheelSpeedPiConfig, World,
+    simulate, Controller, DriveConfig, Model, NaxleError, ScenarioConfig, ScenarioInput,
+    SimOptions, Surface, Terrain, TorqueInput, Trajectory, TwistConfig, WheelSpeedPiConfig, World,
 };
 
 const PERIOD: f64 = 1e-3;
@@ -42,6 +44,7 @@ fn pi(model: &Model, schedule: Vec<(f64, Vec<f64>)>, tau_max: f64) -> naxle_core
         kp: 0.05,
         ki: 1.0,
         tau_max,
+        period: PERIOD,
         schedule,
     }
     .build(model)
@@ -137,6 +140,7 @@ fn twist(model: &Model, v: f64, omega: f64, chi: f64) -> naxle_core::TwistContro
         ki: 1.0,
         tau_max: 1.5,
         chi,
+        period: PERIOD,
         schedule: vec![(0.0, v, omega)],
     }
     .build(model)
@@ -200,6 +204,7 @@ fn configurations_are_validated_with_named_fields() {
         kp: 0.1,
         ki: 1.0,
         tau_max: 1.0,
+        period: PERIOD,
         schedule: vec![(0.0, vec![1.0; 4])],
     };
     let mut c = good.clone();
@@ -225,6 +230,7 @@ fn configurations_are_validated_with_named_fields() {
         ki: 1.0,
         tau_max: 1.0,
         chi: 0.9,
+        period: PERIOD,
         schedule: vec![(0.0, 0.5, 0.0)],
     };
     assert_eq!(name(twist.build(&model).unwrap_err()), "chi");
@@ -244,4 +250,307 @@ fn configurations_are_validated_with_named_fields() {
         }))
         .is_err()
     );
+}
+
+/// A scenario with a `[drive]` table (TOML), `extra` appended to the table.
+fn drive_toml(drive: &str) -> String {
+    format!("robot = \"paper\"\nsurface = \"loose_gravel\"\nt_end = 0.3\n[solver]\ndt_out = 0.01\n[drive]\n{drive}\n")
+}
+
+const TWIST: &str = "controller = \"twist\"\nkp = 0.05\nki = 1.0\ntau_max = 1.5\nchi = 1.2\nschedule = [[0.0, 0.5, 0.0], [0.1, 0.0, 1.0]]";
+
+fn build_err(text: &str) -> String {
+    match ScenarioConfig::from_toml_str(text, "s.toml") {
+        Ok(c) => c.build().unwrap_err().to_string(),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn drive_tables_parse_and_are_validated_with_named_fields() {
+    let config = ScenarioConfig::from_toml_str(&drive_toml(TWIST), "s.toml").unwrap();
+    match &config.drive {
+        Some(DriveConfig::Twist(t)) => {
+            assert_eq!((t.chi, t.period, t.schedule.len()), (1.2, 0.001, 2));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(config.torque.is_none());
+    let sc = config.build().unwrap();
+    assert!(matches!(sc.input, ScenarioInput::Drive(_)));
+    // The TOML written back (what `naxle check` prints) parses to the same configuration.
+    let back = ScenarioConfig::from_toml_str(&toml::to_string(&config).unwrap(), "b").unwrap();
+    assert_eq!(back, config);
+    let wheel = "controller = \"wheel_speed\"\nkp = 0.05\nki = 1.0\ntau_max = 1.0\nperiod = 0.002\nschedule = [[0.0, [10.0, 10.0, 10.0, 10.0]]]";
+    let sc = ScenarioConfig::from_toml_str(&drive_toml(wheel), "s.toml")
+        .unwrap()
+        .build()
+        .unwrap();
+    assert_eq!(sc.input.drive().unwrap().period(), 0.002);
+
+    for (table, needles) in [
+        (
+            TWIST.replace("kp = 0.05", "kp = -1.0"),
+            vec!["`drive.kp`", "-1"],
+        ),
+        (TWIST.replace("ki = 1.0", "ki = nan"), vec!["`drive.ki`"]),
+        (
+            TWIST.replace("tau_max = 1.5", "tau_max = 0.0"),
+            vec!["`drive.tau_max`"],
+        ),
+        (TWIST.replace("chi = 1.2", "chi = 0.5"), vec!["`drive.chi`"]),
+        (format!("{TWIST}\nperiod = 0.0"), vec!["`drive.period`"]),
+        (
+            TWIST.replace("[0.1, 0.0, 1.0]", "[0.0, 0.0, 1.0]"),
+            vec!["`drive.schedule[1].t_start`"],
+        ),
+        (
+            TWIST.replace("[0.1, 0.0, 1.0]", "[0.1, inf, 1.0]"),
+            vec!["`drive.schedule[1] values`"],
+        ),
+        (
+            TWIST.replace("[[0.0, 0.5, 0.0], [0.1, 0.0, 1.0]]", "[]"),
+            vec!["`drive.schedule`"],
+        ),
+        (
+            wheel.replace("[10.0, 10.0, 10.0, 10.0]", "[10.0, 10.0]"),
+            vec!["drive.schedule[0] values", "expected 4, got 2"],
+        ),
+        (format!("{TWIST}\nkd = 1.0"), vec!["unknown field `kd`"]),
+        (
+            TWIST.replace("\"twist\"", "\"pid\""),
+            vec!["pid", "twist", "wheel_speed"],
+        ),
+        (
+            TWIST.replace("[0.1, 0.0, 1.0]", "[0.1, 0.0]"),
+            vec!["drive"],
+        ),
+    ] {
+        let e = build_err(&drive_toml(&table));
+        for n in needles {
+            assert!(e.contains(n), "{table}: expected {n:?} in: {e}");
+        }
+    }
+    // Exactly one of `torque` and `drive`.
+    let both = drive_toml(TWIST).replace("t_end = 0.3", "t_end = 0.3\ntorque = \"paper\"");
+    assert!(
+        build_err(&both).contains("either `torque` or `drive`"),
+        "{}",
+        build_err(&both)
+    );
+    let neither = "robot = \"paper\"\nsurface = \"ice\"\nt_end = 0.3\n";
+    let e = build_err(neither);
+    assert!(e.contains("`torque`") && e.contains("`drive`"), "{e}");
+    // A Python-style JSON value goes through the same reader, with the path in errors.
+    let e = naxle_core::config::from_json::<DriveConfig>(
+        &serde_json::json!({"controller": "twist", "kp": "x", "ki": 1.0, "tau_max": 1.0,
+                            "schedule": [[0.0, 1.0, 0.0]]}),
+        "the drive configuration",
+        "torque",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("kp"), "{e}");
+}
+
+#[test]
+fn drive_scenarios_run_like_the_controller_and_in_sweeps() {
+    let config = ScenarioConfig::from_toml_str(&drive_toml(TWIST), "s.toml").unwrap();
+    let sc = config.build().unwrap();
+    let a = simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options).unwrap();
+    assert!(a.summary.error.is_none(), "{:?}", a.summary.error);
+    // Each run starts from cleared integrators: a second run is identical.
+    let b = simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options).unwrap();
+    assert_eq!(a.trajectory.q, b.trajectory.q);
+    // The same as the controller run by hand.
+    let Some(DriveConfig::Twist(t)) = &config.drive else {
+        unreachable!()
+    };
+    let mut c = t.build(&sc.model).unwrap();
+    let by_hand = simulate(
+        &sc.model,
+        &sc.world,
+        TorqueInput::Controller {
+            controller: &mut c,
+            period: t.period,
+        },
+        &sc.options,
+    )
+    .unwrap();
+    assert_eq!(a.trajectory.q, by_hand.trajectory.q);
+    assert_eq!(a.trajectory.tau, by_hand.trajectory.tau);
+
+    // A sweep over `drive.chi`: the yaw grows with chi; chi = 1.2 reproduces the scenario run.
+    let base = serde_json::to_value(&config).unwrap();
+    let chis = [1.0, 1.2, 2.0];
+    let variations: Vec<_> = chis
+        .iter()
+        .map(|c| vec![("drive.chi".to_string(), serde_json::json!(c))])
+        .collect();
+    let rows = naxle_core::sweep::run_sweep(&base, &variations, 2, true).unwrap();
+    for r in &rows {
+        assert!(r.metrics.error.is_none(), "{:?}", r.metrics.error);
+    }
+    let yaw: Vec<f64> = rows.iter().map(|r| r.metrics.yaw).collect();
+    assert!(yaw[0] < yaw[1] && yaw[1] < yaw[2], "{yaw:?}");
+    let kept = rows[1].run.as_ref().unwrap();
+    assert_eq!(kept.trajectory.q, a.trajectory.q);
+    assert!(matches!(kept.input, ScenarioInput::Drive(_)));
+    // A bad override is the run's error, naming the field.
+    let bad = vec![vec![("drive.kp".to_string(), serde_json::json!(-1.0))]];
+    let rows = naxle_core::sweep::run_sweep(&base, &bad, 1, false).unwrap();
+    let e = rows[0].metrics.error.clone().unwrap();
+    assert!(e.contains("drive.kp"), "{e}");
+}
+
+/// Twist command `(v, ω)` on `surface`, 4 s: the forward speed and yaw rate averaged over the
+/// last second.
+fn track_twist(preset: &str, surface: &str, cmd: (f64, f64), tau_max: f64, chi: f64) -> (f64, f64) {
+    let model = Model::preset(preset).unwrap();
+    let world = World::new(Surface::preset(surface).unwrap(), Terrain::flat());
+    let drive = DriveConfig::Twist(TwistConfig {
+        kp: 0.05,
+        ki: 1.0,
+        tau_max,
+        chi,
+        period: PERIOD,
+        schedule: vec![(0.0, cmd.0, cmd.1)],
+    })
+    .build(&model, "drive")
+    .unwrap();
+    let mut options = SimOptions::new(4.0);
+    options.solver.dt_out = 0.01;
+    let out = simulate(
+        &model,
+        &world,
+        TorqueInput::Drive(Box::new(drive)),
+        &options,
+    )
+    .unwrap();
+    assert!(out.summary.error.is_none(), "{:?}", out.summary.error);
+    let tr = out.trajectory;
+    let v = mean_after(&tr, 3.0, |k| forward_and_yaw_rate(&model, &tr, k).0);
+    let w = mean_after(&tr, 3.0, |k| forward_and_yaw_rate(&model, &tr, k).1);
+    (v, w)
+}
+
+/// The Must-show item of issue 19: `(v, ω) = (1 m/s, 0.5 rad/s)` on dry asphalt (the paper
+/// robot, `τ_max = 1.5 N·m`, forward speed and yaw rate averaged over the last second of 4 s).
+/// The forward speed is tracked to 0.3 %; the yaw rate is not: on dry asphalt the lateral
+/// resistance of the wheels caps the yaw rate of this robot near 0.22 rad/s whatever the wheel
+/// rates (even turning on the spot with `χ = 3` and `τ_max = 5 N·m`), and with `χ = 1` it
+/// reaches 26 % of any command below that cap. With `χ = 3.8` (identified from that ratio) a
+/// reachable command, `(1 m/s, 0.1 rad/s)`, is tracked to a few percent. On ice both speed and
+/// yaw rate are reported (docs/control.md has the numbers).
+#[test]
+fn twist_controller_tracks_a_constant_twist_on_asphalt_and_reports_ice() {
+    let report = |preset: &str, surface: &str, cmd: (f64, f64), tau_max: f64, chi: f64| {
+        let (v, w) = track_twist(preset, surface, cmd, tau_max, chi);
+        let (ev, ew) = ((v - cmd.0) / cmd.0, (w - cmd.1) / cmd.1);
+        eprintln!(
+            "{preset} on {surface}, (v, omega) = {cmd:?}, tau_max = {tau_max}, chi = {chi}: \
+             v = {v:.4} m/s (e_v = {:+.2} %), omega = {w:.4} rad/s (e_omega = {:+.1} %)",
+            100.0 * ev,
+            100.0 * ew
+        );
+        (ev, ew, w)
+    };
+    let (ev, _, w) = report("paper", "dry_asphalt", (1.0, 0.5), 1.5, 1.0);
+    assert!(ev.abs() < 0.01, "e_v = {ev}");
+    assert!(w > 0.1 && w < 0.2, "omega = {w}");
+    let (ev, _, w) = report("paper", "dry_asphalt", (1.0, 0.5), 1.5, 3.8);
+    assert!(
+        ev.abs() < 0.3 && w > 0.15 && w < 0.25,
+        "e_v = {ev}, omega = {w}"
+    );
+    let (_, _, w) = report("paper", "dry_asphalt", (0.0, 0.5), 5.0, 3.0);
+    assert!(w > 0.15 && w < 0.25, "omega on the spot = {w}");
+    let (ev, ew, _) = report("paper", "dry_asphalt", (1.0, 0.1), 1.5, 3.8);
+    assert!(
+        ev.abs() < 0.05 && ew.abs() < 0.1,
+        "e_v = {ev}, e_omega = {ew}"
+    );
+    for chi in [1.0, 4.0] {
+        let (ev, _, w) = report("paper", "ice", (1.0, 0.5), 1.5, chi);
+        assert!(
+            ev.abs() < 0.1 && w > 0.0 && w < 0.5,
+            "ice: e_v = {ev}, omega = {w}"
+        );
+    }
+}
+
+/// The square presets: on loose gravel the twist-driven path closes (four legs of 0.49 m, four
+/// quarter turns); on ice the same commands hardly turn the robot.
+#[test]
+fn square_presets_close_on_gravel_and_slide_on_ice() {
+    let mut ends = Vec::new();
+    for name in ["square-gravel", "square-ice"] {
+        let sc = ScenarioConfig::preset(name).unwrap().build().unwrap();
+        let out = simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options).unwrap();
+        assert!(out.summary.error.is_none(), "{:?}", out.summary.error);
+        let tr = out.trajectory;
+        let leg = 1.0 + naxle_core::scenario::SQUARE_TURN;
+        let corner = |i: usize| {
+            let k =
+                tr.t.iter()
+                    .position(|t| (t - (i as f64 * leg + 1.0)).abs() < 1e-9)
+                    .unwrap();
+            let q = tr.q_at(k);
+            (q[0], q[1])
+        };
+        let q = tr.q_at(tr.len() - 1);
+        eprintln!(
+            "{name}: corners {:?}, end x = {:.3} m, y = {:.3} m, yaw = {:.4} rad",
+            (0..4).map(corner).collect::<Vec<_>>(),
+            q[0],
+            q[1],
+            q[5]
+        );
+        ends.push((q[0], q[1], q[5], corner(1)));
+    }
+    let (x, y, yaw, c1) = ends[0];
+    assert!(x.hypot(y) < 0.03, "gravel: end ({x}, {y})");
+    assert!(
+        (yaw - std::f64::consts::TAU).abs() < 0.05,
+        "gravel: yaw {yaw}"
+    );
+    assert!(
+        (c1.0 - 0.49).abs() < 0.03 && (c1.1 - 0.49).abs() < 0.03,
+        "{c1:?}"
+    );
+    let (x, _, yaw, _) = ends[1];
+    assert!(x > 1.5 && yaw < 0.5, "ice: x = {x}, yaw = {yaw}");
+}
+
+/// examples/square_gravel.toml and square_ice.toml are the presets, written out.
+#[test]
+fn square_examples_are_the_presets() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    for (file, preset) in [
+        ("square_gravel.toml", "square-gravel"),
+        ("square_ice.toml", "square-ice"),
+    ] {
+        let text = std::fs::read_to_string(dir.join(file)).unwrap();
+        let ex = ScenarioConfig::from_toml_str(&text, file).unwrap();
+        let pr = ScenarioConfig::preset(preset).unwrap();
+        assert_eq!(ex.surface, pr.surface, "{file}");
+        assert_eq!(ex.robot.resolve().unwrap(), pr.robot.resolve().unwrap());
+        assert!((ex.t_end - pr.t_end).abs() < 1e-9, "{file}");
+        assert_eq!(ex.solver, pr.solver, "{file}");
+        let (Some(DriveConfig::Twist(a)), Some(DriveConfig::Twist(b))) = (&ex.drive, &pr.drive)
+        else {
+            panic!("{file}: twist drives expected");
+        };
+        assert_eq!(
+            (a.kp, a.ki, a.tau_max, a.chi, a.period),
+            (b.kp, b.ki, b.tau_max, b.chi, b.period)
+        );
+        assert_eq!(a.schedule.len(), b.schedule.len());
+        for (x, y) in a.schedule.iter().zip(&b.schedule) {
+            assert!(
+                (x.0 - y.0).abs() < 1e-9 && x.1 == y.1 && x.2 == y.2,
+                "{x:?} {y:?}"
+            );
+        }
+    }
 }

@@ -154,8 +154,19 @@ fn other_evaluations_allocate_nothing() {
 fn sim_step_allocates_nothing() {
     use naxle_core::{Method, Sim, SolverSettings, Surface, World};
     for method in [Method::Rk45, Method::Rk4] {
-        for name in ["paper", "paper_rigid"] {
-            let model = Model::preset(name).unwrap();
+        for name in ["paper", "paper_rigid", "paper with motor limits"] {
+            let model = match name {
+                "paper with motor limits" => {
+                    let mut c = RobotConfig::preset("paper").unwrap();
+                    c.motor.limits = Some(naxle_core::config::MotorLimitsConfig {
+                        stall_torque: 2.5.into(),
+                        no_load_speed: 300.0.into(),
+                        power_limit: Some(40.0.into()),
+                    });
+                    Model::new(&c).unwrap()
+                }
+                _ => Model::preset(name).unwrap(),
+            };
             let world = World::flat(Surface::preset("loose_gravel").unwrap());
             let solver = SolverSettings {
                 method,

@@ -71,13 +71,7 @@ fn power_balance_holds_over_paper_case1() {
     sc.solver.rtol = 1e-8;
     sc.solver.atol = 1e-10;
     let sc = sc.build().unwrap();
-    let out = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &sc.options,
-    )
-    .unwrap();
+    let out = simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options).unwrap();
     assert!(out.summary.error.is_none());
     let tr = &out.trajectory;
     let scale = tr
@@ -102,13 +96,7 @@ fn power_balance_holds_over_paper_case1() {
 fn all_paper_cases_run_four_seconds_from_rest() {
     for name in ["paper-case1", "paper-case2", "paper-case3", "paper-case4"] {
         let sc = ScenarioConfig::preset(name).unwrap().build().unwrap();
-        let out = simulate(
-            &sc.model,
-            &sc.world,
-            TorqueInput::Schedule(&sc.torque),
-            &sc.options,
-        )
-        .unwrap();
+        let out = simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options).unwrap();
         assert!(
             out.summary.error.is_none(),
             "{name}: {:?}",
@@ -285,13 +273,7 @@ fn solver_failure_returns_the_trajectory_so_far() {
         .unwrap();
     let mut options = sc.options.clone();
     options.solver.max_steps = 200;
-    let out = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &options,
-    )
-    .unwrap();
+    let out = simulate(&sc.model, &sc.world, sc.torque_input(), &options).unwrap();
     match out.summary.error {
         Some(NaxleError::Solver(naxle_core::integrate::SolverError::TooManySteps { t, steps })) => {
             assert!(steps >= 200 && t > 0.0 && t < 4.0);
@@ -314,22 +296,10 @@ fn rk4_method_agrees_with_rk45() {
     let mut options = sc.options.clone();
     options.t_end = 0.3;
     options.solver.dt_out = 0.1;
-    let a = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &options,
-    )
-    .unwrap();
+    let a = simulate(&sc.model, &sc.world, sc.torque_input(), &options).unwrap();
     options.solver.method = Method::Rk4;
     options.solver.dt = 1e-4;
-    let b = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &options,
-    )
-    .unwrap();
+    let b = simulate(&sc.model, &sc.world, sc.torque_input(), &options).unwrap();
     assert_eq!(b.trajectory.len(), 4);
     assert_eq!(b.summary.stats.accepted_steps, 3000);
     let (qa, qb) = (a.trajectory.q_at(3), b.trajectory.q_at(3));
@@ -383,13 +353,7 @@ fn equal_torques_drive_straight_and_turn_schedule_turns_right() {
         .unwrap();
     let mut options = sc.options.clone();
     options.t_end = 1.5;
-    let out = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &options,
-    )
-    .unwrap();
+    let out = simulate(&sc.model, &sc.world, sc.torque_input(), &options).unwrap();
     let tr = &out.trajectory;
     let at1 = tr.q_at(1000);
     assert!(
@@ -431,7 +395,7 @@ fn a_replayed_trajectory_gives_the_samples_of_the_live_run_bit_for_bit() {
     let mut live = Everything::default();
     let mut trajectory = Trajectory::new(&sc.model);
     let mut both = naxle_core::simulate::Tee(&mut live, &mut trajectory);
-    let input = TorqueInput::Schedule(&sc.torque);
+    let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut both).unwrap();
     assert!(summary.error.is_none());
     let mut replayed = Everything::default();

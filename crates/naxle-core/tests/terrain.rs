@@ -118,13 +118,7 @@ fn terrain_presets_move_the_suspension() {
         config.t_end = config.t_end.min(2.5);
         let sc = config.build().unwrap();
         assert!(!sc.world.terrain.is_flat(), "{name}");
-        let out = simulate(
-            &sc.model,
-            &sc.world,
-            TorqueInput::Schedule(&sc.torque),
-            &sc.options,
-        )
-        .unwrap();
+        let out = simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options).unwrap();
         assert!(
             out.summary.error.is_none(),
             "{name}: {:?}",

@@ -743,20 +743,15 @@ fn short_scenario() -> naxle_core::Scenario {
 
 #[test]
 fn an_output_grid_over_the_sample_limit_is_refused_before_the_run() {
+    use naxle_core::simulate;
     use naxle_core::simulate::MAX_SAMPLES;
-    use naxle_core::{simulate, TorqueInput};
     let sc = short_scenario();
     let limit = MAX_SAMPLES.to_string();
     // t_end = 1e9 s on the 1 ms grid: 1e12 samples.
     let mut options = sc.options.clone();
     options.t_end = 1e9;
-    let err = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &options,
-    )
-    .expect_err("1e12 samples");
+    let err =
+        simulate(&sc.model, &sc.world, sc.torque_input(), &options).expect_err("1e12 samples");
     check_invalid(&err, "solver.dt_out", "0.001", "t_end");
     let msg = err.to_string();
     for part in ["1000000000", "1000000000002", &limit] {
@@ -765,24 +760,14 @@ fn an_output_grid_over_the_sample_limit_is_refused_before_the_run() {
     // The smallest subnormal output period: t_end / dt_out overflows.
     let mut options = sc.options.clone();
     options.solver.dt_out = 5e-324;
-    let err = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &options,
-    )
-    .expect_err("infinitely many samples");
+    let err = simulate(&sc.model, &sc.world, sc.torque_input(), &options)
+        .expect_err("infinitely many samples");
     check_invalid(&err, "solver.dt_out", "5e-324", &limit);
     // One sample over the limit.
     let mut options = sc.options.clone();
     options.solver.dt_out = options.t_end / (MAX_SAMPLES - 1) as f64 * (1.0 - 1e-9);
-    let err = simulate(
-        &sc.model,
-        &sc.world,
-        TorqueInput::Schedule(&sc.torque),
-        &options,
-    )
-    .expect_err("just over the limit");
+    let err = simulate(&sc.model, &sc.world, sc.torque_input(), &options)
+        .expect_err("just over the limit");
     assert!(err.to_string().contains(&limit), "{err}");
     // A sweep of the same options fails the same way, not by filling memory.
     let mut options = sc.options.clone();
@@ -790,7 +775,7 @@ fn an_output_grid_over_the_sample_limit_is_refused_before_the_run() {
     assert!(naxle_core::run(
         &sc.model,
         &sc.world,
-        TorqueInput::Schedule(&sc.torque),
+        sc.torque_input(),
         &options,
         &mut naxle_core::Trajectory::with_capacity(&sc.model, 0),
     )

@@ -59,6 +59,15 @@ fn surface_json(surface: &SurfaceConfig) -> Value {
     }
 }
 
+/// The torque input of a built scenario as JSON: [`schedule_json`] for a schedule, the drive
+/// configuration (`{"controller": "twist", …}`) for a drive.
+pub fn input_json(input: &naxle_core::ScenarioInput) -> Value {
+    match input {
+        naxle_core::ScenarioInput::Schedule(s) => schedule_json(s),
+        naxle_core::ScenarioInput::Drive(d) => json_of(d.config()),
+    }
+}
+
 /// A torque schedule as JSON: `{"schedule": [[t_start, [τ…]], …]}`.
 pub fn schedule_json(schedule: &TorqueSchedule) -> Value {
     json!({ "schedule": schedule.segments() })
@@ -81,7 +90,11 @@ impl RunInfo {
             robot: robot_json,
             surface: surface_json(&config.surface),
             terrain: json_of(&config.terrain),
-            torque: torque_json(&config.torque),
+            torque: match (&config.torque, &config.drive) {
+                (_, Some(drive)) => json_of(drive),
+                (Some(torque), None) => torque_json(torque),
+                (None, None) => Value::Null,
+            },
             solver: json_of(&config.solver),
             t_end: config.t_end,
             initial: config.initial.as_ref().map(json_of).unwrap_or(Value::Null),

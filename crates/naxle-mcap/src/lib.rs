@@ -35,7 +35,7 @@
 //! torque, solver and initial state, and the run's statistics and [`Figures`].
 //!
 //! ```
-//! use naxle_core::{run, ScenarioConfig, TorqueInput};
+//! use naxle_core::{run, ScenarioConfig};
 //! use naxle_mcap::{read_recording, McapRecorder, RunInfo};
 //! let mut config = ScenarioConfig::preset("paper-case1").unwrap();
 //! config.t_end = 0.02;
@@ -45,7 +45,7 @@
 //! let path = dir.path().join("run.mcap");
 //! let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
 //! let mut rec = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
-//! let summary = run(&sc.model, &sc.world, TorqueInput::Schedule(&sc.torque), &sc.options, &mut rec).unwrap();
+//! let summary = run(&sc.model, &sc.world, sc.torque_input(), &sc.options, &mut rec).unwrap();
 //! rec.finish(&summary).unwrap();
 //! let r = read_recording(&path).unwrap();
 //! assert_eq!(r.trajectory.t, vec![0.0, 0.01, 0.02]);
@@ -62,7 +62,7 @@ mod terrain;
 mod writer;
 
 pub use figures::Figures;
-pub use info::{schedule_json, RunInfo, ScenarioFile};
+pub use info::{input_json, schedule_json, RunInfo, ScenarioFile};
 pub use reader::{read_recording, visit_messages, Recording, TopicInfo, MAX_RECORD_BYTES};
 pub use writer::{temporary_path, write_trajectory, McapRecorder, OutputFile};
 

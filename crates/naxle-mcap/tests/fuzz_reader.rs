@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-use naxle_core::{run, ScenarioConfig, TorqueInput};
+use naxle_core::{run, ScenarioConfig};
 use naxle_mcap::MAX_RECORD_BYTES;
 use naxle_mcap::{read_recording, visit_messages, McapError, McapRecorder, Recording, RunInfo};
 use proptest::prelude::*;
@@ -156,7 +156,7 @@ fn recording() -> Vec<u8> {
     let path = dir.path().join("run.mcap");
     let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
     let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
-    let input = TorqueInput::Schedule(&sc.torque);
+    let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();
     std::fs::read(&path).unwrap()

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use naxle_core::{run, ScenarioConfig, TorqueInput};
+use naxle_core::{run, ScenarioConfig};
 use naxle_mcap::{read_recording, visit_messages, McapError, McapRecorder, RunInfo};
 
 fn recording(dir: &Path) -> PathBuf {
@@ -14,7 +14,7 @@ fn recording(dir: &Path) -> PathBuf {
     let path = dir.join("run.mcap");
     let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
     let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
-    let input = TorqueInput::Schedule(&sc.torque);
+    let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();
     path

@@ -1,8 +1,8 @@
 //! A recording reloads the run exactly, from the live observer and from a finished trajectory.
 
 use naxle_core::simulate::Tee;
-use naxle_core::{run, ScenarioConfig, TorqueInput, Trajectory};
-use naxle_mcap::{read_recording, schedule_json, write_trajectory, McapRecorder, RunInfo, TOPICS};
+use naxle_core::{run, ScenarioConfig, Trajectory};
+use naxle_mcap::{input_json, read_recording, write_trajectory, McapRecorder, RunInfo, TOPICS};
 
 fn scenario(t_end: f64) -> (ScenarioConfig, naxle_core::Scenario) {
     let mut config = ScenarioConfig::preset("paper-case1").unwrap();
@@ -23,7 +23,7 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
     let summary = run(
         &sc.model,
         &sc.world,
-        TorqueInput::Schedule(&sc.torque),
+        sc.torque_input(),
         &sc.options,
         &mut Tee(&mut recorder, &mut trajectory),
     )
@@ -57,7 +57,7 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
         &sc.model,
         &config.surface,
         &sc.world.terrain,
-        schedule_json(&sc.torque),
+        input_json(&sc.input),
         &sc.options,
     );
     write_trajectory(&replayed, &sc.model, &sc.world, info, &trajectory, &summary).unwrap();
@@ -97,7 +97,7 @@ fn a_failed_run_is_recorded_with_its_error() {
     let summary = run(
         &sc.model,
         &sc.world,
-        TorqueInput::Schedule(&sc.torque),
+        sc.torque_input(),
         &sc.options,
         &mut recorder,
     )
@@ -121,7 +121,7 @@ fn recorders_of_one_process_writing_one_path_do_not_share_a_temporary_file() {
                 let info = RunInfo::from_scenario("same", &config).unwrap();
                 let mut recorder =
                     McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
-                let input = TorqueInput::Schedule(&sc.torque);
+                let input = sc.torque_input();
                 let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
                 recorder.finish(&summary).unwrap();
             });
@@ -145,7 +145,7 @@ fn a_final_name_of_250_characters_is_accepted() {
     let path = dir.path().join(&name);
     let info = RunInfo::from_scenario("long", &config).unwrap();
     let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
-    let input = TorqueInput::Schedule(&sc.torque);
+    let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();
     read_recording(&path).unwrap();

@@ -5,10 +5,10 @@
 use std::path::Path;
 
 use naxle_core::simulate::Tee;
-use naxle_core::{run, Model, ScenarioConfig, TorqueInput, Trajectory};
+use naxle_core::{run, Model, ScenarioConfig, Trajectory};
 use naxle_mcap::{
-    read_recording, schedule_json, visit_messages, write_trajectory, McapRecorder, Recording,
-    RunInfo, MODEL_VERSION, TERRAIN_TOPIC,
+    input_json, read_recording, visit_messages, write_trajectory, McapRecorder, Recording, RunInfo,
+    MODEL_VERSION, TERRAIN_TOPIC,
 };
 use serde_json::Value;
 
@@ -57,7 +57,7 @@ fn record(
     let summary = run(
         &sc.model,
         &sc.world,
-        TorqueInput::Schedule(&sc.torque),
+        sc.torque_input(),
         &sc.options,
         &mut Tee(&mut recorder, &mut trajectory),
     )
@@ -218,7 +218,7 @@ fn a_run_on_terrain_records_heights_wheel_frames_mesh_and_metadata() {
         model,
         &config.surface,
         terrain,
-        schedule_json(&sc.torque),
+        input_json(&sc.input),
         &sc.options,
     );
     write_trajectory(&replayed, model, &sc.world, info, &trajectory, &summary).unwrap();

@@ -119,7 +119,8 @@ impl Recording {
         )
     }
 
-    /// Motor torques in force (T, W) [N·m].
+    /// Motor torques in force (T, W) [N·m]: the delivered torques (the commanded ones clamped by
+    /// the robot's ``motor.limits``, if any).
     #[getter]
     fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         array2(

@@ -29,6 +29,8 @@ use crate::terrain::{terrain_arg, world, Terrain};
 /// The torque input of a prepared run.
 enum Torque {
     Schedule(CoreSchedule),
+    /// A drive controller (a `{"controller": ...}` dict), run in Rust.
+    Drive(Box<naxle_core::Drive>),
     /// A Python callable `(t, q, v) -> tau`, held for `period` seconds.
     Callable {
         f: Py<PyAny>,
@@ -116,14 +118,38 @@ struct Args<'a, 'py> {
 
 fn parse_torque(
     torque: &Bound<'_, PyAny>,
-    n_wheels: usize,
+    model: &Model,
     control_period: Option<f64>,
 ) -> PyResult<Torque> {
+    let n_wheels = model.n_wheels;
     let callable = torque.is_callable() && torque.cast::<TorqueSchedule>().is_err();
     if !callable && control_period.is_some() {
         return Err(config_error(
             "`control_period` applies only to a callable torque (a controller)",
         ));
+    }
+    if let Ok(d) = torque.cast::<PyDict>() {
+        if d.contains("controller")? {
+            // JSON has no NaN or infinity (they become `null`): name such a gain here.
+            for key in ["kp", "ki", "tau_max", "chi", "period"] {
+                if let Some(x) = d.get_item(key)?.and_then(|x| x.extract::<f64>().ok()) {
+                    if !x.is_finite() {
+                        return Err(core_err(naxle_core::NaxleError::InvalidParameter {
+                            name: format!("torque.{key}"),
+                            value: x.to_string(),
+                            reason: "must be finite".into(),
+                        }));
+                    }
+                }
+            }
+            let value = crate::convert::to_json(torque, "the drive configuration")?;
+            let config: naxle_core::DriveConfig =
+                naxle_core::config::from_json(&value, "the drive configuration", "torque")
+                    .map_err(core_err)?;
+            return Ok(Torque::Drive(Box::new(guarded(|| {
+                config.build(model, "torque")
+            })?)));
+        }
     }
     if let Ok(name) = torque.cast::<PyString>() {
         let config = TorqueConfig::Preset(name.to_str()?.to_owned());
@@ -151,7 +177,7 @@ fn parse_torque(
 fn prepare(a: &Args<'_, '_>) -> PyResult<Job> {
     let model = a.robot.model.clone();
     let world = Arc::new(world(&*surface_arg(a.surface)?, &*terrain_arg(a.terrain)?));
-    let torque = parse_torque(a.torque, model.n_wheels, a.control_period)?;
+    let torque = parse_torque(a.torque, &model, a.control_period)?;
     let mut options = SimOptions::new(a.t_end);
     options.solver = a.solver.clone();
     options.q0 =
@@ -230,6 +256,12 @@ fn execute(job: &Job) -> Outcome {
             TorqueInput::Schedule(s),
             &job.options,
         ),
+        Torque::Drive(d) => core_simulate(
+            &job.model,
+            &job.world,
+            TorqueInput::Drive(Box::new(d.fresh())),
+            &job.options,
+        ),
         Torque::Callable { f, period } => {
             let mut controller = PyController {
                 f,
@@ -279,6 +311,7 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
     let error = out.summary.error.clone();
     let torque = match &job.torque {
         Torque::Schedule(s) => naxle_mcap::schedule_json(s),
+        Torque::Drive(d) => serde_json::to_value(d.config()).unwrap_or_default(),
         Torque::Callable { f, period } => {
             let name = f
                 .bind(py)
@@ -335,10 +368,21 @@ fn is_short(job: &Job) -> bool {
 /// list of them; default flat) from ``t = 0`` to ``t_end`` [s].
 ///
 /// ``torque``: ``"paper"`` (the paper's schedule), a ``TorqueSchedule``, a list of
-/// ``(t_start, tau)`` pairs, or a controller: a callable ``(t, q, v) -> tau`` (W,) called every
-/// ``control_period`` seconds from ``t = 0`` and held in between (zero-order hold);
-/// ``control_period`` is required for a callable and rejected otherwise. The integrator
-/// restarts at every breakpoint and control tick.
+/// ``(t_start, tau)`` pairs, a drive controller run in Rust, or a controller: a callable
+/// ``(t, q, v) -> tau`` (W,) called every ``control_period`` seconds from ``t = 0`` and held in
+/// between (zero-order hold); ``control_period`` is required for a callable and rejected
+/// otherwise. The integrator restarts at every breakpoint and control tick.
+///
+/// A drive controller is a dict with the keys of a scenario's ``[drive]`` table
+/// (docs/control.md), called every ``period`` seconds inside the integration loop with no
+/// Python call: ``{"controller": "twist", "kp": 0.05, "ki": 1.0, "tau_max": 1.5, "chi": 1.0,
+/// "period": 0.001, "schedule": [(t_start, v, omega), ...]}`` (commanded forward speed [m/s]
+/// and yaw rate [rad/s]; ``chi`` the ICR expansion factor, default 1; ``period`` default
+/// 0.001 s) or ``{"controller": "wheel_speed", "kp", "ki", "tau_max", "period", "schedule":
+/// [(t_start, [omega_0, ..., omega_{W-1}]), ...]}`` (wheel rates [rad/s]): a per-wheel PI
+/// (gains ``kp`` [N·m·s/rad], ``ki`` [N·m/rad] ``>= 0``) with anti-windup and the torque limit
+/// ``tau_max`` [N·m] ``> 0``. A bad value raises ``ConfigError`` naming ``torque.<field>``
+/// (``torque.kp``, ``torque.schedule[1].t_start``).
 ///
 /// ``q0`` (nq,): initial configuration (default: ``robot.equilibrium(terrain=terrain)``);
 /// ``v0`` (nv,):
@@ -608,7 +652,8 @@ pub struct Scenario {
     name: String,
     robot: Py<Robot>,
     surface: Py<Surface>,
-    torque: Py<TorqueSchedule>,
+    /// A `TorqueSchedule`, or the drive configuration as a dict.
+    torque: Py<PyAny>,
     t_end: f64,
     terrain: Py<Terrain>,
     solver: SolverSettings,
@@ -619,7 +664,7 @@ impl Scenario {
         [
             self.robot.clone_ref(py).into_any(),
             self.surface.clone_ref(py).into_any(),
-            self.torque.clone_ref(py).into_any(),
+            self.torque.clone_ref(py),
             self.t_end
                 .into_pyobject(py)
                 .map_or_else(|_| py.None(), |f| f.into_any().unbind()),
@@ -647,9 +692,10 @@ impl Scenario {
         self.surface.clone_ref(py)
     }
 
-    /// The torque schedule.
+    /// The torque input: a ``TorqueSchedule``, or the drive controller as a dict
+    /// (``{"controller": "twist", ...}``, the schema of a scenario's ``[drive]`` table).
     #[getter]
-    fn torque(&self, py: Python<'_>) -> Py<TorqueSchedule> {
+    fn torque(&self, py: Python<'_>) -> Py<PyAny> {
         self.torque.clone_ref(py)
     }
 
@@ -701,7 +747,7 @@ impl Scenario {
             [
                 self.robot.clone_ref(py).into_any().into_bound(py),
                 self.surface.clone_ref(py).into_any().into_bound(py),
-                self.torque.clone_ref(py).into_any().into_bound(py),
+                self.torque.clone_ref(py).into_bound(py),
                 t_end,
             ],
         )?;
@@ -755,7 +801,15 @@ pub(crate) fn scenario(py: Python<'_>, name: &str) -> PyResult<Scenario> {
                 surface: Arc::new(s.world.surface),
             },
         )?,
-        torque: Py::new(py, TorqueSchedule::from_core(&s.torque))?,
+        torque: match &s.input {
+            naxle_core::ScenarioInput::Schedule(t) => {
+                Py::new(py, TorqueSchedule::from_core(t))?.into_any()
+            }
+            naxle_core::ScenarioInput::Drive(d) => {
+                let value = serde_json::to_value(d.config()).unwrap_or_default();
+                from_json(py, &value)?.unbind()
+            }
+        },
         t_end: s.options.t_end,
         terrain: Py::new(
             py,
@@ -787,8 +841,9 @@ pub(crate) fn solver_options(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(out)
 }
 
-/// Names of the scenario presets (``paper-case1`` … ``paper-case4``, and the terrain presets
-/// ``ridge``, ``grade``, ``washboard``, ``uneven-turn``).
+/// Names of the scenario presets (``paper-case1`` … ``paper-case4``, the terrain presets
+/// ``ridge``, ``grade``, ``washboard``, ``uneven-turn``, and the twist-driven squares
+/// ``square-gravel``, ``square-ice``).
 #[pyfunction]
 pub(crate) fn scenarios() -> Vec<String> {
     naxle_core::SCENARIO_PRESETS
@@ -837,7 +892,8 @@ impl Trajectory {
         array2(py, tr.len(), tr.nv, &tr.v)
     }
 
-    /// Motor torques in force (T, W) [N·m].
+    /// Motor torques in force (T, W) [N·m]: the delivered torques (the commanded ones clamped by
+    /// the robot's ``motor.limits``, if any).
     #[getter]
     fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let tr = &self.trajectory;

@@ -109,7 +109,7 @@ pub(crate) fn _sweep_run<'py>(
                         world: Arc::new(run.world),
                         trajectory: run.trajectory,
                         summary: run.summary,
-                        torque: naxle_mcap::schedule_json(&run.torque),
+                        torque: naxle_mcap::input_json(&run.input),
                         options: run.options,
                     },
                 )?)

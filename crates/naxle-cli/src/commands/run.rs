@@ -10,7 +10,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use naxle_core::integrate::{SolverError, Stats};
 use naxle_core::simulate::Tee;
-use naxle_core::{NaxleError, Sample, SampleObserver, TorqueInput};
+use naxle_core::{NaxleError, Sample, SampleObserver};
 use naxle_mcap::{Figures, McapRecorder, RunInfo, ScenarioFile};
 
 use crate::scenario::{self, Overrides, Source};
@@ -147,7 +147,7 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
     let summary = naxle_core::run(
         &sc.model,
         &sc.world,
-        TorqueInput::Schedule(&sc.torque),
+        sc.torque_input(),
         &sc.options,
         &mut Tee(&mut recorder, &mut progress),
     )

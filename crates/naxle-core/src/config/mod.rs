@@ -164,6 +164,25 @@ pub struct MotorConfig {
     /// Total free play `β` of the joint [rad] (default 0).
     #[serde(default)]
     pub backlash: f64,
+    /// Torque–speed envelope of the motor (default: none, an ideal torque source; an extension
+    /// beyond MODEL.md, see `docs/model.md`, "Motor limits").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limits: Option<MotorLimitsConfig>,
+}
+
+/// The torque–speed envelope of a DC motor with a current limit and an optional power limit:
+/// the delivered torque is the commanded one clamped to `|τ| ≤ min(τ_s, P/|θm'|)` and to the
+/// voltage band `−τ_s (1 + θm'/ω_0) ≤ τ ≤ τ_s (1 − θm'/ω_0)` (`docs/model.md`, "Motor limits").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotorLimitsConfig {
+    /// Stall torque `τ_s` [N·m] (> 0), scalar or per wheel.
+    pub stall_torque: PerWheel,
+    /// No-load speed `ω_0` of the rotor [rad/s] (> 0), scalar or per wheel.
+    pub no_load_speed: PerWheel,
+    /// Mechanical power limit `P` [W] (> 0; default none): `|τ θm'| ≤ P`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub power_limit: Option<PerWheel>,
 }
 
 /// The intermediate suspension mass of every wheel.
@@ -283,6 +302,7 @@ impl RobotConfig {
                 stiffness: 1000.0,
                 damping: 0.0,
                 backlash: 0.0,
+                limits: None,
             },
             particle: Some(ParticleConfig { mass: 0.04.into() }),
             upper: Some(stage(180.0, 55.0)),

@@ -10,7 +10,10 @@ use serde::{Deserialize, Serialize, Serializer};
 use crate::config::{unknown, RobotConfig, StageConfig, SurfaceConfig, SuspensionKind};
 use crate::error::{check_vec, NaxleError, Result};
 use crate::model::Model;
-use crate::simulate::{SimOptions, SolverSettings, TorqueConfig, TorqueSchedule};
+use crate::simulate::{
+    Drive, DriveConfig, SimOptions, SolverSettings, TorqueConfig, TorqueInput, TorqueSchedule,
+    TwistConfig,
+};
 use crate::terrain::{Terrain, TerrainConfig, World};
 use crate::traction::Surface;
 
@@ -97,8 +100,12 @@ pub struct ScenarioConfig {
     /// The terrain components (`[[terrain]]` tables; none: flat ground).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub terrain: Vec<TerrainConfig>,
-    /// The torque schedule.
-    pub torque: TorqueConfig,
+    /// The torque schedule (give this or `drive`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque: Option<TorqueConfig>,
+    /// A drive controller (`[drive]`, tagged by `controller`), instead of `torque`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive: Option<DriveConfig>,
     /// Solver settings.
     #[serde(default)]
     pub solver: SolverSettings,
@@ -122,10 +129,54 @@ pub struct Scenario {
     pub model: Model,
     /// The world: surface and terrain.
     pub world: World,
-    /// The torque schedule.
-    pub torque: TorqueSchedule,
+    /// The torque input: a schedule or a drive controller.
+    pub input: ScenarioInput,
     /// Run options (end time, solver, initial state).
     pub options: SimOptions,
+}
+
+/// The validated torque input of a scenario: `[torque]` or `[drive]`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ScenarioInput {
+    /// A torque schedule (`[torque]`).
+    Schedule(TorqueSchedule),
+    /// A drive controller (`[drive]`).
+    Drive(Box<Drive>),
+}
+
+impl ScenarioInput {
+    /// The input of a run: the schedule by reference, or a fresh copy of the drive (integrators
+    /// cleared), so that every run starts alike.
+    pub fn torque_input(&self) -> TorqueInput<'_> {
+        match self {
+            ScenarioInput::Schedule(s) => TorqueInput::Schedule(s),
+            ScenarioInput::Drive(d) => TorqueInput::Drive(Box::new(d.fresh())),
+        }
+    }
+
+    /// The schedule, for a `[torque]` scenario.
+    pub fn schedule(&self) -> Option<&TorqueSchedule> {
+        match self {
+            ScenarioInput::Schedule(s) => Some(s),
+            ScenarioInput::Drive(_) => None,
+        }
+    }
+
+    /// The drive, for a `[drive]` scenario.
+    pub fn drive(&self) -> Option<&Drive> {
+        match self {
+            ScenarioInput::Drive(d) => Some(d.as_ref()),
+            ScenarioInput::Schedule(_) => None,
+        }
+    }
+}
+
+impl Scenario {
+    /// The torque input of a run of this scenario ([`ScenarioInput::torque_input`]): the one
+    /// place where runs of a scenario get their input.
+    pub fn torque_input(&self) -> TorqueInput<'_> {
+        self.input.torque_input()
+    }
 }
 
 /// Names and descriptions of the scenario presets (the paper's Table 2).
@@ -162,7 +213,39 @@ pub const SCENARIO_PRESETS: &[(&str, &str)] = &[
         "uneven-turn",
         "paper_stiff robot on uneven gravel (crossed waves, a bump and a dip) under the paper's torques: straight, then spinning to the right, 4 s",
     ),
+    (
+        "square-gravel",
+        "paper robot driven by the twist controller around a 0.5 m square on loose gravel: 1 s at 0.5 m/s, a quarter turn on the spot (1 rad/s for 1.67 s), four times, 11.68 s",
+    ),
+    (
+        "square-ice",
+        "the twist-driven square of square-gravel on ice: the robot hardly turns and slides on, 11.68 s",
+    ),
 ];
+
+/// Duration [s] of each quarter turn (at 1 rad/s) of the square presets.
+pub const SQUARE_TURN: f64 = 1.67;
+
+/// The twist drive of the square presets: four times 1 s straight at 0.5 m/s, then a quarter
+/// turn on the spot (1 rad/s for [`SQUARE_TURN`] s), then stop.
+fn square_drive() -> DriveConfig {
+    let leg = 1.0 + SQUARE_TURN;
+    let mut schedule = Vec::new();
+    for k in 0..4 {
+        let t0 = k as f64 * leg;
+        schedule.push((t0, 0.5, 0.0));
+        schedule.push((t0 + 1.0, 0.0, 1.0));
+    }
+    schedule.push((4.0 * leg, 0.0, 0.0));
+    DriveConfig::Twist(TwistConfig {
+        kp: 0.05,
+        ki: 1.0,
+        tau_max: 1.5,
+        chi: 1.0,
+        period: 0.001,
+        schedule,
+    })
+}
 
 /// A torque schedule that brings the paper's robot to about 1 m/s on dry asphalt in 0.4 s and
 /// then holds a torque that balances the rolling resistance.
@@ -179,7 +262,8 @@ impl ScenarioConfig {
         let mut robot = RobotConfig::preset("paper")?;
         let mut surface = "loose_gravel";
         let mut terrain = Vec::new();
-        let mut torque = TorqueConfig::Preset("paper".into());
+        let mut torque = Some(TorqueConfig::Preset("paper".into()));
+        let mut drive = None;
         let mut t_end = 4.0;
         let mut solver = SolverSettings::default();
         match name {
@@ -195,6 +279,15 @@ impl ScenarioConfig {
                 set(&mut robot.lower, 55.0);
             }
             "paper-case4" => robot.suspension = SuspensionKind::Rigid,
+            "square-gravel" | "square-ice" => {
+                if name == "square-ice" {
+                    surface = "ice";
+                }
+                torque = None;
+                drive = Some(square_drive());
+                t_end = 4.0 * (1.0 + SQUARE_TURN) + 1.0;
+                solver.dt_out = 0.01;
+            }
             "ridge" | "grade" | "washboard" | "uneven-turn" => {
                 robot = RobotConfig::preset("paper_stiff")?;
                 surface = "dry_asphalt";
@@ -208,17 +301,17 @@ impl ScenarioConfig {
                             height: 0.03,
                             direction_deg: 0.0,
                         });
-                        torque = cruise(0.3);
+                        torque = Some(cruise(0.3));
                     }
                     "grade" => {
                         terrain.push(TerrainConfig::Plane {
                             slope: [0.1, 0.0],
                             height: 0.0,
                         });
-                        torque = TorqueConfig::Table(crate::simulate::TorqueTable {
+                        torque = Some(TorqueConfig::Table(crate::simulate::TorqueTable {
                             preset: None,
                             schedule: Some(vec![(0.0, vec![0.3; 4])]),
-                        });
+                        }));
                     }
                     "washboard" => {
                         terrain.push(TerrainConfig::Waves {
@@ -227,7 +320,7 @@ impl ScenarioConfig {
                             direction_deg: 0.0,
                             phase: 0.0,
                         });
-                        torque = cruise(0.3);
+                        torque = Some(cruise(0.3));
                     }
                     _ => {
                         surface = "loose_gravel";
@@ -266,6 +359,7 @@ impl ScenarioConfig {
             surface: SurfaceConfig::Preset(surface.into()),
             terrain,
             torque,
+            drive,
             solver,
             t_end,
             initial: None,
@@ -297,7 +391,24 @@ impl ScenarioConfig {
         let terrain = Terrain::new(&self.terrain, self.base_dir.as_deref())?;
         let world = World::new(surface, terrain);
         world.check_model(&model)?;
-        let torque = self.torque.resolve(model.n_wheels)?;
+        let input = match (&self.torque, &self.drive) {
+            (Some(torque), None) => ScenarioInput::Schedule(torque.resolve(model.n_wheels)?),
+            (None, Some(drive)) => ScenarioInput::Drive(Box::new(drive.build(&model, "drive")?)),
+            (Some(_), Some(_)) => {
+                return Err(crate::error::invalid(
+                    "drive",
+                    "a table",
+                    "give either `torque` or `drive`, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(crate::error::invalid(
+                    "torque",
+                    "missing",
+                    "give a torque schedule (`torque`) or a drive controller (`drive`)",
+                ))
+            }
+        };
         self.solver.validate()?;
         let mut options = SimOptions {
             t_end: self.t_end,
@@ -340,7 +451,7 @@ impl ScenarioConfig {
             config: self.clone(),
             model,
             world,
-            torque,
+            input,
             options,
         })
     }

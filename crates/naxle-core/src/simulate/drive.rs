@@ -5,13 +5,14 @@
 //! docs/control.md gives the equations, units and conventions.
 //!
 //! Their configurations ([`WheelSpeedPiConfig`], [`TwistConfig`]) are serde structs
-//! (`deny_unknown_fields`) validated by `build`, whose errors name the field. They live here, next
-//! to the controllers they configure, until they are wired into the scenario schema.
+//! (`deny_unknown_fields`) validated by `build`, whose errors name the field. [`DriveConfig`]
+//! (tagged by `controller`) is the `[drive]` table of a scenario and the dict form of Python's
+//! `simulate(torque=…)`; it builds a [`Drive`]: the controller with its control period.
 
 use serde::{Deserialize, Serialize};
 
 use super::input::Controller;
-use crate::error::{check_vec, invalid, Result};
+use crate::error::{check_vec, invalid, NaxleError, Result};
 use crate::model::Model;
 
 /// A validated piecewise-constant schedule of set-point vectors: `(t_start, values)` pairs with
@@ -143,6 +144,9 @@ pub struct WheelSpeedPiConfig {
     pub ki: f64,
     /// Torque limit `τ_max` [N·m] (> 0): `|τ_j| ≤ τ_max`.
     pub tau_max: f64,
+    /// Control period [s] (> 0; default 0.001), used by [`DriveConfig`] (ignored by `build`).
+    #[serde(default = "default_period")]
+    pub period: f64,
     /// Wheel-rate set points `[(t_start, [ω*_0 … ω*_{W−1}]), …]` [s, rad/s], piecewise
     /// constant, `t_start` strictly increasing; zero before the first entry.
     pub schedule: Vec<(f64, Vec<f64>)>,
@@ -207,6 +211,10 @@ fn one() -> f64 {
     1.0
 }
 
+fn default_period() -> f64 {
+    0.001
+}
+
 /// Configuration of [`TwistController`] (serde, unknown keys rejected).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -220,6 +228,9 @@ pub struct TwistConfig {
     /// ICR expansion factor `χ` (≥ 1; default 1: the kinematic track `2b`).
     #[serde(default = "one")]
     pub chi: f64,
+    /// Control period [s] (> 0; default 0.001), used by [`DriveConfig`] (ignored by `build`).
+    #[serde(default = "default_period")]
+    pub period: f64,
     /// Commands `[(t_start, v, ω), …]` [s, m/s, rad/s]: forward speed and yaw rate, piecewise
     /// constant, `t_start` strictly increasing; zero before the first entry.
     pub schedule: Vec<(f64, f64, f64)>,
@@ -312,5 +323,147 @@ impl Controller for TwistController {
         self.pi.update(t, v, &setpoint, tau);
         self.setpoint = setpoint;
         Ok(())
+    }
+}
+
+/// A drive controller as configured: the `[drive]` table of a scenario, tagged by
+/// `controller = "wheel_speed"` ([`WheelSpeedPiConfig`]) or `controller = "twist"`
+/// ([`TwistConfig`]); both take `period` (the control period [s], default 0.001).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "controller", rename_all = "snake_case")]
+pub enum DriveConfig {
+    /// Per-wheel speed PI.
+    WheelSpeed(WheelSpeedPiConfig),
+    /// Twist `(v, ω)` control.
+    Twist(TwistConfig),
+}
+
+/// Prefixes the field named by a validation error with `prefix` (`kp` → `drive.kp`).
+fn prefixed(e: NaxleError, prefix: &str) -> NaxleError {
+    if prefix.is_empty() {
+        return e;
+    }
+    match e {
+        NaxleError::InvalidParameter {
+            name,
+            value,
+            reason,
+        } => NaxleError::InvalidParameter {
+            name: format!("{prefix}.{name}"),
+            value,
+            reason,
+        },
+        NaxleError::DimensionMismatch {
+            what,
+            expected,
+            found,
+        } => NaxleError::DimensionMismatch {
+            what: format!("{prefix}.{what}"),
+            expected,
+            found,
+        },
+        NaxleError::NonFiniteInput { what, index, value } => NaxleError::NonFiniteInput {
+            what: format!("{prefix}.{what}"),
+            index,
+            value,
+        },
+        other => other,
+    }
+}
+
+impl DriveConfig {
+    /// The control period [s].
+    pub fn period(&self) -> f64 {
+        match self {
+            DriveConfig::WheelSpeed(c) => c.period,
+            DriveConfig::Twist(c) => c.period,
+        }
+    }
+
+    /// Validates the configuration for `model` and builds the drive; errors name the field under
+    /// `prefix` (`drive` in a scenario: `drive.kp`, `drive.schedule[1]`; empty: `kp`).
+    pub fn build(&self, model: &Model, prefix: &str) -> Result<Drive> {
+        let period = self.period();
+        let controller = (|| {
+            if !(period.is_finite() && period > 0.0) {
+                return Err(invalid("period", period, "must be finite and > 0"));
+            }
+            Ok(match self {
+                DriveConfig::WheelSpeed(c) => DriveController::WheelSpeed(c.build(model)?),
+                DriveConfig::Twist(c) => DriveController::Twist(c.build(model)?),
+            })
+        })()
+        .map_err(|e| prefixed(e, prefix))?;
+        Ok(Drive {
+            config: self.clone(),
+            controller,
+            period,
+        })
+    }
+}
+
+/// A built drive controller.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DriveController {
+    /// Per-wheel speed PI.
+    WheelSpeed(WheelSpeedPi),
+    /// Twist control.
+    Twist(TwistController),
+}
+
+/// A validated drive: the controller of a [`DriveConfig`] and its control period. Run it with
+/// [`TorqueInput::Drive`](super::TorqueInput) (each run starts from a copy with cleared
+/// integrators) or, by reference, with `TorqueInput::Controller`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drive {
+    config: DriveConfig,
+    controller: DriveController,
+    period: f64,
+}
+
+impl Drive {
+    /// The configuration it was built from.
+    pub fn config(&self) -> &DriveConfig {
+        &self.config
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &DriveController {
+        &self.controller
+    }
+
+    /// The control period [s].
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// Clears the integrators (before a new run).
+    pub fn reset(&mut self) {
+        match &mut self.controller {
+            DriveController::WheelSpeed(c) => c.reset(),
+            DriveController::Twist(c) => c.reset(),
+        }
+    }
+
+    /// A copy with cleared integrators, ready for a new run.
+    pub fn fresh(&self) -> Drive {
+        let mut d = self.clone();
+        d.reset();
+        d
+    }
+}
+
+impl Controller for Drive {
+    fn torques(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        v: &[f64],
+        tau: &mut [f64],
+    ) -> std::result::Result<(), String> {
+        match &mut self.controller {
+            DriveController::WheelSpeed(c) => c.torques(t, q, v, tau),
+            DriveController::Twist(c) => c.torques(t, q, v, tau),
+        }
     }
 }

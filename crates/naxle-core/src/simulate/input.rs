@@ -1,5 +1,6 @@
 //! The torque input of a run: a validated schedule or a controller sampled at a fixed period.
 
+use super::drive::Drive;
 use crate::error::{check_vec, invalid, NaxleError, Result};
 
 /// A validated piecewise-constant torque schedule: `(t_start, τ)` pairs, `t_start` strictly
@@ -122,6 +123,9 @@ pub enum TorqueInput<'a> {
         /// Control period [s] (> 0).
         period: f64,
     },
+    /// A validated drive controller (owned; called every [`Drive::period`] seconds from
+    /// `t = 0`), e.g. [`Scenario::torque_input`](crate::Scenario::torque_input).
+    Drive(Box<Drive>),
 }
 
 pub(crate) fn set_torques(
@@ -137,7 +141,12 @@ pub(crate) fn set_torques(
             tau.copy_from_slice(s.at(t));
             Ok(())
         }
-        TorqueInput::Controller { controller, .. } => {
+        TorqueInput::Controller { .. } | TorqueInput::Drive(_) => {
+            let controller: &mut dyn Controller = match input {
+                TorqueInput::Controller { controller, .. } => *controller,
+                TorqueInput::Drive(d) => &mut **d,
+                TorqueInput::Schedule(_) => unreachable!(),
+            };
             controller
                 .torques(t, &y[..nq], &y[nq..nq + nv], tau)
                 .map_err(|message| NaxleError::Controller { t, message })?;
@@ -156,10 +165,15 @@ pub(crate) fn set_torques(
 pub(crate) fn next_break(input: &TorqueInput<'_>, t: f64, t_end: f64) -> f64 {
     let b = match input {
         TorqueInput::Schedule(s) => s.next_breakpoint(t).unwrap_or(f64::INFINITY),
-        TorqueInput::Controller { period, .. } => {
+        TorqueInput::Controller { .. } | TorqueInput::Drive(_) => {
+            let period = match input {
+                TorqueInput::Controller { period, .. } => *period,
+                TorqueInput::Drive(d) => d.period(),
+                TorqueInput::Schedule(_) => unreachable!(),
+            };
             // The tick after t, robust to round-off in t.
-            let k = (t / *period + 1e-9).floor() + 1.0;
-            k * *period
+            let k = (t / period + 1e-9).floor() + 1.0;
+            k * period
         }
     };
     if b >= t_end - 1e-12 * t_end {

@@ -19,7 +19,10 @@ mod step;
 
 use std::ops::ControlFlow;
 
-pub use drive::{SetpointSchedule, TwistConfig, TwistController, WheelSpeedPi, WheelSpeedPiConfig};
+pub use drive::{
+    Drive, DriveConfig, DriveController, SetpointSchedule, TwistConfig, TwistController,
+    WheelSpeedPi, WheelSpeedPiConfig,
+};
 pub use figures::Figures;
 pub use input::{Controller, TorqueInput, TorqueSchedule};
 pub use output::{Sample, SampleObserver, SimOutput, StopFlag, Tee, Trajectory};
@@ -128,6 +131,8 @@ struct RobotOde<'a> {
     model: &'a Model,
     world: &'a World,
     tau: Vec<f64>,
+    /// Scratch for the delivered torques (size `W`).
+    delivered: Vec<f64>,
 }
 
 impl OdeSystem for RobotOde<'_> {
@@ -136,19 +141,41 @@ impl OdeSystem for RobotOde<'_> {
     }
 
     fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        robot_rhs(self.model, self.world, &self.tau, y, dy);
+        robot_rhs(
+            self.model,
+            self.world,
+            &self.tau,
+            &mut self.delivered,
+            y,
+            dy,
+        );
     }
 }
 
-/// The right-hand side of the simulation state `y = (q, v, W_in, W_diss)` with the torques `tau`
-/// held: `(q', v', P_in, P_diss)`. The one definition, used by the driver ([`run`]) and by the
-/// stepping simulator ([`Sim`]). The integrator needs only q', v' and the power terms: no
-/// per-wheel outputs are computed.
-pub(crate) fn robot_rhs(model: &Model, world: &World, tau: &[f64], y: &[f64], dy: &mut [f64]) {
+/// The right-hand side of the simulation state `y = (q, v, W_in, W_diss)` with the commanded
+/// torques `tau` held: `(q', v', P_in, P_diss)`. The one definition, used by the driver ([`run`])
+/// and by the stepping simulator ([`Sim`]). The motors deliver [`Model::delivered_torques`]
+/// (computed into `delivered`, size `W`; the commanded torques themselves without
+/// `motor.limits`), and `P_in = Σ τ_delivered θm'`. The integrator needs only q', v' and the
+/// power terms: no per-wheel outputs are computed.
+pub(crate) fn robot_rhs(
+    model: &Model,
+    world: &World,
+    tau: &[f64],
+    delivered: &mut [f64],
+    y: &[f64],
+    dy: &mut [f64],
+) {
     let (nq, nv) = (model.nq, model.nv);
     let (q, v) = (&y[..nq], &y[nq..nq + nv]);
     let (qdot, rest) = dy.split_at_mut(nq);
     let (vdot, energy) = rest.split_at_mut(nv);
+    let tau = if model.motor_limits.is_some() {
+        model.delivered_torques(tau, v, delivered);
+        &*delivered
+    } else {
+        tau
+    };
     let (_, p) = evaluate_rhs(model, qdot, vdot, q, v, tau, world);
     energy[0] = p.input;
     energy[1] = p.damping - p.traction - p.rolling;
@@ -156,16 +183,26 @@ pub(crate) fn robot_rhs(model: &Model, world: &World, tau: &[f64], y: &[f64], dy
 
 /// Evaluates everything a [`Sample`] reports at `(q, v, τ)` into `data` (`v'`, `q'`, the
 /// per-wheel outputs, the power terms) and returns the energies: the one definition of a
-/// sample's content, used by the driver and by [`replay`].
-fn evaluate_sample(
+/// sample's content, used by the driver and by [`replay`]. `tau` is the commanded torque;
+/// the delivered one ([`Model::delivered_torques`], what a sample records) is left in
+/// `data.tau_delivered`. [`replay`] passes recorded (delivered) torques with `limit = false`.
+pub(crate) fn evaluate_sample(
     model: &Model,
     world: &World,
     data: &mut Data,
     q: &[f64],
     v: &[f64],
     tau: &[f64],
+    limit: bool,
 ) -> Energy {
-    evaluate_in(model, data, q, v, Some(tau), world);
+    let mut delivered = std::mem::take(&mut data.tau_delivered);
+    if limit {
+        model.delivered_torques(tau, v, &mut delivered);
+    } else {
+        delivered.copy_from_slice(tau);
+    }
+    evaluate_in(model, data, q, v, Some(&delivered), world);
+    data.tau_delivered = delivered;
     Energy {
         kinetic: kinetic_energy_full(model, q, &data.qdot),
         potential: potential_energy(model, q, &world.terrain),
@@ -195,7 +232,7 @@ pub fn replay(
     for k in 0..trajectory.len() {
         let (q, v) = (trajectory.q_at(k), trajectory.v_at(k));
         let tau = &trajectory.tau[k * w..(k + 1) * w];
-        let energy = evaluate_sample(model, world, &mut data, q, v, tau);
+        let energy = evaluate_sample(model, world, &mut data, q, v, tau, false);
         let sample = Sample {
             t: trajectory.t[k],
             q,
@@ -256,13 +293,21 @@ impl Sampler<'_, '_> {
     fn emit(&mut self, t: f64, y: &[f64]) -> ControlFlow<()> {
         let (nq, nv) = (self.model.nq, self.model.nv);
         let (q, v) = (&y[..nq], &y[nq..nq + nv]);
-        let energy = evaluate_sample(self.model, self.world, &mut self.data, q, v, &self.tau);
+        let energy = evaluate_sample(
+            self.model,
+            self.world,
+            &mut self.data,
+            q,
+            v,
+            &self.tau,
+            true,
+        );
         let sample = Sample {
             t,
             q,
             v,
             vdot: &self.data.vdot,
-            tau: &self.tau,
+            tau: &self.data.tau_delivered,
             wheels: &self.data.wheels,
             energy,
             power: self.data.power,
@@ -356,6 +401,7 @@ pub fn run(
         model,
         world,
         tau: vec![0.0; w],
+        delivered: vec![0.0; w],
     };
     let mut integrator = settings.integrator(ode.dim())?;
     drive(

@@ -55,6 +55,7 @@ struct StepOde<'a> {
     model: &'a Model,
     world: &'a World,
     tau: &'a [f64],
+    delivered: &'a mut [f64],
 }
 
 impl OdeSystem for StepOde<'_> {
@@ -63,7 +64,7 @@ impl OdeSystem for StepOde<'_> {
     }
 
     fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        super::robot_rhs(self.model, self.world, self.tau, y, dy);
+        super::robot_rhs(self.model, self.world, self.tau, self.delivered, y, dy);
     }
 }
 
@@ -99,6 +100,8 @@ pub struct Sim {
     y_start: Vec<f64>,
     /// The torques of the last step (zero after a reset).
     tau: Vec<f64>,
+    /// Scratch for the delivered torques of the right-hand side (size `W`).
+    delivered: Vec<f64>,
     /// Steps taken since the last reset: `t = k dt`.
     k: u64,
     data: Data,
@@ -133,6 +136,7 @@ impl Sim {
         let mut sim = Sim {
             data: Data::new(&model),
             tau: vec![0.0; model.n_wheels],
+            delivered: vec![0.0; model.n_wheels],
             y: vec![0.0; dim],
             y_start: vec![0.0; dim],
             model,
@@ -202,6 +206,7 @@ impl Sim {
             &self.y[..nq],
             &self.y[nq..nq + nv],
             &self.tau,
+            true,
         );
         self.kinetic = e.kinetic;
         self.potential = e.potential;
@@ -227,6 +232,7 @@ impl Sim {
             model: &self.model,
             world: &self.world,
             tau: &self.tau,
+            delivered: &mut self.delivered,
         };
         self.integrator.restart();
         let result = self
