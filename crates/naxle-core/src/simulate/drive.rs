@@ -11,66 +11,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::input::Controller;
-use crate::error::{check_vec, invalid, NaxleError, Result};
+use super::input::{Controller, SetpointSchedule};
+use crate::error::{invalid, NaxleError, Result};
 use crate::model::Model;
-
-/// A validated piecewise-constant schedule of set-point vectors: `(t_start, values)` pairs with
-/// `t_start` strictly increasing and every `values` of the same length; `values` holds from its
-/// `t_start` to the next one, zero before the first (the rule of
-/// [`TorqueSchedule`](super::TorqueSchedule), for set points instead of torques).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SetpointSchedule {
-    segments: Vec<(f64, Vec<f64>)>,
-    zero: Vec<f64>,
-}
-
-impl SetpointSchedule {
-    /// Validates `segments` whose vectors have `width` entries; errors name `field[i]`.
-    pub fn new(field: &str, segments: Vec<(f64, Vec<f64>)>, width: usize) -> Result<Self> {
-        if segments.is_empty() {
-            return Err(invalid(
-                field,
-                "[]",
-                "give at least one (t_start, values) entry",
-            ));
-        }
-        for (i, (t, values)) in segments.iter().enumerate() {
-            if !t.is_finite() {
-                return Err(invalid(
-                    format!("{field}[{i}].t_start"),
-                    t,
-                    "must be finite",
-                ));
-            }
-            if i > 0 && *t <= segments[i - 1].0 {
-                return Err(invalid(
-                    format!("{field}[{i}].t_start"),
-                    t,
-                    "start times must increase strictly",
-                ));
-            }
-            check_vec(&format!("{field}[{i}] values"), values, width)?;
-        }
-        Ok(SetpointSchedule {
-            segments,
-            zero: vec![0.0; width],
-        })
-    }
-
-    /// The `(t_start, values)` entries.
-    pub fn segments(&self) -> &[(f64, Vec<f64>)] {
-        &self.segments
-    }
-
-    /// The values in force at `t` (zero before the first `t_start`). O(log n).
-    pub fn at(&self, t: f64) -> &[f64] {
-        match self.segments.partition_point(|(ts, _)| *ts <= t) {
-            0 => &self.zero,
-            n => &self.segments[n - 1].1,
-        }
-    }
-}
 
 fn check_gains(kp: f64, ki: f64, tau_max: f64) -> Result<()> {
     if !(kp.is_finite() && kp >= 0.0) {
@@ -158,7 +101,8 @@ impl WheelSpeedPiConfig {
     /// `kp`, `ki`, `tau_max` or `schedule[i]`.
     pub fn build(&self, model: &Model) -> Result<WheelSpeedPi> {
         check_gains(self.kp, self.ki, self.tau_max)?;
-        let schedule = SetpointSchedule::new("schedule", self.schedule.clone(), model.n_wheels)?;
+        let schedule =
+            SetpointSchedule::new("schedule", "values", self.schedule.clone(), model.n_wheels)?;
         Ok(WheelSpeedPi {
             pi: PiCore::new(model, self.kp, self.ki, self.tau_max),
             schedule,
@@ -249,7 +193,7 @@ impl TwistConfig {
             .iter()
             .map(|&(t, v, w)| (t, vec![v, w]))
             .collect();
-        let schedule = SetpointSchedule::new("schedule", segments, 2)?;
+        let schedule = SetpointSchedule::new("schedule", "values", segments, 2)?;
         // Left (+1) or right (−1) from the sign of the mount's lateral position.
         let side = model
             .wheels

@@ -3,70 +3,61 @@
 use super::drive::Drive;
 use crate::error::{check_vec, invalid, NaxleError, Result};
 
-/// A validated piecewise-constant torque schedule: `(t_start, τ)` pairs, `t_start` strictly
-/// increasing; `τ` (size `W`) holds from its `t_start` to the next one. Before the first
-/// `t_start` the torque is zero.
+/// A validated piecewise-constant schedule of vectors: `(t_start, values)` pairs with `t_start`
+/// strictly increasing and every `values` of the same length; `values` holds from its `t_start`
+/// to the next one, zero before the first. The one schedule type: torques
+/// ([`TorqueSchedule`]) and the drive controllers' set points use it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct TorqueSchedule {
+pub struct SetpointSchedule {
     segments: Vec<(f64, Vec<f64>)>,
     zero: Vec<f64>,
 }
 
-impl TorqueSchedule {
-    /// Validates a schedule for a robot with `n_wheels` wheels.
-    pub fn new(segments: Vec<(f64, Vec<f64>)>, n_wheels: usize) -> Result<TorqueSchedule> {
+impl SetpointSchedule {
+    /// Validates `segments` whose vectors have `width` entries. Errors name `field[i].t_start`
+    /// or `field[i] what` (`torque.schedule[2] torques`).
+    pub fn new(
+        field: &str,
+        what: &str,
+        segments: Vec<(f64, Vec<f64>)>,
+        width: usize,
+    ) -> Result<Self> {
         if segments.is_empty() {
             return Err(invalid(
-                "torque.schedule",
+                field,
                 "[]",
-                "give at least one (t_start, torques) entry",
+                format!("give at least one (t_start, {what}) entry"),
             ));
         }
-        for (i, (t, tau)) in segments.iter().enumerate() {
+        for (i, (t, values)) in segments.iter().enumerate() {
             if !t.is_finite() {
                 return Err(invalid(
-                    format!("torque.schedule[{i}].t_start"),
+                    format!("{field}[{i}].t_start"),
                     t,
                     "must be finite",
                 ));
             }
             if i > 0 && *t <= segments[i - 1].0 {
                 return Err(invalid(
-                    format!("torque.schedule[{i}].t_start"),
+                    format!("{field}[{i}].t_start"),
                     t,
                     "start times must increase strictly",
                 ));
             }
-            check_vec(&format!("torque.schedule[{i}] torques"), tau, n_wheels)?;
+            check_vec(&format!("{field}[{i}] {what}"), values, width)?;
         }
-        Ok(TorqueSchedule {
+        Ok(SetpointSchedule {
             segments,
-            zero: vec![0.0; n_wheels],
+            zero: vec![0.0; width],
         })
     }
 
-    /// The paper's schedule (MODEL.md §11) for any number of wheels: all wheels 1 N·m on
-    /// `[0, 1)`; right wheels (even `j`) 0 and left wheels (odd `j`) 2 N·m on `[1, 2)`; 0 after.
-    pub fn paper(n_wheels: usize) -> TorqueSchedule {
-        let turn = (0..n_wheels)
-            .map(|j| if j % 2 == 0 { 0.0 } else { 2.0 })
-            .collect();
-        TorqueSchedule {
-            segments: vec![
-                (0.0, vec![1.0; n_wheels]),
-                (1.0, turn),
-                (2.0, vec![0.0; n_wheels]),
-            ],
-            zero: vec![0.0; n_wheels],
-        }
-    }
-
-    /// The `(t_start, τ)` entries.
+    /// The `(t_start, values)` entries.
     pub fn segments(&self) -> &[(f64, Vec<f64>)] {
         &self.segments
     }
 
-    /// The torques in force at time `t`.
+    /// The values in force at time `t` (zero before the first `t_start`).
     ///
     /// O(log n): the start times increase strictly, so the entries with `t_start <= t` are a
     /// prefix, found by bisection.
@@ -77,10 +68,54 @@ impl TorqueSchedule {
         }
     }
 
-    /// The first breakpoint strictly after `t`, if any. O(log n), as [`TorqueSchedule::at`].
+    /// The first breakpoint strictly after `t`, if any. O(log n), as [`SetpointSchedule::at`].
     pub fn next_breakpoint(&self, t: f64) -> Option<f64> {
         let n = self.segments.partition_point(|(ts, _)| *ts <= t);
         self.segments.get(n).map(|(ts, _)| *ts)
+    }
+}
+
+/// A validated piecewise-constant torque schedule: `(t_start, τ)` pairs, `t_start` strictly
+/// increasing; `τ` (size `W`) holds from its `t_start` to the next one. Before the first
+/// `t_start` the torque is zero. A [`SetpointSchedule`] of torques.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TorqueSchedule(SetpointSchedule);
+
+impl TorqueSchedule {
+    /// Validates a schedule for a robot with `n_wheels` wheels (errors name `torque.schedule`).
+    pub fn new(segments: Vec<(f64, Vec<f64>)>, n_wheels: usize) -> Result<TorqueSchedule> {
+        SetpointSchedule::new("torque.schedule", "torques", segments, n_wheels).map(TorqueSchedule)
+    }
+
+    /// The paper's schedule (MODEL.md §11) for any number of wheels: all wheels 1 N·m on
+    /// `[0, 1)`; right wheels (even `j`) 0 and left wheels (odd `j`) 2 N·m on `[1, 2)`; 0 after.
+    pub fn paper(n_wheels: usize) -> TorqueSchedule {
+        let turn = (0..n_wheels)
+            .map(|j| if j % 2 == 0 { 0.0 } else { 2.0 })
+            .collect();
+        TorqueSchedule(SetpointSchedule {
+            segments: vec![
+                (0.0, vec![1.0; n_wheels]),
+                (1.0, turn),
+                (2.0, vec![0.0; n_wheels]),
+            ],
+            zero: vec![0.0; n_wheels],
+        })
+    }
+
+    /// The `(t_start, τ)` entries.
+    pub fn segments(&self) -> &[(f64, Vec<f64>)] {
+        self.0.segments()
+    }
+
+    /// The torques in force at time `t`. O(log n).
+    pub fn at(&self, t: f64) -> &[f64] {
+        self.0.at(t)
+    }
+
+    /// The first breakpoint strictly after `t`, if any. O(log n).
+    pub fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.0.next_breakpoint(t)
     }
 }
 

@@ -20,11 +20,11 @@ mod step;
 use std::ops::ControlFlow;
 
 pub use drive::{
-    Drive, DriveConfig, DriveController, SetpointSchedule, TwistConfig, TwistController,
-    WheelSpeedPi, WheelSpeedPiConfig,
+    Drive, DriveConfig, DriveController, TwistConfig, TwistController, WheelSpeedPi,
+    WheelSpeedPiConfig,
 };
 pub use figures::Figures;
-pub use input::{Controller, TorqueInput, TorqueSchedule};
+pub use input::{Controller, SetpointSchedule, TorqueInput, TorqueSchedule};
 pub use output::{Sample, SampleObserver, SimOutput, StopFlag, Tee, Trajectory};
 pub use step::{Sim, SimBatch, SimEnergy};
 // The schema types of the torque and solver tables live in `config`; re-exported here for the
