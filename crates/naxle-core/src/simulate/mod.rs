@@ -404,7 +404,7 @@ pub fn run(
         delivered: vec![0.0; w],
     };
     let mut integrator = settings.integrator(ode.dim())?;
-    drive(
+    integrate_segments(
         &mut integrator,
         &mut ode,
         &mut input,
@@ -414,7 +414,9 @@ pub fn run(
     )
 }
 
-fn drive<I: Integrator>(
+/// The loop of [`run`]: integrates from breakpoint to breakpoint of the input (schedule
+/// entries, control ticks), restarting the integrator at each, and samples on the way.
+fn integrate_segments<I: Integrator>(
     integrator: &mut I,
     ode: &mut RobotOde<'_>,
     input: &mut TorqueInput<'_>,
