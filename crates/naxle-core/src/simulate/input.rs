@@ -177,10 +177,8 @@ pub(crate) fn set_torques(
             Ok(())
         }
         TorqueInput::Controller { .. } | TorqueInput::Drive(_) => {
-            let controller: &mut dyn Controller = match input {
-                TorqueInput::Controller { controller, .. } => *controller,
-                TorqueInput::Drive(d) => &mut **d,
-                TorqueInput::Schedule(_) => unreachable!(),
+            let Some((controller, _)) = input.sampled() else {
+                return Ok(());
             };
             controller
                 .torques(t, &y[..nq], &y[nq..nq + nv], tau)
@@ -197,24 +195,34 @@ pub(crate) fn set_torques(
     }
 }
 
-pub(crate) fn next_break(input: &TorqueInput<'_>, t: f64, t_end: f64) -> f64 {
+pub(crate) fn next_break(input: &mut TorqueInput<'_>, t: f64, t_end: f64) -> f64 {
     let b = match input {
         TorqueInput::Schedule(s) => s.next_breakpoint(t).unwrap_or(f64::INFINITY),
-        TorqueInput::Controller { .. } | TorqueInput::Drive(_) => {
-            let period = match input {
-                TorqueInput::Controller { period, .. } => *period,
-                TorqueInput::Drive(d) => d.period(),
-                TorqueInput::Schedule(_) => unreachable!(),
-            };
+        _ => match input.sampled() {
             // The tick after t, robust to round-off in t.
-            let k = (t / period + 1e-9).floor() + 1.0;
-            k * period
-        }
+            Some((_, period)) => ((t / period + 1e-9).floor() + 1.0) * period,
+            None => f64::INFINITY,
+        },
     };
     if b >= t_end - 1e-12 * t_end {
         t_end
     } else {
         b
+    }
+}
+
+impl TorqueInput<'_> {
+    /// The controller and its period for the inputs sampled at a fixed period (a borrowed
+    /// controller or a drive); `None` for a schedule.
+    fn sampled(&mut self) -> Option<(&mut dyn Controller, f64)> {
+        match self {
+            TorqueInput::Schedule(_) => None,
+            TorqueInput::Controller { controller, period } => Some((&mut **controller, *period)),
+            TorqueInput::Drive(d) => {
+                let period = d.period();
+                Some((&mut **d, period))
+            }
+        }
     }
 }
 
