@@ -192,7 +192,7 @@ class Robot:
     ) -> _Array:
         """The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
         ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7). ``tau`` is the
-        delivered torque: ``motor.limits`` is not applied here."""
+        delivered torque: no motor model (``motor.limits``, ``motor.dc``) is applied here."""
 
     def linearize(
         self,
@@ -205,7 +205,8 @@ class Robot:
         """The linearization ``(A, B)`` of the continuous dynamics ``x' = f(x, tau)`` at
         ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat):
         ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau`` (nq+nv, W); ``tau`` is the commanded
-        torque, taken through the robot's ``motor.limits`` (a saturated wheel's column is ~0).
+        torque, taken through the robot's ``motor.limits`` (a saturated wheel's column is ~0), or
+        the armature voltage [V] with ``motor.dc`` (then ``B`` is per volt).
 
         The state ``x`` is ``q`` (nq,) followed by ``v`` (nv,), in the order of ``q_names()`` and
         ``v_names()``: the pose ``x, y, z, roll, pitch, yaw``; the lateral and longitudinal
@@ -443,7 +444,8 @@ class Trajectory:
     @property
     def tau(self) -> _Array:
         """Motor torques in force (T, W) [N·m]: the delivered torques (the commanded ones
-        clamped by the robot's ``motor.limits``, if any)."""
+        clamped by the robot's ``motor.limits``, if any; with ``motor.dc`` the motors' torques for
+        the commanded voltages)."""
 
     @property
     def wheels(self) -> dict[str, _Array]:
@@ -524,7 +526,8 @@ class Recording:
     @property
     def tau(self) -> _Array:
         """Motor torques in force (T, W) [N·m]: the delivered torques (the commanded ones
-        clamped by the robot's ``motor.limits``, if any)."""
+        clamped by the robot's ``motor.limits``, if any; with ``motor.dc`` the motors' torques for
+        the commanded voltages)."""
 
     @property
     def wheels(self) -> dict[str, _Array]:
@@ -682,8 +685,8 @@ class Sim:
         ``ConfigError`` naming ``q0``/``v0`` for a wrong size or a non-finite value."""
 
     def step(self, tau: npt.ArrayLike) -> tuple[_Array, _Array]:
-        """Advances exactly ``dt`` with the torques ``tau`` (W,) [N·m] held; returns the new
-        ``(q, v)`` (copies).
+        """Advances exactly ``dt`` with the torques ``tau`` (W,) [N·m] held (armature voltages [V]
+        with ``motor.dc``); returns the new ``(q, v)`` (copies).
 
         ``ConfigError`` for a ``tau`` of the wrong size or with NaN/inf (nothing changes then).
         A failed integration raises the ``SolverError`` subclass (``TooManySteps``,
@@ -860,7 +863,8 @@ def simulate(
     0.001 s) or ``{"controller": "wheel_speed", "kp", "ki", "tau_max", "period", "schedule":
     [(t_start, [omega_0, ..., omega_{W-1}]), ...]}`` (wheel rates [rad/s]): a per-wheel PI
     (gains ``kp`` [N·m·s/rad], ``ki`` [N·m/rad] ``>= 0``) with anti-windup and the torque limit
-    ``tau_max`` [N·m] ``> 0``. A bad value raises ``ConfigError`` naming ``torque.<field>``
+    ``tau_max`` [N·m] ``> 0`` (with ``motor.dc`` the outputs and ``tau_max`` are volts, the gains
+    V·s/rad and V/rad). A bad value raises ``ConfigError`` naming ``torque.<field>``
     (``torque.kp``, ``torque.schedule[1].t_start``).
 
     ``q0`` (nq,): initial configuration (default: ``robot.equilibrium(terrain=terrain)``);

@@ -34,14 +34,15 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run a scenario (a file or a preset) and record it to an MCAP file.
-    Run(commands::run::RunArgs),
+    Run(Box<commands::run::RunArgs>),
     /// List the robot, surface, scenario and torque presets.
     Presets(commands::presets::PresetsArgs),
     /// Show what a recording holds: configuration, duration, topics, summary figures.
     Info(commands::info::InfoArgs),
     /// Export a recording to CSV files, one per topic.
     Export(commands::export::ExportArgs),
-    /// Plot a recording to PNG figures (the paper's Figs. 5-12, normal loads, energy).
+    /// Plot a recording to PNG figures (the paper's Figs. 5-12 with the commanded path of a
+    /// twist drive, normal loads, energy).
     Plot(commands::plot::PlotArgs),
     /// Validate a scenario and print its resolved configuration (TOML).
     Check(commands::check::CheckArgs),
@@ -121,7 +122,7 @@ where
 
 fn dispatch(cli: Cli) -> u8 {
     let result = match cli.command {
-        Command::Run(args) => commands::run::run(args),
+        Command::Run(args) => commands::run::run(*args),
         Command::Presets(args) => commands::presets::run(args),
         Command::Info(args) => commands::info::run(args),
         Command::Export(args) => commands::export::run(args),

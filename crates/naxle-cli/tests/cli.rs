@@ -76,13 +76,9 @@ fn run_preset_writes_a_recording_and_a_summary() {
     assert_eq!(rec.metadata["scenario"], "paper-case1");
     assert!(rec.attachments.is_empty());
     for topic in naxle_mcap::TOPICS {
-        let per_sample = if *topic == "/tf" {
-            1 + rec.trajectory.n_wheels as u64
-        } else {
-            1
-        };
-        assert_eq!(rec.count(topic), 21 * per_sample, "{topic}");
+        assert_eq!(rec.count(topic), 21, "{topic}");
     }
+    assert_eq!(rec.count("/scene"), 1);
 }
 
 #[test]
@@ -240,10 +236,19 @@ fn info_export_and_plot_read_a_recording() {
     assert!(header.contains(&"q_0") && header.contains(&"q_25") && header.contains(&"v_17"));
     assert!(header.contains(&"tau_3") && header.contains(&"t"));
     assert_eq!(lines.count(), 201);
-    for name in ["naxle_body", "naxle_wheels", "naxle_energy", "tf", "scene"] {
+    for name in ["naxle_body", "naxle_wheels", "naxle_energy", "tf"] {
         let text = std::fs::read_to_string(dir.path().join(format!("csv/{name}.csv"))).unwrap();
         assert!(text.lines().count() > 200, "{name}");
     }
+    // One FrameTransforms per sample, with every frame; the scene once.
+    let tf = std::fs::read_to_string(dir.path().join("csv/tf.csv")).unwrap();
+    assert!(tf
+        .lines()
+        .next()
+        .unwrap()
+        .contains("transforms_4.translation.z"));
+    let scene = std::fs::read_to_string(dir.path().join("csv/scene.csv")).unwrap();
+    assert_eq!(scene.lines().count(), 2, "a header and one row");
     let wheels = std::fs::read_to_string(dir.path().join("csv/naxle_wheels.csv")).unwrap();
     assert!(wheels
         .lines()

@@ -246,7 +246,8 @@ fn real() -> Crafted {
     }
     visit_messages(&path, |topic, log_time, data| {
         let i = c.topic(topic);
-        c.messages.push((i, log_time, data.to_vec()));
+        c.messages
+            .push((i, log_time, serde_json::to_vec(data).unwrap()));
         Ok(())
     })
     .unwrap();

@@ -58,7 +58,7 @@ pub use energy::{
 pub use equilibrium::equilibrium;
 pub use error::{NaxleError, Result};
 pub use linearize::{linearize, Linearization};
-pub use model::{Model, MotorLimits, QLayout, VLayout, WheelParams};
+pub use model::{DcMotor, Model, MotorLimits, QLayout, VLayout, WheelParams};
 pub use outputs::{Quantity, WheelOutputs, WHEEL_QUANTITY_COUNT};
 pub use scenario::{RobotSpec, Scenario, ScenarioConfig, ScenarioInput, SCENARIO_PRESETS};
 pub use simulate::{

@@ -53,7 +53,7 @@ pub struct Linearization {
     pub a: DMatrix<f64>,
     /// `B = ∂f/∂τ`, `(nq + nv) × W`; column `j` is the motor torque of wheel `j` (the commanded
     /// torque: with `motor.limits`, through the motor envelope, so a saturated wheel's column
-    /// is ~0).
+    /// is ~0; with `motor.dc`, the armature voltage, through the DC motor).
     pub b: DMatrix<f64>,
 }
 
@@ -73,7 +73,8 @@ fn eval_f(
 ) -> bool {
     let nq = model.nq;
     let (q, v) = x.split_at(nq);
-    // The motor envelope maps the commanded torques to the delivered ones: B = ∂f/∂τ_cmd.
+    // The motor model maps the inputs to the delivered torques: B = ∂f/∂τ_cmd (∂f/∂u with
+    // motor.dc), and A includes the back-EMF's ∂τ/∂θm'.
     let mut delivered = std::mem::take(&mut data.tau_delivered);
     model.delivered_torques(tau, v, &mut delivered);
     let ok = evaluate_in(model, data, q, v, Some(&delivered), world);

@@ -95,6 +95,47 @@ impl MotorLimits {
     }
 }
 
+/// The validated voltage-driven DC motors (`motor.dc`), per wheel; see
+/// [`Model::delivered_torques`] and `docs/model.md` ("Motor limits"). With it the input of every
+/// wheel is its armature voltage; `θm` is the gearbox output side and `J_r` the inertia reflected
+/// to it. An extension beyond MODEL.md.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DcMotor {
+    /// Torque constant `k_t` [N·m/A] (> 0), `W` entries.
+    pub torque_constant: Vec<f64>,
+    /// Back-EMF constant `k_e` [V·s/rad] (> 0), `W` entries.
+    pub back_emf_constant: Vec<f64>,
+    /// Winding resistance `R` [Ω] (> 0), `W` entries.
+    pub resistance: Vec<f64>,
+    /// Gear ratio `G` (> 0; 1 where none is given), `W` entries.
+    pub gear_ratio: Vec<f64>,
+    /// Current limit `i_max` [A], `W` entries (`+∞` where none is given).
+    pub current_limit: Vec<f64>,
+    /// Supply voltage `V_s` [V], `W` entries (`+∞` where none is given).
+    pub supply_voltage: Vec<f64>,
+}
+
+impl DcMotor {
+    /// The armature current [A] of wheel `j` for the voltage `u` [V] at the rate `omega` of the
+    /// gearbox output (`θm'`): `clamp((clamp(u, −V_s, V_s) − k_e G ω) / R, −i_max, i_max)`.
+    #[inline]
+    pub fn current(&self, j: usize, u: f64, omega: f64) -> f64 {
+        let vs = self.supply_voltage[j];
+        let u = u.clamp(-vs, vs);
+        let i = (u - self.back_emf_constant[j] * self.gear_ratio[j] * omega) / self.resistance[j];
+        let c = self.current_limit[j];
+        i.clamp(-c, c)
+    }
+
+    /// The delivered torque [N·m] on the `θm` side of wheel `j` for the voltage `u` [V] at the
+    /// rate `omega` (`θm'`): `G k_t i` with [`DcMotor::current`]. Continuous, piecewise linear,
+    /// odd in `(u, ω)`; stall torque `G k_t u / R`, no-load rate `u / (k_e G)`.
+    #[inline]
+    pub fn delivered(&self, j: usize, u: f64, omega: f64) -> f64 {
+        self.gear_ratio[j] * self.torque_constant[j] * self.current(j, u, omega)
+    }
+}
+
 /// A robot model: sizes, geometry and parameters, validated once, immutable afterwards.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
@@ -146,6 +187,9 @@ pub struct Model {
     pub backlash: f64,
     /// The motors' torque–speed envelope (`None`: ideal torque sources, as in MODEL.md).
     pub motor_limits: Option<MotorLimits>,
+    /// The voltage-driven DC motors (`None`: the inputs are torques). At most one of
+    /// `motor_limits` and `dc_motor` is set.
+    pub dc_motor: Option<DcMotor>,
     /// Per-wheel parameters, `W` entries.
     pub wheels: Vec<WheelParams>,
     /// Static normal loads `F_u,j + (m_L + m_w) g` (used by the rigid variant) [N].
@@ -324,6 +368,49 @@ impl Model {
                 },
             }),
         };
+        let dc_motor = match &config.motor.dc {
+            None => None,
+            Some(_) if motor_limits.is_some() => {
+                return Err(invalid(
+                    "motor.dc",
+                    "given together with motor.limits",
+                    "give at most one of motor.limits and motor.dc (motor.dc has its own \
+                     current_limit and supply_voltage)",
+                ))
+            }
+            Some(d) => {
+                let optional = |name: &str, p: &Option<PerWheel>, default: f64| match p {
+                    None => Ok(vec![default; w]),
+                    Some(p) => per_wheel(name, p, w, Rule::Positive),
+                };
+                Some(DcMotor {
+                    torque_constant: per_wheel(
+                        "motor.dc.torque_constant",
+                        &d.torque_constant,
+                        w,
+                        Rule::Positive,
+                    )?,
+                    back_emf_constant: per_wheel(
+                        "motor.dc.back_emf_constant",
+                        &d.back_emf_constant,
+                        w,
+                        Rule::Positive,
+                    )?,
+                    resistance: per_wheel("motor.dc.resistance", &d.resistance, w, Rule::Positive)?,
+                    gear_ratio: optional("motor.dc.gear_ratio", &d.gear_ratio, 1.0)?,
+                    current_limit: optional(
+                        "motor.dc.current_limit",
+                        &d.current_limit,
+                        f64::INFINITY,
+                    )?,
+                    supply_voltage: optional(
+                        "motor.dc.supply_voltage",
+                        &d.supply_voltage,
+                        f64::INFINITY,
+                    )?,
+                })
+            }
+        };
 
         let rigid = config.suspension == SuspensionKind::Rigid;
         let particle_mass = match &config.particle {
@@ -462,6 +549,7 @@ impl Model {
             motor_damping,
             backlash,
             motor_limits,
+            dc_motor,
             wheels,
             static_normal_load,
             held_body: [wheel_radius - mount_z, 0.0, 0.0],
@@ -532,21 +620,32 @@ impl Model {
         }
     }
 
-    /// The torques the motors deliver (size `W`, into `out`) for the commanded `tau_cmd`
+    /// Whether the inputs pass through a motor model (`motor.limits` or `motor.dc`), i.e.
+    /// whether [`Model::delivered_torques`] is anything but the identity.
+    pub fn has_motor_model(&self) -> bool {
+        self.motor_limits.is_some() || self.dc_motor.is_some()
+    }
+
+    /// The torques the motors deliver (size `W`, into `out`) for the inputs `tau_cmd`
     /// (size `W`) at the velocity `v` (size `nv`; the rotor rates `θm'` are read from it):
-    /// the commanded torques themselves without `motor.limits`, otherwise each clamped to its
-    /// motor's envelope ([`MotorLimits::delivered`], `docs/model.md`, "Motor limits"). The one
-    /// map from commanded to delivered torques; allocates nothing, O(W).
+    /// the inputs themselves (torques) without a motor model; with `motor.limits` each
+    /// commanded torque clamped to its motor's envelope ([`MotorLimits::delivered`]); with
+    /// `motor.dc` each input is an armature voltage [V] and the torque is the DC motor's
+    /// ([`DcMotor::delivered`]); `docs/model.md`, "Motor limits". The one map from the inputs to
+    /// the delivered torques; allocates nothing, O(W).
     pub fn delivered_torques(&self, tau_cmd: &[f64], v: &[f64], out: &mut [f64]) {
         let w = self.n_wheels;
-        match &self.motor_limits {
-            None => out[..w].copy_from_slice(&tau_cmd[..w]),
-            Some(l) => {
-                let rates = &v[self.v_layout.motor..self.v_layout.motor + w];
-                for j in 0..w {
-                    out[j] = l.delivered(j, tau_cmd[j], rates[j]);
-                }
+        let rates = &v[self.v_layout.motor..self.v_layout.motor + w];
+        if let Some(l) = &self.motor_limits {
+            for j in 0..w {
+                out[j] = l.delivered(j, tau_cmd[j], rates[j]);
             }
+        } else if let Some(d) = &self.dc_motor {
+            for j in 0..w {
+                out[j] = d.delivered(j, tau_cmd[j], rates[j]);
+            }
+        } else {
+            out[..w].copy_from_slice(&tau_cmd[..w]);
         }
     }
 

@@ -201,6 +201,7 @@ pub fn random_robot(
                 rng.range(0.005, 0.03)
             },
             limits: None,
+            dc: None,
         },
         particle,
         upper,

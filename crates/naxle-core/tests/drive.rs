@@ -554,3 +554,117 @@ fn square_examples_are_the_presets() {
         }
     }
 }
+
+fn twist_config(schedule: Vec<(f64, f64, f64)>) -> TwistConfig {
+    TwistConfig {
+        kp: 0.05,
+        ki: 1.0,
+        tau_max: 1.5,
+        chi: 1.0,
+        period: PERIOD,
+        schedule,
+    }
+}
+
+/// The commanded path of a twist schedule: a straight segment is `v t` long; a full circle at
+/// constant `(v, ω)` closes, every point on the circle of radius `v / ω`; an exact square
+/// schedule has its corners where they belong and closes; the points include the breakpoints.
+#[test]
+fn commanded_path_is_the_exact_unicycle_path_of_the_schedule() {
+    use std::f64::consts::{FRAC_PI_2, PI, TAU};
+    // Straight: 0.7 m/s for 2 s from (1, 2) heading 30°, after 0.5 s at rest (zero before the
+    // first entry).
+    let yaw0 = PI / 6.0;
+    let path = twist_config(vec![(0.5, 0.7, 0.0)])
+        .commanded_path(1.0, 2.0, yaw0, 0.0, 2.5, 0.01)
+        .unwrap();
+    let first = path[0];
+    let last = path[path.len() - 1];
+    assert_eq!(first, [0.0, 1.0, 2.0, yaw0]);
+    assert_eq!(last[0], 2.5);
+    let (dx, dy) = (last[1] - 1.0, last[2] - 2.0);
+    assert!((dx.hypot(dy) - 0.7 * 2.0).abs() < 1e-12, "{dx} {dy}");
+    assert!((dy.atan2(dx) - yaw0).abs() < 1e-12 && last[3] == yaw0);
+    let at_break = path.iter().find(|p| p[0] == 0.5).expect("the breakpoint");
+    assert_eq!((at_break[1], at_break[2]), (1.0, 2.0));
+    assert!(path
+        .windows(2)
+        .all(|w| w[1][0] > w[0][0] && w[1][0] - w[0][0] <= 0.01 + 1e-12));
+
+    // A full circle: (0.5 m/s, 0.8 rad/s) for 2π / 0.8 s; radius 0.625 m, centre left of the
+    // start.
+    let (v, w) = (0.5, 0.8);
+    let path = twist_config(vec![(0.0, v, w)])
+        .commanded_path(0.0, 0.0, 0.0, 0.0, TAU / w, 1e-3)
+        .unwrap();
+    let last = path[path.len() - 1];
+    assert!(last[1].hypot(last[2]) < 1e-12, "{last:?}");
+    assert!((last[3] - TAU).abs() < 1e-12);
+    let r = v / w;
+    for p in &path {
+        assert!((p[1].hypot(p[2] - r) - r).abs() < 1e-12, "{p:?}");
+        assert!((p[3] - w * p[0]).abs() < 1e-12);
+    }
+
+    // An exact square: 1 s at 0.5 m/s, a quarter turn on the spot in 1 s, four times.
+    let mut schedule = Vec::new();
+    for i in 0..4 {
+        schedule.push((2.0 * i as f64, 0.5, 0.0));
+        schedule.push((2.0 * i as f64 + 1.0, 0.0, FRAC_PI_2));
+    }
+    let path = twist_config(schedule)
+        .commanded_path(0.0, 0.0, 0.0, 0.0, 8.0, 0.05)
+        .unwrap();
+    let at = |t: f64| *path.iter().find(|p| p[0] == t).expect("a breakpoint");
+    for (i, corner) in [(0.5, 0.0), (0.5, 0.5), (0.0, 0.5), (0.0, 0.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let (arrive, leave) = (at(2.0 * i as f64 + 1.0), at(2.0 * i as f64 + 2.0));
+        for p in [arrive, leave] {
+            assert!(
+                (p[1] - corner.0).abs() < 1e-12 && (p[2] - corner.1).abs() < 1e-12,
+                "corner {i}: {p:?}"
+            );
+        }
+        assert!((leave[3] - FRAC_PI_2 * (i + 1) as f64).abs() < 1e-12);
+    }
+
+    // The square presets' commands: each turn is 1 rad/s for SQUARE_TURN s, sized for gravel
+    // (where a turn reaches about 94 % of the command), so the commanded path turns by more
+    // than a quarter at each corner.
+    let sc = ScenarioConfig::preset("square-gravel").unwrap();
+    let Some(DriveConfig::Twist(t)) = &sc.drive else {
+        panic!("a twist drive");
+    };
+    let path = t
+        .commanded_path(0.0, 0.0, 0.0, 0.0, sc.t_end, 0.01)
+        .unwrap();
+    let first_corner = path.iter().find(|p| p[0] == 1.0).unwrap();
+    assert!((first_corner[1] - 0.5).abs() < 1e-12 && first_corner[2] == 0.0);
+    let last = path[path.len() - 1];
+    let turn = naxle_core::scenario::SQUARE_TURN;
+    assert!((last[3] - 4.0 * turn).abs() < 1e-12, "{last:?}");
+    eprintln!("square-gravel commanded end: {last:?}");
+
+    // Errors name the field.
+    let cfg = twist_config(vec![(1.0, 0.5, 0.0), (1.0, 0.0, 1.0)]);
+    let e = cfg
+        .commanded_path(0.0, 0.0, 0.0, 0.0, 2.0, 0.01)
+        .unwrap_err();
+    assert!(e.to_string().contains("schedule[1].t_start"), "{e}");
+    let cfg = twist_config(vec![(0.0, 0.5, 0.0)]);
+    for (args, field) in [
+        ((f64::NAN, 0.0, 1.0, 0.01), "x0"),
+        ((0.0, 1.0, 0.5, 0.01), "t_end"),
+        ((0.0, 0.0, 1.0, 0.0), "dt"),
+        ((0.0, 0.0, 1e9, 1e-3), "dt"),
+    ] {
+        let (x0, t0, t_end, dt) = args;
+        let e = cfg.commanded_path(x0, 0.0, 0.0, t0, t_end, dt).unwrap_err();
+        assert!(e.to_string().contains(field), "{field}: {e}");
+    }
+    // An empty span is the start alone.
+    let path = cfg.commanded_path(0.0, 0.0, 0.0, 1.0, 1.0, 0.01).unwrap();
+    assert_eq!(path, vec![[1.0, 0.0, 0.0, 0.0]]);
+}

@@ -154,8 +154,25 @@ fn other_evaluations_allocate_nothing() {
 fn sim_step_allocates_nothing() {
     use naxle_core::{Method, Sim, SolverSettings, Surface, World};
     for method in [Method::Rk45, Method::Rk4] {
-        for name in ["paper", "paper_rigid", "paper with motor limits"] {
+        for name in [
+            "paper",
+            "paper_rigid",
+            "paper with motor limits",
+            "paper with dc motors",
+        ] {
             let model = match name {
+                "paper with dc motors" => {
+                    let mut c = RobotConfig::preset("paper").unwrap();
+                    c.motor.dc = Some(naxle_core::config::DcMotorConfig {
+                        torque_constant: 0.02.into(),
+                        back_emf_constant: 0.02.into(),
+                        resistance: 1.0.into(),
+                        gear_ratio: Some(10.0.into()),
+                        current_limit: Some(5.0.into()),
+                        supply_voltage: Some(12.0.into()),
+                    });
+                    Model::new(&c).unwrap()
+                }
                 "paper with motor limits" => {
                     let mut c = RobotConfig::preset("paper").unwrap();
                     c.motor.limits = Some(naxle_core::config::MotorLimitsConfig {

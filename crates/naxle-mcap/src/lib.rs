@@ -7,18 +7,22 @@
 //! when the run failed, and moves the file into place. [`write_trajectory`] does the same from a finished in-memory [`naxle_core::Trajectory`];
 //! [`read_recording`] reads a file back.
 //!
-//! Layout (JSON messages with `jsonschema` schemas; `log_time = publish_time` = simulated time in
-//! ns, in-message `timestamp` the same as `{sec, nsec}`):
+//! Layout (format 2: protobuf messages, `log_time = publish_time` = simulated time in ns, or
+//! simulated time plus the wall-clock start with [`TimeBase::Wall`]; the in-message
+//! `timestamp` is the same time as `{sec, nsec}`, and `t` the simulated time in s). Full
+//! description, with every field and unit: `docs/recording.md`.
 //!
-//! | topic           | schema                    | per output sample        |
-//! |-----------------|---------------------------|--------------------------|
-//! | `/naxle/state`  | `naxle.State`             | 1                        |
-//! | `/naxle/body`   | `naxle.Body`              | 1                        |
-//! | `/naxle/wheels` | `naxle.Wheels`            | 1                        |
-//! | `/naxle/energy` | `naxle.Energy`            | 1                        |
-//! | `/tf`           | `foxglove.FrameTransform` | `1 + W` (world→base_link, base_link→wheel_j) |
-//! | `/scene`        | `foxglove.SceneUpdate`    | 1                        |
-//! | `/terrain`      | `foxglove.SceneUpdate`    | one message per run      |
+//! | topic           | schema                     | messages                                     |
+//! |-----------------|----------------------------|----------------------------------------------|
+//! | `/naxle/state`  | `naxle.State`              | 1 per sample (`t`, `q`, `v`, `tau`: exact)   |
+//! | `/naxle/body`   | `naxle.Body`               | 1 per sample                                 |
+//! | `/naxle/wheels` | `naxle.Wheels`             | 1 per sample                                 |
+//! | `/naxle/energy` | `naxle.Energy`             | 1 per sample                                 |
+//! | `/tf`           | `foxglove.FrameTransforms` | 1 per sample (world→base_link, base_link→wheel_j) |
+//! | `/scene`        | `foxglove.SceneUpdate`     | 1 per run: body and wheels, frame-locked     |
+//! | `/naxle/trail`  | `foxglove.SceneUpdate`     | ≤ 50 Hz: one more segment of the path of `G` |
+//! | `/naxle/forces` | `foxglove.SceneUpdate`     | ≤ 50 Hz, with [`RecordOptions::forces`]: traction arrows |
+//! | `/terrain`      | `foxglove.SceneUpdate`     | 1 per run                                    |
 //!
 //! The wheel frame `wheel_j` sits at the wheel centre of MODEL.md v2 §3: horizontally at the
 //! contact point `C_j = r_G + R c_j`, vertically at `r + f_j` in the world, `f_j` the terrain
@@ -26,13 +30,17 @@
 //! in the `world` frame: a triangle mesh of the terrain over the path's bounding box plus 1 m
 //! (at most 120 × 120 vertices, no finer than 0.02 m, coloured by height; a single quad at
 //! `z = 0` on flat ground), logged at the first sample's time but written at the end of the file
-//! (in a chunk of its own). Files written before v2 have no `/terrain` and no `terrain_height`
-//! (the reader takes it as 0: they were flat).
+//! (in a chunk of its own).
 //!
 //! Metadata records: `naxle` (always) and `naxle.error` (only when the run failed). `naxle` holds
-//! `model_version` ([`MODEL_VERSION`]; absent before v2), `traction_point` (`contact` or
-//! `mount`), `terrain` (the list of terrain components, `[]` for flat ground), the robot, surface,
-//! torque, solver and initial state, and the run's statistics and [`Figures`].
+//! `format` ([`FORMAT_VERSION`]; absent from the JSON files of format 1), `model_version`
+//! ([`MODEL_VERSION`]; absent before v2), `time_base` and `time_offset_ns`, `traction_point`
+//! (`contact` or `mount`), `terrain` (the list of terrain components, `[]` for flat ground), the
+//! robot, surface, torque, solver and initial state, and the run's statistics and [`Figures`].
+//!
+//! [`read_recording`] reads both formats: the protobuf files of format 2 and the JSON files
+//! (`jsonschema` schemas, one `foxglove.FrameTransform` per transform, `/scene` every sample)
+//! that naxle wrote before.
 //!
 //! ```
 //! use naxle_core::{run, ScenarioConfig};
@@ -56,26 +64,36 @@
 
 mod figures;
 mod info;
+mod live;
 mod messages;
+mod proto;
 mod reader;
 mod terrain;
 mod writer;
 
 pub use figures::Figures;
 pub use info::{input_json, schedule_json, RunInfo, ScenarioFile};
+pub use live::LiveOptions;
 pub use reader::{read_recording, visit_messages, Recording, TopicInfo, MAX_RECORD_BYTES};
-pub use writer::{temporary_path, write_trajectory, McapRecorder, OutputFile};
+pub use writer::{
+    temporary_path, write_trajectory, McapRecorder, OutputFile, RecordOptions, TimeBase,
+    VIEWER_PERIOD_NS,
+};
 
 /// The per-sample topics of a recording, in the order they are written for one sample (the
-/// recording also has [`TERRAIN_TOPIC`], one message per run).
+/// recording also has `/scene` once, the viewer topics `/naxle/trail` and `/naxle/forces` at
+/// ≤ 50 Hz, and [`TERRAIN_TOPIC`], one message per run).
 pub const TOPICS: &[&str] = &[
     "/naxle/state",
     "/naxle/body",
     "/naxle/wheels",
     "/naxle/energy",
     "/tf",
-    "/scene",
 ];
+
+/// The version of the recording format, written to the `naxle` metadata record as `format`:
+/// 2 for protobuf files with one `/scene` per run (files without the key are format 1, JSON).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The topic of the terrain mesh, one `foxglove.SceneUpdate` per run.
 pub const TERRAIN_TOPIC: &str = "/terrain";

@@ -1,18 +1,23 @@
-//! The JSON messages of one sample, and the geometry of the robot's frames.
+//! The protobuf messages of one sample, the scene entities, and the geometry of the robot's
+//! frames.
 //!
-//! [`Encoder`] writes each message straight into one reused byte buffer: numbers go through
-//! serde_json's own formatter (shortest round-trip floats, `null` for NaN and infinities, exactly
-//! what `serde_json::to_vec` of the equivalent `Value` writes), and every constant part — keys,
-//! frame ids, the whole `/scene` apart from its timestamps — is serialized once, by serde_json,
-//! when the recorder is created. The tests check every message against the `serde_json::Value`
-//! built the straightforward way.
+//! [`Encoder`] writes each per-sample message into one reused byte buffer. The tests decode
+//! every message (naxle's with [`crate::proto::decode`], `/tf` with Foxglove's own type) and
+//! compare it with the `serde_json::Value` built the straightforward way.
 
+use foxglove::messages::{
+    line_primitive, ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3,
+    Pose, Quaternion, SceneEntity, SceneUpdate, Timestamp, Vector3,
+};
 use naxle_core::{Model, Sample, WheelOutputs};
 use naxle_core::{QLayout, VLayout};
-use serde_json::ser::{CompactFormatter, Formatter};
+#[cfg(test)]
 use serde_json::{json, Value};
 
+use crate::proto::Out;
+
 /// `{sec, nsec}` of a time in ns.
+#[cfg(test)]
 pub(crate) fn stamp(ns: u64) -> Value {
     json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
 }
@@ -54,10 +59,12 @@ fn body_quat(roll: f64, pitch: f64, yaw: f64) -> Quat {
     )
 }
 
+#[cfg(test)]
 fn quat_json(q: Quat) -> Value {
     json!({ "x": q[0], "y": q[1], "z": q[2], "w": q[3] })
 }
 
+#[cfg(test)]
 fn vec_json(v: [f64; 3]) -> Value {
     json!({ "x": v[0], "y": v[1], "z": v[2] })
 }
@@ -66,8 +73,6 @@ fn vec_json(v: [f64; 3]) -> Value {
 #[derive(Clone, Debug)]
 pub(crate) struct Geometry {
     pub n_wheels: usize,
-    pub nq: usize,
-    pub nv: usize,
     pub q: QLayout,
     pub v: VLayout,
     pub body_dofs: &'static [usize],
@@ -95,8 +100,6 @@ impl Geometry {
         let wheel_width = (0.6 * r).min(0.5 * model.half_width).max(1e-3);
         Geometry {
             n_wheels: model.n_wheels,
-            nq: model.nq,
-            nv: model.nv,
             q: model.q_layout,
             v: model.v_layout,
             body_dofs: model.body_dofs(),
@@ -119,51 +122,6 @@ impl Geometry {
         }
         vb
     }
-}
-
-/// Appends `x` as serde_json writes an `f64`: shortest round-trip form, `null` when not finite.
-#[inline]
-fn num(buf: &mut Vec<u8>, x: f64) {
-    if x.is_finite() {
-        // Writing into a `Vec` cannot fail.
-        let _ = CompactFormatter.write_f64(buf, x);
-    } else {
-        buf.extend_from_slice(b"null");
-    }
-}
-
-#[inline]
-fn uint(buf: &mut Vec<u8>, n: u64) {
-    let _ = CompactFormatter.write_u64(buf, n);
-}
-
-/// Appends `key` (a pre-quoted `,"name":`) and the number `x`.
-#[inline]
-fn field(buf: &mut Vec<u8>, key: &[u8], x: f64) {
-    buf.extend_from_slice(key);
-    num(buf, x);
-}
-
-fn vec3(buf: &mut Vec<u8>, v: [f64; 3]) {
-    field(buf, b"{\"x\":", v[0]);
-    field(buf, b",\"y\":", v[1]);
-    field(buf, b",\"z\":", v[2]);
-    buf.push(b'}');
-}
-
-fn quat(buf: &mut Vec<u8>, q: Quat) {
-    field(buf, b"{\"x\":", q[0]);
-    field(buf, b",\"y\":", q[1]);
-    field(buf, b",\"z\":", q[2]);
-    field(buf, b",\"w\":", q[3]);
-    buf.push(b'}');
-}
-
-/// An object serialized by serde_json, without its closing brace (so that fields can follow).
-fn open_object(value: &Value) -> Vec<u8> {
-    let mut bytes = serde_json::to_vec(value).expect("a JSON value serializes");
-    assert_eq!(bytes.pop(), Some(b'}'));
-    bytes
 }
 
 /// The body's orientation and its heading (yaw alone) of configuration `q`.
@@ -192,381 +150,355 @@ fn wheel_pose(
     (local, rot)
 }
 
-/// Writes the messages of a sample into one reused buffer (see the module docs).
-///
-/// [`Encoder::begin`] formats `t`, `q`, `v` and `tau` once; the messages that repeat them (the
-/// body pose and rates, the per-wheel angles, travels and rates, the base transform) copy the
-/// formatted text instead of formatting the number again.
+/// One output sample, owned: what the writer thread encodes (a copy of a [`Sample`], whose
+/// buffers are reused from sample to sample).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SampleRecord {
+    /// Log time [ns].
+    pub ns: u64,
+    pub t: f64,
+    pub q: Vec<f64>,
+    pub v: Vec<f64>,
+    pub tau: Vec<f64>,
+    pub wheels: WheelOutputs,
+    pub kinetic: f64,
+    pub potential: f64,
+    pub input_work: f64,
+    pub dissipated: f64,
+    pub balance_residual: f64,
+}
+
+impl SampleRecord {
+    /// Copies `s`, logged at `ns`, with the energy balance against `initial_energy`.
+    pub fn fill(&mut self, ns: u64, s: &Sample<'_>, initial_energy: f64) {
+        self.ns = ns;
+        self.t = s.t;
+        for (dst, src) in [
+            (&mut self.q, s.q),
+            (&mut self.v, s.v),
+            (&mut self.tau, s.tau),
+        ] {
+            dst.clear();
+            dst.extend_from_slice(src);
+        }
+        for (dst, src) in self
+            .wheels
+            .columns_mut()
+            .into_iter()
+            .zip(s.wheels.columns())
+        {
+            dst.clear();
+            dst.extend_from_slice(src);
+        }
+        self.kinetic = s.energy.kinetic;
+        self.potential = s.energy.potential;
+        self.input_work = s.input_work;
+        self.dissipated = s.dissipated;
+        self.balance_residual = s.balance_residual(initial_energy);
+    }
+}
+
+/// Encodes the per-sample messages into reused buffers: naxle's own messages by their specs
+/// ([`crate::proto`]), `/tf` as a `foxglove.FrameTransforms` written field by field (every field,
+/// so `-0.0` survives; the tests decode it with Foxglove's own type). Nothing is allocated per
+/// sample once the buffers have grown.
 pub(crate) struct Encoder {
     /// The message being written.
     buf: Vec<u8>,
-    /// `{"timestamp":{"sec":…,"nsec":…},"t":…` of the current sample.
-    head: Vec<u8>,
-    /// Length of the `{"timestamp":{…}` part of `head`.
-    stamp_len: usize,
-    /// `q`, `v`, `tau` of the current sample, formatted and comma-separated, in that order.
-    nums: Vec<u8>,
-    /// Where each entry of `nums` lies: `q` at `0..nq`, `v` at `nq..nq+nv`, `tau` after.
-    spans: Vec<(u32, u32)>,
-    nq: usize,
-    nv: usize,
-    /// Entry of `nums` holding the body velocity of each of the six dofs (`None`: zero).
-    body_v: [Option<usize>; 6],
-    /// Per wheel: `{"axle":…,"index":…,"side":"…","tau":`.
+    /// A nested message being written.
+    inner: Vec<u8>,
+    /// A message nested in `inner`.
+    inner2: Vec<u8>,
+    /// Per wheel: its encoded `index`, `axle` and `side` fields.
     wheel_heads: Vec<Vec<u8>>,
-    /// `,"<name>":` of every per-wheel quantity, in [`WheelOutputs::QUANTITIES`] order.
-    wheel_keys: Vec<Vec<u8>>,
-    /// Per transform (base, then wheels): `,"child_frame_id":…,"parent_frame_id":…,"translation":`.
-    tf_heads: Vec<Vec<u8>>,
-    /// Per scene entity: the entity without its timestamp and opening brace.
-    scene_entities: Vec<Vec<u8>>,
+    /// Child frame ids `wheel_j`.
+    wheel_frames: Vec<String>,
 }
 
-/// Appends `key` and the already formatted number `k` of `nums`.
-#[inline]
-fn cached(buf: &mut Vec<u8>, key: &[u8], nums: &[u8], spans: &[(u32, u32)], k: usize) {
-    let (a, b) = spans[k];
-    buf.extend_from_slice(key);
-    buf.extend_from_slice(&nums[a as usize..b as usize]);
-}
-
-/// Appends the entries `range` of `nums` as a JSON array (one copy: they are comma-separated).
-fn cached_array(
-    buf: &mut Vec<u8>,
-    nums: &[u8],
-    spans: &[(u32, u32)],
-    range: std::ops::Range<usize>,
-) {
-    buf.push(b'[');
-    if !range.is_empty() {
-        let (a, b) = (spans[range.start].0, spans[range.end - 1].1);
-        buf.extend_from_slice(&nums[a as usize..b as usize]);
-    }
-    buf.push(b']');
-}
+/// Tag of the first field after the head (timestamp = 1, t = 2).
+const FIRST: u32 = 3;
 
 impl Encoder {
     pub fn new(g: &Geometry) -> Encoder {
         let wheel_heads = (0..g.n_wheels)
             .map(|j| {
-                let mut b = open_object(&json!({
-                    "index": j, "axle": j / 2, "side": if j % 2 == 0 { "right" } else { "left" },
-                }));
-                b.extend_from_slice(b",\"tau\":");
+                let mut b = Vec::new();
+                let mut o = Out(&mut b);
+                o.uint(1, j as u32);
+                o.uint(2, (j / 2) as u32);
+                o.bytes(3, if j % 2 == 0 { b"right" } else { b"left" });
                 b
             })
             .collect();
-        let tf_head = |parent: &str, child: &str| {
-            let mut b = open_object(&json!({ "parent_frame_id": parent, "child_frame_id": child }));
-            b[0] = b',';
-            b.extend_from_slice(b",\"translation\":");
-            b
-        };
-        let mut tf_heads = vec![tf_head("world", "base_link")];
-        tf_heads.extend((0..g.n_wheels).map(|j| tf_head("base_link", &format!("wheel_{j}"))));
-        let template = scene(g, 0);
-        let scene_entities = template["entities"]
-            .as_array()
-            .expect("entities")
-            .iter()
-            .map(|e| {
-                let mut e = e.clone();
-                e.as_object_mut().expect("an entity").remove("timestamp");
-                let mut b = serde_json::to_vec(&e).expect("a JSON value serializes");
-                b.remove(0);
-                b
-            })
-            .collect();
-        let mut body_v = [None; 6];
-        for (k, &dof) in g.body_dofs.iter().enumerate() {
-            body_v[dof] = Some(g.nq + k);
-        }
-        let n = g.nq + g.nv + g.n_wheels;
         Encoder {
-            buf: Vec::with_capacity(1 << 14),
-            head: Vec::with_capacity(96),
-            stamp_len: 0,
-            nums: Vec::with_capacity(32 * n),
-            spans: Vec::with_capacity(n),
-            nq: g.nq,
-            nv: g.nv,
-            body_v,
+            buf: Vec::with_capacity(1 << 12),
+            inner: Vec::with_capacity(1 << 9),
+            inner2: Vec::with_capacity(1 << 7),
             wheel_heads,
-            wheel_keys: WheelOutputs::QUANTITIES
-                .iter()
-                .map(|q| format!(",\"{}\":", q.name).into_bytes())
-                .collect(),
-            tf_heads,
-            scene_entities,
+            wheel_frames: (0..g.n_wheels).map(|j| format!("wheel_{j}")).collect(),
         }
     }
 
-    /// Starts sample `s` at `ns` (its timestamp): formats its time, `q`, `v` and `tau`.
-    pub fn begin(&mut self, ns: u64, s: &Sample<'_>) {
-        let h = &mut self.head;
-        h.clear();
-        h.extend_from_slice(b"{\"timestamp\":{\"sec\":");
-        uint(h, ns / 1_000_000_000);
-        h.extend_from_slice(b",\"nsec\":");
-        uint(h, ns % 1_000_000_000);
-        h.push(b'}');
-        self.stamp_len = h.len();
-        field(h, b",\"t\":", s.t);
-        self.nums.clear();
-        self.spans.clear();
-        for &x in s.q.iter().chain(s.v).chain(s.tau) {
-            if !self.nums.is_empty() {
-                self.nums.push(b',');
-            }
-            let a = self.nums.len() as u32;
-            num(&mut self.nums, x);
-            self.spans.push((a, self.nums.len() as u32));
-        }
-    }
-
-    fn start(&mut self, with_t: bool) {
+    fn start(&mut self, r: &SampleRecord) -> Out<'_> {
         self.buf.clear();
-        let head = if with_t {
-            &self.head[..]
-        } else {
-            &self.head[..self.stamp_len]
-        };
-        self.buf.extend_from_slice(head);
+        let mut o = Out(&mut self.buf);
+        o.stamp(1, r.ns);
+        o.double(2, r.t);
+        o
     }
 
     /// `/naxle/state`.
-    pub fn state(&mut self) -> &[u8] {
-        self.start(true);
-        let (nq, nv) = (self.nq, self.nv);
-        let Encoder {
-            buf, nums, spans, ..
-        } = self;
-        buf.extend_from_slice(b",\"q\":");
-        cached_array(buf, nums, spans, 0..nq);
-        buf.extend_from_slice(b",\"v\":");
-        cached_array(buf, nums, spans, nq..nq + nv);
-        buf.extend_from_slice(b",\"tau\":");
-        cached_array(buf, nums, spans, nq + nv..spans.len());
-        buf.push(b'}');
-        buf
+    pub fn state(&mut self, r: &SampleRecord) -> &[u8] {
+        let mut o = self.start(r);
+        o.doubles(FIRST, &r.q);
+        o.doubles(FIRST + 1, &r.v);
+        o.doubles(FIRST + 2, &r.tau);
+        &self.buf
     }
 
-    /// `/naxle/body`.
-    pub fn body(&mut self, g: &Geometry, s: &Sample<'_>) -> &[u8] {
-        let q = s.q;
-        let vb = g.body_velocity(s.v);
+    /// `/naxle/body`, fields in [`crate::proto::BODY_FIELDS`] order.
+    pub fn body(&mut self, g: &Geometry, r: &SampleRecord) -> &[u8] {
+        let q = &r.q;
+        let vb = g.body_velocity(&r.v);
         let (sy, cy) = q[5].sin_cos();
-        self.start(true);
-        let Encoder {
-            buf: b,
-            nums,
-            spans,
-            body_v,
-            ..
-        } = self;
-        const POSE: [&[u8]; 6] = [
-            b",\"x\":",
-            b",\"y\":",
-            b",\"z\":",
-            b",\"roll\":",
-            b",\"pitch\":",
-            b",\"yaw\":",
-        ];
-        const RATES: [&[u8]; 6] = [
-            b",\"x_dot\":",
-            b",\"y_dot\":",
-            b",\"z_dot\":",
-            b",\"roll_dot\":",
-            b",\"pitch_dot\":",
-            b",\"yaw_dot\":",
-        ];
-        for (k, key) in POSE.iter().enumerate() {
-            cached(b, key, nums, spans, k);
+        let mut o = self.start(r);
+        let speeds = [cy * vb[0] + sy * vb[1], -sy * vb[0] + cy * vb[1]];
+        for (tag, x) in (FIRST..).zip(q[..6].iter().chain(&vb).chain(&speeds)) {
+            o.double(tag, *x);
         }
-        for (k, key) in RATES.iter().enumerate() {
-            match body_v[k] {
-                Some(i) => cached(b, key, nums, spans, i),
-                None => field(b, key, vb[k]),
-            }
-        }
-        field(b, b",\"forward_speed\":", cy * vb[0] + sy * vb[1]);
-        field(b, b",\"lateral_speed\":", -sy * vb[0] + cy * vb[1]);
-        b.push(b'}');
-        b
+        &self.buf
     }
 
-    /// `/naxle/wheels`.
-    pub fn wheels(&mut self, g: &Geometry, s: &Sample<'_>) -> &[u8] {
-        let w = s.wheels;
-        self.start(true);
-        let nq = self.nq;
-        let tau0 = nq + self.nv;
-        let Encoder {
-            buf: b,
-            nums,
-            spans,
-            wheel_heads,
-            wheel_keys,
-            ..
-        } = self;
-        b.extend_from_slice(b",\"wheels\":[");
+    /// `/naxle/wheels`: per wheel its index, axle, side, the fields of
+    /// [`crate::proto::WHEEL_STATE_FIELDS`], then [`WheelOutputs::QUANTITIES`].
+    pub fn wheels(&mut self, g: &Geometry, r: &SampleRecord) -> &[u8] {
+        let (q, v) = (&r.q, &r.v);
+        self.buf.clear();
+        let mut o = Out(&mut self.buf);
+        o.stamp(1, r.ns);
+        o.double(2, r.t);
         for j in 0..g.n_wheels {
-            if j > 0 {
-                b.push(b',');
+            self.inner.clear();
+            self.inner.extend_from_slice(&self.wheel_heads[j]);
+            let mut w = Out(&mut self.inner);
+            let state = [
+                r.tau[j],
+                q[g.q.spin + j],
+                q[g.q.motor + j],
+                v[g.v.spin + j],
+                v[g.v.motor + j],
+                q[g.q.eta + j],
+                q[g.q.rho + j],
+                q[g.q.height + j],
+                g.v.height.map_or(0.0, |h| v[h + j]),
+            ];
+            let quantities = r.wheels.columns().map(|column| column[j]);
+            for (tag, x) in (4..).zip(state.into_iter().chain(quantities)) {
+                w.double(tag, x);
             }
-            b.extend_from_slice(&wheel_heads[j]);
-            cached(b, b"", nums, spans, tau0 + j);
-            cached(b, b",\"theta_w\":", nums, spans, g.q.spin + j);
-            cached(b, b",\"theta_m\":", nums, spans, g.q.motor + j);
-            cached(b, b",\"theta_w_dot\":", nums, spans, nq + g.v.spin + j);
-            cached(b, b",\"theta_m_dot\":", nums, spans, nq + g.v.motor + j);
-            cached(b, b",\"eta\":", nums, spans, g.q.eta + j);
-            cached(b, b",\"rho\":", nums, spans, g.q.rho + j);
-            cached(b, b",\"h\":", nums, spans, g.q.height + j);
-            match g.v.height {
-                Some(h) => cached(b, b",\"h_dot\":", nums, spans, nq + h + j),
-                None => field(b, b",\"h_dot\":", 0.0),
-            }
-            for (key, values) in wheel_keys.iter().zip(w.columns()) {
-                field(b, key, values[j]);
-            }
-            b.push(b'}');
+            Out(&mut self.buf).bytes(FIRST, &self.inner);
         }
-        b.extend_from_slice(b"]}");
-        b
+        &self.buf
     }
 
-    /// `/naxle/energy`.
-    pub fn energy(&mut self, s: &Sample<'_>, initial_energy: f64) -> &[u8] {
-        let e = s.energy;
-        self.start(true);
-        let b = &mut self.buf;
-        field(b, b",\"kinetic\":", e.kinetic);
-        field(b, b",\"potential\":", e.potential);
-        field(b, b",\"total\":", e.kinetic + e.potential);
-        field(b, b",\"input_work\":", s.input_work);
-        field(b, b",\"dissipated\":", s.dissipated);
-        field(
-            b,
-            b",\"balance_residual\":",
-            s.balance_residual(initial_energy),
-        );
-        b.push(b'}');
-        b
-    }
-
-    /// `/tf`, `world → base_link`; `qb` from [`body_frame`].
-    pub fn base_transform(&mut self, qb: Quat) -> &[u8] {
-        self.start(false);
-        let Encoder {
-            buf: b,
-            nums,
-            spans,
-            tf_heads,
-            ..
-        } = self;
-        b.extend_from_slice(&tf_heads[0]);
-        cached(b, b"{\"x\":", nums, spans, 0);
-        cached(b, b",\"y\":", nums, spans, 1);
-        cached(b, b",\"z\":", nums, spans, 2);
-        b.extend_from_slice(b"},\"rotation\":");
-        quat(b, qb);
-        b.push(b'}');
-        b
-    }
-
-    /// `/tf`, `base_link → wheel_j`; `qb` and `heading` from [`body_frame`], `terrain_height`
-    /// the terrain height `f_j` under the wheel's contact point.
-    pub fn wheel_transform(
-        &mut self,
-        g: &Geometry,
-        q: &[f64],
-        (qb, heading): (Quat, Quat),
-        j: usize,
-        terrain_height: f64,
-    ) -> &[u8] {
-        let (t, r) = wheel_pose(g, q, qb, heading, j, terrain_height);
-        self.start(false);
-        let b = &mut self.buf;
-        b.extend_from_slice(&self.tf_heads[1 + j]);
-        vec3(b, t);
-        b.extend_from_slice(b",\"rotation\":");
-        quat(b, r);
-        b.push(b'}');
-        b
-    }
-
-    /// `/scene`: constant apart from its timestamps.
-    pub fn scene(&mut self) -> &[u8] {
-        let Encoder {
-            buf,
-            head,
-            stamp_len,
-            scene_entities,
-            ..
-        } = self;
-        buf.clear();
-        buf.extend_from_slice(b"{\"deletions\":[],\"entities\":[");
-        for (k, rest) in scene_entities.iter().enumerate() {
-            if k > 0 {
-                buf.push(b',');
-            }
-            buf.extend_from_slice(&head[..*stamp_len]);
-            buf.push(b',');
-            buf.extend_from_slice(rest);
+    /// `/naxle/energy`, fields in [`crate::proto::ENERGY_FIELDS`] order.
+    pub fn energy(&mut self, r: &SampleRecord) -> &[u8] {
+        let values = [
+            r.kinetic,
+            r.potential,
+            r.kinetic + r.potential,
+            r.input_work,
+            r.dissipated,
+            r.balance_residual,
+        ];
+        let mut o = self.start(r);
+        for (k, x) in values.into_iter().enumerate() {
+            o.double(FIRST + k as u32, x);
         }
-        buf.extend_from_slice(b"]}");
-        buf
+        &self.buf
+    }
+
+    /// Appends one `foxglove.FrameTransform` (field numbers of Foxglove's schema: timestamp 1,
+    /// parent 2, child 3, translation 4 (`Vector3` x y z = 1 2 3), rotation 5 (`Quaternion`
+    /// x y z w = 1 2 3 4)) to `buf` as field 1 of a `FrameTransforms`.
+    fn transform(&mut self, ns: u64, parent: &str, child: &str, t: [f64; 3], r: Quat) {
+        self.inner.clear();
+        let mut o = Out(&mut self.inner);
+        o.stamp(1, ns);
+        o.bytes(2, parent.as_bytes());
+        o.bytes(3, child.as_bytes());
+        self.inner2.clear();
+        let mut p = Out(&mut self.inner2);
+        for (k, x) in t.into_iter().enumerate() {
+            p.double(k as u32 + 1, x);
+        }
+        Out(&mut self.inner).bytes(4, &self.inner2);
+        self.inner2.clear();
+        let mut p = Out(&mut self.inner2);
+        for (k, x) in r.into_iter().enumerate() {
+            p.double(k as u32 + 1, x);
+        }
+        Out(&mut self.inner).bytes(5, &self.inner2);
+        Out(&mut self.buf).bytes(1, &self.inner);
+    }
+
+    /// `/tf`: one `foxglove.FrameTransforms` with `world → base_link` and `base_link → wheel_j`
+    /// for every wheel (the wheel centre over its contact point, at `r + f_j`).
+    pub fn transforms(&mut self, g: &Geometry, r: &SampleRecord) -> &[u8] {
+        let q = &r.q;
+        let (qb, heading) = body_frame(q);
+        self.buf.clear();
+        self.transform(r.ns, "world", "base_link", [q[0], q[1], q[2]], qb);
+        for j in 0..g.n_wheels {
+            let f = r.wheels.terrain_height[j];
+            let (t, rot) = wheel_pose(g, q, qb, heading, j, f);
+            let frame = std::mem::take(&mut self.wheel_frames[j]);
+            self.transform(r.ns, "base_link", &frame, t, rot);
+            self.wheel_frames[j] = frame;
+        }
+        &self.buf
     }
 }
 
-fn entity(ns: u64, id: &str, frame: &str, cubes: Vec<Value>, cylinders: Vec<Value>) -> Value {
-    json!({
-        "timestamp": stamp(ns), "frame_id": frame, "id": id,
-        "lifetime": { "sec": 0, "nsec": 0 }, "frame_locked": true, "metadata": [],
-        "arrows": [], "cubes": cubes, "spheres": [], "cylinders": cylinders,
-        "lines": [], "triangles": [], "texts": [], "models": [],
+fn fox_stamp(ns: u64) -> Option<Timestamp> {
+    // Saturates past 2106: a simulated time that large is no timestamp anyway.
+    let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
+    Some(Timestamp::new(sec, (ns % 1_000_000_000) as u32))
+}
+
+fn fox_vec(v: [f64; 3]) -> Option<Vector3> {
+    Some(Vector3 {
+        x: v[0],
+        y: v[1],
+        z: v[2],
     })
 }
 
-fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
-    json!({ "r": r, "g": g, "b": b, "a": a })
+fn fox_pose(p: [f64; 3], q: Quat) -> Option<Pose> {
+    Some(Pose {
+        position: fox_vec(p),
+        orientation: Some(Quaternion {
+            x: q[0],
+            y: q[1],
+            z: q[2],
+            w: q[3],
+        }),
+    })
 }
 
-/// (The template of [`Encoder::scene`]; the tests compare it with every `/scene` message.)
-pub(crate) fn scene(g: &Geometry, ns: u64) -> Value {
-    let identity =
-        json!({ "position": vec_json([0.0; 3]), "orientation": quat_json([0.0, 0.0, 0.0, 1.0]) });
-    let mut entities = vec![entity(
-        ns,
-        "body",
-        "base_link",
-        vec![json!({ "pose": identity, "size": vec_json(g.body_size),
-                     "color": color(0.2, 0.45, 0.8, 0.8) })],
-        vec![],
-    )];
+pub(crate) fn fox_color(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
+    Some(Color { r, g, b, a })
+}
+
+/// A scene entity with everything but its primitives.
+pub(crate) fn fox_entity(ns: u64, id: &str, frame: &str, frame_locked: bool) -> SceneEntity {
+    SceneEntity {
+        timestamp: fox_stamp(ns),
+        frame_id: frame.into(),
+        id: id.into(),
+        lifetime: Some(foxglove::messages::Duration::new(0, 0)),
+        frame_locked,
+        ..Default::default()
+    }
+}
+
+/// `/scene`, written once per run: the body (a box in `base_link`) and the wheels (a cylinder
+/// and a marker box in `wheel_j`), frame-locked, with no lifetime, so Foxglove moves them with
+/// `/tf`.
+pub(crate) fn scene(g: &Geometry, ns: u64) -> SceneUpdate {
+    const ID: Quat = [0.0, 0.0, 0.0, 1.0];
+    let mut body = fox_entity(ns, "body", "base_link", true);
+    body.cubes.push(CubePrimitive {
+        pose: fox_pose([0.0; 3], ID),
+        size: fox_vec(g.body_size),
+        color: fox_color(0.2, 0.45, 0.8, 0.8),
+    });
+    let mut entities = vec![body];
     // Foxglove cylinders run along z; the wheel axle is y.
-    let axle = json!({ "position": vec_json([0.0; 3]),
-                       "orientation": quat_json(quat_axis(0, std::f64::consts::FRAC_PI_2)) });
+    let axle = quat_axis(0, std::f64::consts::FRAC_PI_2);
     let (r, w) = (g.wheel_radius, g.wheel_width);
     for j in 0..g.n_wheels {
         let frame = format!("wheel_{j}");
-        entities.push(entity(
-            ns,
-            &frame,
-            &frame,
-            vec![
-                json!({ "pose": identity, "size": vec_json([1.9 * r, 1.05 * w, 0.25 * r]),
-                         "color": color(0.9, 0.6, 0.1, 1.0) }),
-            ],
-            vec![
-                json!({ "pose": axle, "size": vec_json([2.0 * r, 2.0 * r, w]),
-                         "bottom_scale": 1.0, "top_scale": 1.0,
-                         "color": color(0.15, 0.15, 0.15, 1.0) }),
-            ],
-        ));
+        let mut e = fox_entity(ns, &frame, &frame, true);
+        e.cubes.push(CubePrimitive {
+            pose: fox_pose([0.0; 3], ID),
+            size: fox_vec([1.9 * r, 1.05 * w, 0.25 * r]),
+            color: fox_color(0.9, 0.6, 0.1, 1.0),
+        });
+        e.cylinders.push(CylinderPrimitive {
+            pose: fox_pose([0.0; 3], axle),
+            size: fox_vec([2.0 * r, 2.0 * r, w]),
+            bottom_scale: 1.0,
+            top_scale: 1.0,
+            color: fox_color(0.15, 0.15, 0.15, 1.0),
+        });
+        entities.push(e);
     }
-    json!({ "deletions": [], "entities": entities })
+    SceneUpdate {
+        deletions: vec![],
+        entities,
+    }
+}
+
+/// One segment of `/naxle/trail`: the path of `G` from `from` to `to`, an entity of its own
+/// (`trail_<k>`, in `world`, no lifetime), so that the trail costs O(1) per update.
+pub(crate) fn trail_segment(ns: u64, k: u64, from: [f64; 3], to: [f64; 3]) -> SceneUpdate {
+    let mut e = fox_entity(ns, &format!("trail_{k}"), "world", false);
+    let point = |p: [f64; 3]| Point3 {
+        x: p[0],
+        y: p[1],
+        z: p[2],
+    };
+    e.lines.push(LinePrimitive {
+        r#type: line_primitive::Type::LineStrip as i32,
+        pose: fox_pose([0.0; 3], [0.0, 0.0, 0.0, 1.0]),
+        thickness: 3.0,
+        scale_invariant: true,
+        points: vec![point(from), point(to)],
+        color: fox_color(0.95, 0.3, 0.2, 1.0),
+        ..Default::default()
+    });
+    SceneUpdate {
+        deletions: vec![],
+        entities: vec![e],
+    }
+}
+
+/// Metres of arrow per newton of `/naxle/forces` (`1 / scale` newtons draw 1 m).
+pub(crate) fn force_scale(model_weight: f64) -> f64 {
+    // The robot's weight draws 0.5 m.
+    if model_weight.is_finite() && model_weight > 0.0 {
+        0.5 / model_weight
+    } else {
+        1e-3
+    }
+}
+
+/// `/naxle/forces`: the horizontal traction force `(F_x, F_y)` of every wheel as an arrow at
+/// its contact point, in `base_link` (frame-locked: it moves with the body between updates),
+/// `scale` metres per newton; one entity `forces`, replaced by each update.
+pub(crate) fn forces(g: &Geometry, ns: u64, r: &SampleRecord, scale: f64) -> SceneUpdate {
+    let mut e = fox_entity(ns, "forces", "base_link", true);
+    for j in 0..g.n_wheels {
+        let (fx, fy) = (r.wheels.force_x[j], r.wheels.force_y[j]);
+        let len = (fx.hypot(fy) * scale).min(5.0);
+        if !len.is_finite() || len < 1e-4 {
+            continue;
+        }
+        let yaw = fy.atan2(fx);
+        e.arrows.push(ArrowPrimitive {
+            pose: fox_pose(g.contacts[j], quat_axis(2, yaw)),
+            shaft_length: 0.8 * len,
+            shaft_diameter: 0.01,
+            head_length: 0.2 * len,
+            head_diameter: 0.03,
+            color: fox_color(0.1, 0.8, 0.3, 1.0),
+        });
+    }
+    SceneUpdate {
+        deletions: vec![],
+        entities: vec![e],
+    }
 }
 
 #[cfg(test)]
@@ -677,6 +609,46 @@ mod tests {
     }
 
     #[test]
+    fn the_scene_has_the_body_and_every_wheel_frame_locked() {
+        let model = Model::preset("paper").unwrap();
+        let g = Geometry::new(&model);
+        let s = scene(&g, 5);
+        let ids: Vec<&str> = s.entities.iter().map(|e| e.id.as_str()).collect();
+        assert_eq!(ids, ["body", "wheel_0", "wheel_1", "wheel_2", "wheel_3"]);
+        assert!(s.entities.iter().all(|e| e.frame_locked));
+        assert_eq!(s.entities[3].frame_id, "wheel_2");
+        let t = trail_segment(9, 4, [0.0; 3], [1.0, 2.0, 3.0]);
+        assert_eq!(t.entities[0].id, "trail_4");
+        assert_eq!(t.entities[0].lines[0].points[1].y, 2.0);
+    }
+
+    #[test]
+    fn force_arrows_point_along_the_traction_force() {
+        let model = Model::preset("paper").unwrap();
+        let g = Geometry::new(&model);
+        let mut r = SampleRecord::default();
+        let w = g.n_wheels;
+        for c in r.wheels.columns_mut() {
+            *c = vec![0.0; w];
+        }
+        r.wheels.force_x = vec![10.0, 0.0, -10.0, 0.0];
+        r.wheels.force_y = vec![0.0, 10.0, 0.0, 0.0];
+        let f = forces(&g, 0, &r, 0.01);
+        let arrows = &f.entities[0].arrows;
+        assert_eq!(arrows.len(), 3, "no arrow for a zero force");
+        for (a, (fx, fy)) in arrows.iter().zip([(10.0, 0.0), (0.0, 10.0), (-10.0, 0.0)]) {
+            let o = a.pose.unwrap().orientation.unwrap();
+            let dir = rotate([o.x, o.y, o.z, o.w], [1.0, 0.0, 0.0]);
+            assert!((dir[0] - fx / 10.0).abs() < 1e-12 && (dir[1] - fy / 10.0).abs() < 1e-12);
+            assert!((a.shaft_length + a.head_length - 0.1).abs() < 1e-12);
+        }
+        assert_eq!(
+            arrows[0].pose.unwrap().position.unwrap().x,
+            g.contacts[0][0]
+        );
+    }
+
+    #[test]
     fn stamp_splits_seconds() {
         assert_eq!(stamp(1_500_000_000), json!({"sec": 1, "nsec": 500_000_000}));
     }
@@ -714,7 +686,7 @@ mod tests {
 
     fn check(model: &Model, seed: u64) {
         let g = Geometry::new(model);
-        let (nq, nv, w) = (g.nq, g.nv, g.n_wheels);
+        let (nq, nv, w) = (model.nq, model.nv, g.n_wheels);
         let mut q = values(seed, nq);
         // Keep the pose finite so the transforms are not all NaN (NaN is checked elsewhere).
         for x in &mut q[..6] {
@@ -748,26 +720,37 @@ mod tests {
         };
         let e0 = e[5];
         let ns = 1_234_567_890_123 + seed;
-        let parse = |bytes: &[u8]| -> Value {
-            serde_json::from_slice(bytes)
-                .unwrap_or_else(|err| panic!("{err}: {}", String::from_utf8_lossy(bytes)))
+        let mut r = SampleRecord::default();
+        r.fill(ns, &s, e0);
+        let decode = |spec: &crate::proto::Spec, bytes: &[u8]| -> Value {
+            crate::proto::decode(spec, bytes).unwrap_or_else(|err| panic!("{err}"))
         };
         let mut enc = Encoder::new(&g);
-        enc.begin(ns, &s);
-        assert_eq!(parse(enc.state()), reference::state(ns, &s));
-        assert_eq!(parse(enc.body(&g, &s)), reference::body(&g, ns, &s));
-        assert_eq!(parse(enc.wheels(&g, &s)), reference::wheels(&g, ns, &s));
-        assert_eq!(parse(enc.energy(&s, e0)), reference::energy(ns, &s, e0));
-        let tfs = reference::transforms(&g, ns, &s);
-        let frame = body_frame(s.q);
-        assert_eq!(parse(enc.base_transform(frame.0)), tfs[0]);
-        for j in 0..w {
-            let f = s.wheels.terrain_height[j];
-            assert_eq!(parse(enc.wheel_transform(&g, s.q, frame, j, f)), tfs[1 + j]);
-        }
-        assert_eq!(parse(enc.scene()), scene(&g, ns));
+        assert_eq!(
+            decode(crate::proto::state(), enc.state(&r)),
+            reference::state(ns, &s)
+        );
+        assert_eq!(
+            decode(crate::proto::body(), enc.body(&g, &r)),
+            reference::body(&g, ns, &s)
+        );
+        assert_eq!(
+            decode(crate::proto::wheels(), enc.wheels(&g, &r)),
+            reference::wheels(&g, ns, &s)
+        );
+        assert_eq!(
+            decode(crate::proto::energy(), enc.energy(&r)),
+            reference::energy(ns, &s, e0)
+        );
+        let tf =
+            <foxglove::messages::FrameTransforms as prost::Message>::decode(enc.transforms(&g, &r))
+                .unwrap();
+        assert_eq!(
+            serde_json::to_value(&tf).unwrap(),
+            json!({ "transforms": reference::transforms(&g, ns, &s) })
+        );
         // Bit for bit, signed zeros included (`Value` equality compares -0.0 == 0.0).
-        let state: Value = parse(enc.state());
+        let state: Value = decode(crate::proto::state(), enc.state(&r));
         let bits = |key: &str| -> Vec<Option<u64>> {
             state[key]
                 .as_array()
@@ -784,6 +767,16 @@ mod tests {
         assert_eq!(bits("q"), expect(s.q));
         assert_eq!(bits("v"), expect(s.v));
         assert_eq!(bits("tau"), expect(s.tau));
+        // The translation of every transform, bit for bit too.
+        for (k, t) in tf.transforms.iter().enumerate() {
+            let want = reference::transforms(&g, ns, &s)[k]["translation"].clone();
+            let got = t.translation.unwrap();
+            for (axis, x) in [("x", got.x), ("y", got.y), ("z", got.z)] {
+                if let Some(w) = want[axis].as_f64() {
+                    assert_eq!(x.to_bits(), w.to_bits(), "transform {k} {axis}");
+                }
+            }
+        }
     }
 
     /// `R = Rz(ψ) Ry(θ) Rx(φ)` as a matrix, written out (independent of the quaternions).

@@ -237,11 +237,18 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         first = first.min(m.log_time);
         last = last.max(m.log_time);
         let topic = m.topic;
-        let bad =
-            |e: serde_json::Error| format(format!("bad {topic} message at {} ns: {e}", m.log_time));
+        let bad = |e: String| format(format!("bad {topic} message at {} ns: {e}", m.log_time));
+        let value = || -> Result<Value, McapError> {
+            m.value()
+                .map_err(bad)?
+                .ok_or_else(|| bad(format!("unknown encoding `{}`", m.encoding)))
+        };
+        fn parse<T: serde::de::DeserializeOwned>(v: Value) -> Result<T, String> {
+            serde_json::from_value(v).map_err(|e| e.to_string())
+        }
         match topic {
             "/naxle/state" => {
-                let s: StateMsg = serde_json::from_slice(m.data).map_err(bad)?;
+                let s: StateMsg = parse(value()?).map_err(bad)?;
                 if s.q.len() != nq || s.v.len() != nv || s.tau.len() != w {
                     return Err(format(format!(
                         "{topic} message at {} ns has sizes q {}, v {}, tau {}; expected {nq}, {nv}, {w}",
@@ -257,7 +264,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
                 extend(&mut traj.tau, &s.tau);
             }
             "/naxle/energy" => {
-                let e: EnergyMsg = serde_json::from_slice(m.data).map_err(bad)?;
+                let e: EnergyMsg = parse(value()?).map_err(bad)?;
                 traj.kinetic.push(num(e.kinetic));
                 traj.potential.push(num(e.potential));
                 traj.input_work.push(num(e.input_work));
@@ -265,7 +272,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
                 balance_residual.push(num(e.balance_residual));
             }
             "/naxle/wheels" => {
-                let msg: WheelsMsg = serde_json::from_slice(m.data).map_err(bad)?;
+                let msg: WheelsMsg = parse(value()?).map_err(bad)?;
                 if msg.wheels.len() != w {
                     return Err(format(format!(
                         "{topic} message at {} ns has {} wheels; expected {w}",
@@ -330,15 +337,26 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
     Ok(rec)
 }
 
-/// Calls `f(topic, log_time_ns, json_bytes)` for every message of the file, in file order.
+/// Calls `f(topic, log_time_ns, message)` for every message of the file, in file order, with
+/// the message as a JSON value of its schema's fields (protobuf messages of naxle's and
+/// Foxglove's schemas decoded, JSON messages parsed; NaN and infinities are `null`). Messages of
+/// other encodings or schemas are skipped. A message that does not decode is an error.
 pub fn visit_messages<F>(path: impl AsRef<Path>, mut f: F) -> Result<(), McapError>
 where
-    F: FnMut(&str, u64, &[u8]) -> Result<(), McapError>,
+    F: FnMut(&str, u64, &Value) -> Result<(), McapError>,
 {
     let path = path.as_ref();
     let shown = path.display().to_string();
     let bytes = read_file(path)?;
-    for_each_message(&bytes, &shown, |m| f(m.topic, m.log_time, m.data))
+    for_each_message(&bytes, &shown, |m| {
+        match m.value().map_err(|reason| McapError::Format {
+            path: shown.clone(),
+            reason: format!("bad {} message at {} ns: {reason}", m.topic, m.log_time),
+        })? {
+            Some(value) => f(m.topic, m.log_time, &value),
+            None => Ok(()),
+        }
+    })
 }
 
 /// The largest size one record of a file may declare (a chunk, compressed or uncompressed, a
@@ -569,8 +587,53 @@ fn check_index(bytes: &[u8], offset: u64, length: u64, opcode: u8) -> Result<(),
 struct Message<'a> {
     channel_id: u16,
     topic: &'a str,
+    /// The channel's message encoding (`protobuf`, `json`).
+    encoding: &'a str,
+    /// The channel's schema name (empty without a schema).
+    schema: &'a str,
     log_time: u64,
     data: &'a [u8],
+}
+
+impl Message<'_> {
+    /// The message as a JSON value with the field names of its schema: a JSON message as it is,
+    /// a protobuf message of naxle's or of Foxglove's schemas decoded (NaN and infinities as
+    /// `null`, as the JSON files write them). `None` for a message of another encoding or an
+    /// unknown protobuf schema.
+    fn value(&self) -> Result<Option<Value>, String> {
+        match self.encoding {
+            "json" => serde_json::from_slice(self.data)
+                .map(Some)
+                .map_err(|e| e.to_string()),
+            "protobuf" => {
+                // A channel without a schema: naxle's topics name their message.
+                let schema = match (self.schema, self.topic) {
+                    ("", "/naxle/state") => "naxle.State",
+                    ("", "/naxle/body") => "naxle.Body",
+                    ("", "/naxle/wheels") => "naxle.Wheels",
+                    ("", "/naxle/energy") => "naxle.Energy",
+                    (schema, _) => schema,
+                };
+                if let Some(spec) = crate::proto::by_schema_name(schema) {
+                    return crate::proto::decode(spec, self.data).map(Some);
+                }
+                fn fox<T: prost::Message + Default + serde::Serialize>(
+                    data: &[u8],
+                ) -> Result<Option<Value>, String> {
+                    let m = T::decode(data).map_err(|e| e.to_string())?;
+                    serde_json::to_value(m).map(Some).map_err(|e| e.to_string())
+                }
+                match schema {
+                    "foxglove.FrameTransforms" => {
+                        fox::<foxglove::messages::FrameTransforms>(self.data)
+                    }
+                    "foxglove.SceneUpdate" => fox::<foxglove::messages::SceneUpdate>(self.data),
+                    _ => Ok(None),
+                }
+            }
+            _ => Ok(None),
+        }
+    }
 }
 
 /// Reads a whole file into memory, checking the MCAP magic first (so that a large file of
@@ -633,7 +696,9 @@ where
         .with_record_length_limit(MAX_RECORD_BYTES);
     let mut reader = LinearReader::new_with_options(options);
     let mut rest = bytes;
-    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    // Channel id → (topic, encoding, schema id); schema id → name.
+    let mut topics: BTreeMap<u16, (String, String, u16)> = BTreeMap::new();
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     while let Some(event) = reader.next_event() {
         match event.map_err(mcap_err)? {
             LinearReadEvent::ReadRequest(need) => {
@@ -648,15 +713,22 @@ where
                     path: shown.to_string(),
                     reason,
                 })?;
-                if opcode != CHANNEL && opcode != MESSAGE {
+                if opcode != CHANNEL && opcode != MESSAGE && opcode != SCHEMA {
                     continue;
                 }
                 match mcap::parse_record(opcode, data).map_err(mcap_err)? {
+                    Record::Schema { header, .. } => {
+                        schemas.insert(header.id, header.name);
+                    }
                     Record::Channel(channel) => {
-                        topics.insert(channel.id, channel.topic);
+                        topics.insert(
+                            channel.id,
+                            (channel.topic, channel.message_encoding, channel.schema_id),
+                        );
                     }
                     Record::Message { header, data } => {
-                        let topic = topics.get(&header.channel_id).ok_or_else(|| {
+                        let (topic, encoding, schema_id) =
+                            topics.get(&header.channel_id).ok_or_else(|| {
                             McapError::Format {
                                 path: shown.to_string(),
                                 reason: format!(
@@ -668,6 +740,8 @@ where
                         f(Message {
                             channel_id: header.channel_id,
                             topic,
+                            encoding,
+                            schema: schemas.get(schema_id).map_or("", String::as_str),
                             log_time: header.log_time,
                             data: &data,
                         })?;

@@ -7,10 +7,12 @@
 //! height there, two triangles per cell and per-vertex colours by height. Flat ground is one quad
 //! (two triangles) at `z = 0` in one colour.
 
+use foxglove::messages::{
+    Color, KeyValuePair, Point3, Pose, Quaternion, SceneUpdate, TriangleListPrimitive, Vector3,
+};
 use naxle_core::Terrain;
-use serde_json::{json, Value};
 
-use crate::messages::stamp;
+use crate::messages::fox_entity;
 
 /// Margin around the path's bounding box [m].
 pub(crate) const MARGIN: f64 = 1.0;
@@ -113,10 +115,15 @@ impl MeshGrid {
     }
 }
 
-/// A colour with components rounded to 1/100 (short JSON).
-fn color(rgb: [f64; 3]) -> Value {
+/// A colour with components rounded to 1/100.
+fn color(rgb: [f64; 3]) -> Color {
     let c = |x: f64| (x.clamp(0.0, 1.0) * 100.0).round() / 100.0;
-    json!({ "r": c(rgb[0]), "g": c(rgb[1]), "b": c(rgb[2]), "a": 1.0 })
+    Color {
+        r: c(rgb[0]),
+        g: c(rgb[1]),
+        b: c(rgb[2]),
+        a: 1.0,
+    }
 }
 
 /// The colour of flat (or level) ground.
@@ -125,7 +132,7 @@ const LEVEL: [f64; 3] = [0.5, 0.52, 0.45];
 const LOW: [f64; 3] = [0.28, 0.4, 0.26];
 const HIGH: [f64; 3] = [0.86, 0.76, 0.55];
 
-fn ramp(t: f64) -> Value {
+fn ramp(t: f64) -> Color {
     let t = if t.is_finite() {
         t.clamp(0.0, 1.0)
     } else {
@@ -134,12 +141,12 @@ fn ramp(t: f64) -> Value {
     color([0, 1, 2].map(|k| LOW[k] + t * (HIGH[k] - LOW[k])))
 }
 
-fn point(x: f64, y: f64, z: f64) -> Value {
-    json!({ "x": x, "y": y, "z": z })
+fn point(x: f64, y: f64, z: f64) -> Point3 {
+    Point3 { x, y, z }
 }
 
 /// The `/terrain` message of `terrain` over the path `bounds`, stamped `ns`.
-pub(crate) fn terrain_update(terrain: &Terrain, bounds: Option<[f64; 4]>, ns: u64) -> Value {
+pub(crate) fn terrain_update(terrain: &Terrain, bounds: Option<[f64; 4]>, ns: u64) -> SceneUpdate {
     let grid = MeshGrid::covering(bounds);
     let [nx, ny] = grid.counts;
     let mut points = Vec::new();
@@ -187,30 +194,47 @@ pub(crate) fn terrain_update(terrain: &Terrain, bounds: Option<[f64; 4]>, ns: u6
             }
         }
     }
-    let identity = json!({
-        "position": { "x": 0.0, "y": 0.0, "z": 0.0 },
-        "orientation": { "x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0 },
+    let mut entity = fox_entity(ns, "terrain", "world", false);
+    entity.metadata = vec![
+        KeyValuePair {
+            key: "spacing_m".into(),
+            value: grid.spacing().to_string(),
+        },
+        KeyValuePair {
+            key: "vertices".into(),
+            value: format!("{nx}x{ny}"),
+        },
+    ];
+    entity.triangles.push(TriangleListPrimitive {
+        pose: Some(Pose {
+            position: Some(Vector3::default()),
+            orientation: Some(Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            }),
+        }),
+        points,
+        color: Some(color(LEVEL)),
+        colors,
+        indices,
     });
-    let triangles = json!({
-        "pose": identity, "points": points, "color": color(LEVEL), "colors": colors, "indices": indices,
-    });
-    let entity = json!({
-        "timestamp": stamp(ns), "frame_id": "world", "id": "terrain",
-        "lifetime": { "sec": 0, "nsec": 0 }, "frame_locked": false,
-        "metadata": [
-            { "key": "spacing_m", "value": grid.spacing().to_string() },
-            { "key": "vertices", "value": format!("{nx}x{ny}") },
-        ],
-        "arrows": [], "cubes": [], "spheres": [], "cylinders": [],
-        "lines": [], "triangles": [triangles], "texts": [], "models": [],
-    });
-    json!({ "deletions": [], "entities": [entity] })
+    SceneUpdate {
+        deletions: vec![],
+        entities: vec![entity],
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use naxle_core::TerrainConfig;
+    use serde_json::{json, Value};
+
+    fn json(update: SceneUpdate) -> Value {
+        serde_json::to_value(update).unwrap()
+    }
 
     fn waves() -> Terrain {
         Terrain::new(
@@ -262,7 +286,7 @@ mod tests {
     #[test]
     fn the_mesh_samples_the_terrain() {
         let t = waves();
-        let msg = terrain_update(&t, Some([0.0, 0.0, 1.5, 0.5]), 7);
+        let msg = json(terrain_update(&t, Some([0.0, 0.0, 1.5, 0.5]), 7));
         let e = &msg["entities"][0];
         assert_eq!(e["id"], "terrain");
         assert_eq!(e["frame_id"], "world");
@@ -287,7 +311,7 @@ mod tests {
             .all(|i| (i.as_u64().unwrap() as usize) < points.len()));
         assert_eq!(tri["colors"].as_array().unwrap().len(), points.len());
         // Flat: one quad, one colour.
-        let flat = terrain_update(&Terrain::flat(), None, 0);
+        let flat = json(terrain_update(&Terrain::flat(), None, 0));
         let tri = &flat["entities"][0]["triangles"][0];
         assert_eq!(tri["points"].as_array().unwrap().len(), 4);
         assert!(tri["points"]
@@ -301,14 +325,15 @@ mod tests {
 
     #[test]
     fn the_largest_mesh_is_bounded() {
-        let msg = terrain_update(&waves(), Some([-1e3, -1e3, 1e3, 1e3]), 0);
+        let msg = json(terrain_update(&waves(), Some([-1e3, -1e3, 1e3, 1e3]), 0));
         let tri = &msg["entities"][0]["triangles"][0];
         let n = tri["points"].as_array().unwrap().len();
         assert!(
             n > 100 * 100 && n <= MAX_VERTICES_PER_SIDE * MAX_VERTICES_PER_SIDE,
             "{n}"
         );
-        let bytes = serde_json::to_vec(&msg).unwrap().len();
+        let bytes =
+            prost::Message::encoded_len(&terrain_update(&waves(), Some([-1e3, -1e3, 1e3, 1e3]), 0));
         assert!(bytes < 3 << 20, "{bytes} bytes");
         // Non-finite positions are skipped; huge ones are clamped.
         let mut b = PathBounds::new();
@@ -317,7 +342,7 @@ mod tests {
         assert_eq!(b.bounds, None);
         b.add(1e300, -1e300);
         assert_eq!(b.bounds, Some([1e9, -1e9, 1e9, -1e9]));
-        let msg = terrain_update(&waves(), b.bounds, 0);
+        let msg = json(terrain_update(&waves(), b.bounds, 0));
         let points = msg["entities"][0]["triangles"][0]["points"]
             .as_array()
             .unwrap()

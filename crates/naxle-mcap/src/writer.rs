@@ -8,6 +8,10 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::thread::JoinHandle;
+
+use foxglove::messages::{FrameTransforms, SceneUpdate};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions};
 use naxle_core::{
@@ -17,65 +21,136 @@ use serde_json::{json, Value};
 
 use crate::figures::Figures;
 use crate::info::RunInfo;
-use crate::messages::{self, Encoder, Geometry};
+use crate::live::{LiveOptions, LiveServer};
+use crate::messages::{self, Encoder, Geometry, SampleRecord};
+use crate::proto;
 use crate::terrain::{terrain_update, PathBounds};
-use crate::{time_ns, McapError, ERROR_METADATA_NAME, METADATA_NAME, MODEL_VERSION, TERRAIN_TOPIC};
+use crate::{
+    time_ns, McapError, ERROR_METADATA_NAME, FORMAT_VERSION, METADATA_NAME, MODEL_VERSION,
+    TERRAIN_TOPIC,
+};
 
-const SCHEMAS: &[(&str, &str, &str)] = &[
-    (
-        "/naxle/state",
-        "naxle.State",
-        include_str!("schemas/State.json"),
-    ),
-    (
-        "/naxle/body",
-        "naxle.Body",
-        include_str!("schemas/Body.json"),
-    ),
-    (
-        "/naxle/wheels",
-        "naxle.Wheels",
-        include_str!("schemas/Wheels.json"),
-    ),
-    (
-        "/naxle/energy",
-        "naxle.Energy",
-        include_str!("schemas/Energy.json"),
-    ),
-    (
-        "/tf",
-        "foxglove.FrameTransform",
-        include_str!("schemas/FrameTransform.json"),
-    ),
-    (
-        "/scene",
-        "foxglove.SceneUpdate",
-        include_str!("schemas/SceneUpdate.json"),
-    ),
-    (
-        TERRAIN_TOPIC,
-        "foxglove.SceneUpdate",
-        include_str!("schemas/SceneUpdate.json"),
-    ),
+/// How a recording is written: the options of [`McapRecorder::create_with`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordOptions {
+    /// The time base of log times and message timestamps.
+    pub time_base: TimeBase,
+    /// Whether to draw the traction force of every wheel on `/naxle/forces`.
+    pub forces: bool,
+    /// Serve the run on a Foxglove WebSocket while it records (needs the `live` feature).
+    pub live: Option<LiveOptions>,
+    /// Pace the recording (and so the run) at this many times real time: the writer holds each
+    /// sample until it is due, and the bounded queue holds the simulation (`None`: as fast as
+    /// possible). Finite and > 0.
+    pub realtime: Option<f64>,
+}
+
+impl Default for RecordOptions {
+    fn default() -> Self {
+        RecordOptions {
+            time_base: TimeBase::Sim,
+            forces: false,
+            live: None,
+            realtime: None,
+        }
+    }
+}
+
+/// The time base of a recording's log times and message timestamps (the `t` field of every
+/// naxle message is the simulated time either way).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeBase {
+    /// Simulated time: the run starts at 0 ns (1970-01-01 in a viewer that shows dates).
+    Sim,
+    /// Simulated time offset by the wall-clock time at which the recording started, so that a
+    /// viewer shows the date of the run.
+    Wall,
+}
+
+impl TimeBase {
+    /// The name used in the metadata and on the command line (`sim`, `wall`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeBase::Sim => "sim",
+            TimeBase::Wall => "wall",
+        }
+    }
+}
+
+/// The per-sample and viewer channels, in the order they are declared in the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(usize)]
+enum Ch {
+    State,
+    Body,
+    Wheels,
+    Energy,
+    Tf,
+    Scene,
+    Trail,
+    Forces,
+    Terrain,
+}
+
+/// Number of channels.
+const CHANNELS: usize = 9;
+
+/// The topics of [`Ch`], in its order.
+const CHANNEL_TOPICS: [&str; CHANNELS] = [
+    "/naxle/state",
+    "/naxle/body",
+    "/naxle/wheels",
+    "/naxle/energy",
+    "/tf",
+    "/scene",
+    "/naxle/trail",
+    "/naxle/forces",
+    TERRAIN_TOPIC,
 ];
 
-/// Index of [`TERRAIN_TOPIC`] in `SCHEMAS` (and the recorder's channels).
-const TERRAIN_CHANNEL: usize = 6;
+/// Samples a recorder may hold in its queue before the simulation waits for the writer.
+const QUEUE: usize = 1024;
+
+/// Period of the viewer topics (`/naxle/trail`, `/naxle/forces`) in simulated time: 50 Hz.
+pub const VIEWER_PERIOD_NS: u64 = 20_000_000;
+
+/// What the simulation thread sends the writer thread.
+enum Job {
+    Sample(Box<SampleRecord>),
+    Finish(Box<FinishJob>),
+}
+
+/// What [`McapRecorder::finish`] hands the writer thread.
+struct FinishJob {
+    terrain: Terrain,
+    bounds: Option<[f64; 4]>,
+    first_ns: u64,
+    metadata: BTreeMap<String, String>,
+    error_record: Option<BTreeMap<String, String>>,
+    attachment: Option<crate::info::ScenarioFile>,
+}
 
 /// Writes a run to an MCAP file as it goes (see the crate docs for the layout).
+///
+/// Encoding, compression and I/O run on a writer thread of the recorder's own, fed by a
+/// bounded queue of [`QUEUE`] samples: the simulation only copies each sample. A full queue
+/// makes the simulation wait (no sample is ever dropped); a write error ends the writer, and the
+/// next sample (or [`McapRecorder::finish`]) returns it, with the operating system's message.
 ///
 /// The file is written through an [`OutputFile`]: under a temporary name in the same directory,
 /// renamed to its final name by [`McapRecorder::finish`]; a recorder dropped without `finish`
 /// removes it, so an aborted run never leaves a half-written file under the final name.
 pub struct McapRecorder {
-    writer: Option<mcap::Writer<BufWriter<OutputFile>>>,
+    tx: Option<SyncSender<Job>>,
+    /// Sample buffers the writer is done with.
+    recycled: Receiver<Box<SampleRecord>>,
+    thread: Option<JoinHandle<Result<PathBuf, McapError>>>,
     path: PathBuf,
-    geometry: Geometry,
-    encoder: Encoder,
+    nq: usize,
+    nv: usize,
+    n_wheels: usize,
     q_names: Vec<String>,
     v_names: Vec<String>,
-    channels: [u16; 7],
-    sequence: u32,
     figures: Figures,
     last_ns: u64,
     /// Time of the first sample [ns] (the `/terrain` message's).
@@ -86,6 +161,10 @@ pub struct McapRecorder {
     traction_point: TractionPoint,
     failure: Option<McapError>,
     info: RunInfo,
+    options: RecordOptions,
+    /// Added to every log time [ns] (the wall-clock start with [`TimeBase::Wall`]).
+    offset_ns: u64,
+    live_port: Option<u16>,
 }
 
 /// Output files created so far by this process: with the process id, it makes each temporary
@@ -222,44 +301,48 @@ impl std::io::Seek for OutputFile {
 }
 
 impl McapRecorder {
-    /// Creates the (temporary) file and writes the schemas and channels. `terrain` is the
-    /// ground the run drives on (the simulation's `World::terrain`): [`McapRecorder::finish`]
-    /// draws it under the path on `/terrain`.
+    /// Creates the (temporary) file, writes the schemas and channels and starts the writer
+    /// thread, with the default [`RecordOptions`]. `terrain` is the ground the run drives on
+    /// (the simulation's `World::terrain`): [`McapRecorder::finish`] draws it under the path on
+    /// `/terrain`.
     pub fn create(
         path: impl AsRef<Path>,
         model: &Model,
         terrain: &Terrain,
         info: RunInfo,
     ) -> Result<McapRecorder, McapError> {
+        McapRecorder::create_with(path, model, terrain, info, RecordOptions::default())
+    }
+
+    /// [`McapRecorder::create`] with `options`.
+    pub fn create_with(
+        path: impl AsRef<Path>,
+        model: &Model,
+        terrain: &Terrain,
+        info: RunInfo,
+        options: RecordOptions,
+    ) -> Result<McapRecorder, McapError> {
         let path = path.as_ref().to_path_buf();
+        if let Some(f) = options.realtime {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(McapError::Invalid(format!(
+                    "realtime = {f}: the real-time factor must be finite and > 0"
+                )));
+            }
+        }
+        if let Some(live) = &options.live {
+            live.check()?;
+        }
         let shown = path.display().to_string();
         let file = OutputFile::create(&path).map_err(|source| McapError::Io {
             path: shown.clone(),
             source,
         })?;
         let mcap_err = |source| McapError::from_mcap(shown.clone(), source);
-        let mut recorder = McapRecorder {
-            writer: None,
-            path: path.clone(),
-            encoder: Encoder::new(&Geometry::new(model)),
-            geometry: Geometry::new(model),
-            q_names: model.q_names(),
-            v_names: model.v_names(),
-            channels: [0; 7],
-            sequence: 0,
-            figures: Figures::default(),
-            last_ns: 0,
-            first_ns: None,
-            bounds: PathBounds::new(),
-            terrain: terrain.clone(),
-            traction_point: model.config().traction_point,
-            failure: None,
-            info,
-        };
         let mut writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
-            // Level 1 compresses this JSON ~1.6x faster than zstd's default (3), to a file ~7 %
-            // smaller even (4.1 vs 4.4 MB for the paper's case 1).
+            // Level 1: the fastest of zstd's levels; level 3 (the default) saves ~4 % of the
+            // bytes for ~25 % more time (docs/performance.md).
             .compression_level(1)
             // Chunks smaller than level 1's 512 KiB window keep zstd on its contiguous-input
             // path (a frame that outgrows the window wraps zstd's input buffer onto the slower
@@ -271,16 +354,88 @@ impl McapRecorder {
             .profile("")
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
-        for (k, (topic, name, schema)) in SCHEMAS.iter().enumerate() {
+        let mut channels = [0u16; CHANNELS];
+        let mut declared = Vec::with_capacity(CHANNELS);
+        for (k, topic) in CHANNEL_TOPICS.iter().enumerate() {
+            let (name, data) = channel_schema(k);
             let schema_id = writer
-                .add_schema(name, "jsonschema", schema.as_bytes())
+                .add_schema(&name, "protobuf", &data)
                 .map_err(mcap_err)?;
-            recorder.channels[k] = writer
-                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+            channels[k] = writer
+                .add_channel(schema_id, topic, "protobuf", &BTreeMap::new())
                 .map_err(mcap_err)?;
+            declared.push((*topic, name, data));
         }
-        recorder.writer = Some(writer);
-        Ok(recorder)
+        let live = match &options.live {
+            Some(l) => Some(LiveServer::start(l, &declared)?),
+            None => None,
+        };
+        let live_port = live.as_ref().map(LiveServer::port);
+        let geometry = Geometry::new(model);
+        let weight = model.gravity
+            * (model.body_mass
+                + model.n_wheels as f64
+                    * (model.wheel_mass + model.wheels.first().map_or(0.0, |w| w.particle_mass)));
+        let sink = Sink {
+            writer,
+            path: shown,
+            channels,
+            sequence: 0,
+            encoder: Encoder::new(&geometry),
+            geometry,
+            forces: options.forces,
+            force_scale: messages::force_scale(weight),
+            next_viewer_ns: 0,
+            trail_point: None,
+            last_point: None,
+            trail_segments: 0,
+            scene_written: false,
+            live,
+            realtime: options.realtime,
+            pace_start: None,
+        };
+        let (tx, rx) = sync_channel::<Job>(QUEUE);
+        let (recycle, recycled) = std::sync::mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("naxle-mcap-writer".into())
+            .spawn(move || sink.run(rx, recycle))
+            .map_err(|source| McapError::Io {
+                path: path.display().to_string(),
+                source,
+            })?;
+        let offset_ns = match options.time_base {
+            TimeBase::Sim => 0,
+            TimeBase::Wall => std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)),
+        };
+        Ok(McapRecorder {
+            tx: Some(tx),
+            recycled,
+            thread: Some(thread),
+            path,
+            nq: model.nq,
+            nv: model.nv,
+            n_wheels: model.n_wheels,
+            q_names: model.q_names(),
+            v_names: model.v_names(),
+            figures: Figures::default(),
+            last_ns: 0,
+            first_ns: None,
+            bounds: PathBounds::new(),
+            terrain: terrain.clone(),
+            traction_point: model.config().traction_point,
+            failure: None,
+            info,
+            options,
+            offset_ns,
+            live_port,
+        })
+    }
+
+    /// The port of the live view, when [`RecordOptions::live`] started one.
+    pub fn live_port(&self) -> Option<u16> {
+        self.live_port
     }
 
     /// The final path of the file.
@@ -298,14 +453,28 @@ impl McapRecorder {
         self.figures.samples
     }
 
-    /// Writes one sample to every per-sample topic (all but `/terrain`, which
-    /// [`McapRecorder::finish`] writes).
+    /// The error the writer thread ended with (it ends only on an error or at `finish`).
+    fn writer_error(&mut self) -> McapError {
+        self.tx = None;
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(Err(e))) => e,
+            Some(Ok(Ok(_))) => McapError::Invalid("the recording was already finished".into()),
+            Some(Err(_)) => McapError::Invalid(format!(
+                "{}: the MCAP writer thread panicked",
+                self.path.display()
+            )),
+            None => McapError::Invalid("the recorder already finished".into()),
+        }
+    }
+
+    /// Queues one sample for every per-sample topic (all but `/terrain`, which
+    /// [`McapRecorder::finish`] writes). An error is the writer's: the sample before which it
+    /// failed, or one before it (the queue holds up to [`QUEUE`] samples).
     pub fn write_sample(&mut self, s: &Sample<'_>) -> Result<(), McapError> {
-        let g = &self.geometry;
-        if s.q.len() != g.nq
-            || s.v.len() != g.nv
-            || s.tau.len() != g.n_wheels
-            || s.wheels.columns().iter().any(|c| c.len() != g.n_wheels)
+        if s.q.len() != self.nq
+            || s.v.len() != self.nv
+            || s.tau.len() != self.n_wheels
+            || s.wheels.columns().iter().any(|c| c.len() != self.n_wheels)
         {
             return Err(McapError::Invalid(format!(
                 "sample sizes (q {}, v {}, tau {}, per-wheel outputs {:?}) do not match the model \
@@ -314,54 +483,36 @@ impl McapRecorder {
                 s.v.len(),
                 s.tau.len(),
                 s.wheels.columns().map(|c| c.len()),
-                g.nq,
-                g.nv,
-                g.n_wheels
+                self.nq,
+                self.nv,
+                self.n_wheels
             )));
         }
+        if let Some(e) = self.failure.take() {
+            return Err(e);
+        }
         // Messages must be in non-decreasing time.
-        let ns = time_ns(s.t).max(self.last_ns);
+        let ns = time_ns(s.t)
+            .saturating_add(self.offset_ns)
+            .max(self.last_ns);
         self.last_ns = ns;
         self.first_ns.get_or_insert(ns);
         self.bounds.add(s.q[0], s.q[1]);
         self.figures.add(s);
-        let e0 = self.figures.initial_energy;
-        let McapRecorder {
-            writer,
-            path,
-            geometry: g,
-            encoder: enc,
-            channels,
-            sequence,
-            ..
-        } = self;
-        let writer = writer
-            .as_mut()
-            .ok_or_else(|| McapError::Invalid("recorder already finished".into()))?;
-        let mut put = |channel: usize, data: &[u8]| -> Result<(), McapError> {
-            let header = MessageHeader {
-                channel_id: channels[channel],
-                sequence: *sequence,
-                log_time: ns,
-                publish_time: ns,
-            };
-            *sequence = sequence.wrapping_add(1);
-            writer
-                .write_to_known_channel(&header, data)
-                .map_err(|source| McapError::from_mcap(path.display().to_string(), source))
+        let mut record = self
+            .recycled
+            .try_recv()
+            .unwrap_or_else(|_| Box::new(SampleRecord::default()));
+        record.fill(ns, s, self.figures.initial_energy);
+        let sent = match &self.tx {
+            Some(tx) => tx.send(Job::Sample(record)).is_ok(),
+            None => false,
         };
-        enc.begin(ns, s);
-        put(0, enc.state())?;
-        put(1, enc.body(g, s))?;
-        put(2, enc.wheels(g, s))?;
-        put(3, enc.energy(s, e0))?;
-        let frame = messages::body_frame(s.q);
-        put(4, enc.base_transform(frame.0))?;
-        for j in 0..g.n_wheels {
-            let f = s.wheels.terrain_height[j];
-            put(4, enc.wheel_transform(g, s.q, frame, j, f))?;
+        if sent {
+            Ok(())
+        } else {
+            Err(self.writer_error())
         }
-        put(5, enc.scene())
     }
 
     /// Writes the `/terrain` message (the terrain under the path of the samples written, stamped
@@ -373,7 +524,6 @@ impl McapRecorder {
         if let Some(e) = self.failure.take() {
             return Err(e);
         }
-        self.write_terrain()?;
         let metadata = self.metadata(summary);
         let error_record = summary.error.as_ref().map(|e| {
             let mut m = BTreeMap::new();
@@ -382,81 +532,31 @@ impl McapRecorder {
             m.insert("kind".to_string(), error_kind(e).to_string());
             m
         });
-        let attachment = self.info.scenario_file.clone();
-        let mut writer = self
-            .writer
-            .take()
-            .ok_or_else(|| McapError::Invalid("recorder already finished".into()))?;
-        let path = self.path.display().to_string();
-        let mcap_err = |source| McapError::from_mcap(path.clone(), source);
-        writer
-            .write_metadata(&Metadata {
-                name: METADATA_NAME.into(),
-                metadata,
-            })
-            .map_err(mcap_err)?;
-        if let Some(m) = error_record {
-            writer
-                .write_metadata(&Metadata {
-                    name: ERROR_METADATA_NAME.into(),
-                    metadata: m,
-                })
-                .map_err(mcap_err)?;
-        }
-        if let Some(file) = attachment {
-            writer
-                .attach(&Attachment {
-                    log_time: 0,
-                    create_time: 0,
-                    name: file.name.clone(),
-                    media_type: file.media_type.clone(),
-                    data: Cow::Borrowed(&file.data),
-                })
-                .map_err(mcap_err)?;
-        }
-        writer.finish().map_err(mcap_err)?;
-        let io_err = |source| McapError::Io {
-            path: path.clone(),
-            source,
+        let job = FinishJob {
+            terrain: self.terrain.clone(),
+            bounds: self.bounds.bounds,
+            first_ns: self.first_ns.unwrap_or(self.offset_ns),
+            metadata,
+            error_record,
+            attachment: self.info.scenario_file.clone(),
         };
-        let file = writer
-            .into_inner()
-            .into_inner()
-            .map_err(|e| io_err(e.into_error()))?;
-        file.persist().map_err(io_err)
-    }
-
-    /// Writes the one `/terrain` message, after the samples (its log time, the first sample's,
-    /// is earlier than theirs: MCAP allows that in an indexed file). It gets a chunk of its own,
-    /// so the chunks of the samples keep their own time ranges.
-    fn write_terrain(&mut self) -> Result<(), McapError> {
-        let ns = self.first_ns.unwrap_or(0);
-        let message = terrain_update(&self.terrain, self.bounds.bounds, ns);
-        let data = serde_json::to_vec(&message)
-            .map_err(|e| McapError::Invalid(format!("the /terrain message: {e}")))?;
-        let path = self.path.display().to_string();
-        let writer = self
-            .writer
-            .as_mut()
-            .ok_or_else(|| McapError::Invalid("recorder already finished".into()))?;
-        let mcap_err = |source| McapError::from_mcap(path.clone(), source);
-        writer.flush().map_err(mcap_err)?;
-        let header = MessageHeader {
-            channel_id: self.channels[TERRAIN_CHANNEL],
-            sequence: self.sequence,
-            log_time: ns,
-            publish_time: ns,
+        let sent = match self.tx.take() {
+            Some(tx) => tx.send(Job::Finish(Box::new(job))).is_ok(),
+            None => false,
         };
-        self.sequence = self.sequence.wrapping_add(1);
-        writer
-            .write_to_known_channel(&header, &data)
-            .map_err(mcap_err)?;
-        writer.flush().map_err(mcap_err)
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(McapError::Invalid(format!(
+                "{}: the MCAP writer thread panicked",
+                self.path.display()
+            ))),
+            None if sent => Err(McapError::Invalid("the recorder already finished".into())),
+            None => Err(McapError::Invalid("the recorder already finished".into())),
+        }
     }
 
     fn metadata(&self, summary: &RunSummary) -> BTreeMap<String, String> {
         let info = &self.info;
-        let g = &self.geometry;
         let mut m = BTreeMap::new();
         let mut put = |k: &str, v: Value| {
             let text = match v {
@@ -465,12 +565,15 @@ impl McapRecorder {
             };
             m.insert(k.to_string(), text);
         };
+        put("format", json!(FORMAT_VERSION));
         put("version", json!(env!("CARGO_PKG_VERSION")));
         put(
             "library",
             json!(format!("naxle {}", env!("CARGO_PKG_VERSION"))),
         );
         put("model_version", json!(MODEL_VERSION));
+        put("time_base", json!(self.options.time_base.name()));
+        put("time_offset_ns", json!(self.offset_ns));
         put(
             "traction_point",
             serde_json::to_value(self.traction_point).unwrap_or(Value::Null),
@@ -483,9 +586,9 @@ impl McapRecorder {
         put("solver", info.solver.clone());
         put("t_end", json!(info.t_end));
         put("initial", info.initial.clone());
-        put("nq", json!(g.nq));
-        put("nv", json!(g.nv));
-        put("n_wheels", json!(g.n_wheels));
+        put("nq", json!(self.nq));
+        put("nv", json!(self.nv));
+        put("n_wheels", json!(self.n_wheels));
         put("q_names", json!(self.q_names));
         put("v_names", json!(self.v_names));
         put(
@@ -511,6 +614,234 @@ impl McapRecorder {
             put("error", json!(e.to_string()));
         }
         m
+    }
+}
+
+impl Drop for McapRecorder {
+    fn drop(&mut self) {
+        // Without `finish`: the writer sees the queue close, stops, and its `OutputFile`
+        // removes the temporary file. Waiting for it keeps that removal before the drop returns.
+        self.tx = None;
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+/// The schema `(name, FileDescriptorSet)` of channel `k` of [`CHANNEL_TOPICS`].
+fn channel_schema(k: usize) -> (String, Vec<u8>) {
+    use foxglove::Encode;
+    let fox = |s: Option<foxglove::Schema>| {
+        let s = s.expect("Foxglove's messages have schemas");
+        (s.name, s.data.into_owned())
+    };
+    match k {
+        0 => proto::schema(proto::state()),
+        1 => proto::schema(proto::body()),
+        2 => proto::schema(proto::wheels()),
+        3 => proto::schema(proto::energy()),
+        4 => fox(FrameTransforms::get_schema()),
+        _ => fox(SceneUpdate::get_schema()),
+    }
+}
+
+/// The writer thread's side: the MCAP writer and what it needs to encode the samples.
+struct Sink {
+    writer: mcap::Writer<BufWriter<OutputFile>>,
+    path: String,
+    channels: [u16; CHANNELS],
+    sequence: u32,
+    geometry: Geometry,
+    encoder: Encoder,
+    forces: bool,
+    force_scale: f64,
+    /// Log time of the next viewer update.
+    next_viewer_ns: u64,
+    /// Position of `G` at the last trail update.
+    trail_point: Option<[f64; 3]>,
+    /// Position and log time of `G` at the last sample.
+    last_point: Option<([f64; 3], u64)>,
+    trail_segments: u64,
+    scene_written: bool,
+    /// The live view, when there is one: it gets every message the file gets.
+    live: Option<LiveServer>,
+    realtime: Option<f64>,
+    /// Wall clock and log time [ns] of the first paced sample.
+    pace_start: Option<(std::time::Instant, u64)>,
+}
+
+impl Sink {
+    fn mcap_err(&self) -> impl Fn(mcap::McapError) -> McapError + '_ {
+        |source| McapError::from_mcap(self.path.clone(), source)
+    }
+
+    /// Writes every queued sample until `finish`; returns the final path, or the first error
+    /// (which ends the thread: the recorder's next send fails and fetches it).
+    fn run(
+        mut self,
+        rx: Receiver<Job>,
+        recycle: std::sync::mpsc::Sender<Box<SampleRecord>>,
+    ) -> Result<PathBuf, McapError> {
+        loop {
+            match rx.recv() {
+                Ok(Job::Sample(record)) => {
+                    self.sample(&record)?;
+                    let _ = recycle.send(record);
+                }
+                Ok(Job::Finish(job)) => return self.finish(*job),
+                // The recorder was dropped without `finish`: the temporary file goes with `self`.
+                Err(_) => {
+                    return Err(McapError::Invalid(
+                        "the recorder was dropped unfinished".into(),
+                    ))
+                }
+            }
+        }
+    }
+
+    fn put(&mut self, ch: Ch, ns: u64, data: &[u8]) -> Result<(), McapError> {
+        if let Some(live) = &self.live {
+            live.log(ch as usize, ns, data);
+        }
+        let header = MessageHeader {
+            channel_id: self.channels[ch as usize],
+            sequence: self.sequence,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        let path = &self.path;
+        self.writer
+            .write_to_known_channel(&header, data)
+            .map_err(|source| McapError::from_mcap(path.clone(), source))
+    }
+
+    fn put_scene(&mut self, ch: Ch, ns: u64, update: &SceneUpdate) -> Result<(), McapError> {
+        let data = prost::Message::encode_to_vec(update);
+        self.put(ch, ns, &data)
+    }
+
+    fn sample(&mut self, r: &SampleRecord) -> Result<(), McapError> {
+        let ns = r.ns;
+        if let Some(factor) = self.realtime {
+            // Sample `ns` is due (ns − ns0) / factor after the first.
+            let (t0, ns0) = *self
+                .pace_start
+                .get_or_insert((std::time::Instant::now(), ns));
+            let due =
+                std::time::Duration::from_secs_f64(ns.saturating_sub(ns0) as f64 * 1e-9 / factor);
+            if let Some(wait) = due.checked_sub(t0.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        // Each message is encoded into the encoder's buffer and written before the next.
+        macro_rules! put {
+            ($ch:expr, $encode:expr) => {{
+                let data: &[u8] = $encode;
+                if let Some(live) = &self.live {
+                    live.log($ch as usize, ns, data);
+                }
+                let header = MessageHeader {
+                    channel_id: self.channels[$ch as usize],
+                    sequence: self.sequence,
+                    log_time: ns,
+                    publish_time: ns,
+                };
+                self.sequence = self.sequence.wrapping_add(1);
+                let path = &self.path;
+                self.writer
+                    .write_to_known_channel(&header, data)
+                    .map_err(|source| McapError::from_mcap(path.clone(), source))?;
+            }};
+        }
+        let (g, enc) = (&self.geometry, &mut self.encoder);
+        put!(Ch::State, enc.state(r));
+        put!(Ch::Body, enc.body(g, r));
+        put!(Ch::Wheels, enc.wheels(g, r));
+        put!(Ch::Energy, enc.energy(r));
+        put!(Ch::Tf, enc.transforms(g, r));
+        if !self.scene_written {
+            self.scene_written = true;
+            let scene = messages::scene(&self.geometry, ns);
+            self.put_scene(Ch::Scene, ns, &scene)?;
+        }
+        let point = [r.q[0], r.q[1], r.q[2]];
+        self.last_point = Some((point, ns));
+        if ns >= self.next_viewer_ns {
+            self.next_viewer_ns = ns.saturating_add(VIEWER_PERIOD_NS);
+            self.trail_to(point, ns)?;
+            if self.forces {
+                let update = messages::forces(&self.geometry, ns, r, self.force_scale);
+                self.put_scene(Ch::Forces, ns, &update)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Extends the trail to `point` (the first call only starts it).
+    fn trail_to(&mut self, point: [f64; 3], ns: u64) -> Result<(), McapError> {
+        let finite = point.iter().all(|x| x.is_finite());
+        if let (Some(from), true) = (self.trail_point, finite) {
+            if from != point {
+                let update = messages::trail_segment(ns, self.trail_segments, from, point);
+                self.trail_segments += 1;
+                self.put_scene(Ch::Trail, ns, &update)?;
+            }
+        }
+        if finite {
+            self.trail_point = Some(point);
+        }
+        Ok(())
+    }
+
+    fn finish(mut self, job: FinishJob) -> Result<PathBuf, McapError> {
+        // The trail reaches the last sample.
+        if let Some((point, ns)) = self.last_point {
+            self.trail_to(point, ns)?;
+        }
+        // `/terrain` after the samples (its log time, the first sample's, is earlier than
+        // theirs: MCAP allows that in an indexed file), in a chunk of its own, so the chunks of
+        // the samples keep their own time ranges.
+        let terrain = terrain_update(&job.terrain, job.bounds, job.first_ns);
+        self.writer.flush().map_err(self.mcap_err())?;
+        self.put_scene(Ch::Terrain, job.first_ns, &terrain)?;
+        self.writer.flush().map_err(self.mcap_err())?;
+        self.writer
+            .write_metadata(&Metadata {
+                name: METADATA_NAME.into(),
+                metadata: job.metadata,
+            })
+            .map_err(self.mcap_err())?;
+        if let Some(m) = job.error_record {
+            self.writer
+                .write_metadata(&Metadata {
+                    name: ERROR_METADATA_NAME.into(),
+                    metadata: m,
+                })
+                .map_err(self.mcap_err())?;
+        }
+        if let Some(file) = &job.attachment {
+            self.writer
+                .attach(&Attachment {
+                    log_time: 0,
+                    create_time: 0,
+                    name: file.name.clone(),
+                    media_type: file.media_type.clone(),
+                    data: Cow::Borrowed(&file.data),
+                })
+                .map_err(self.mcap_err())?;
+        }
+        self.writer.finish().map_err(self.mcap_err())?;
+        let Sink { writer, path, .. } = self;
+        let io_err = |source| McapError::Io {
+            path: path.clone(),
+            source,
+        };
+        let file = writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| io_err(e.into_error()))?;
+        file.persist().map_err(io_err)
     }
 }
 

@@ -426,7 +426,7 @@ fn read_everything(path: &Path) -> Result<(), String> {
     let mut bytes = 0usize;
     match visit_messages(path, |topic, _, data| {
         seen += 1;
-        bytes += topic.len() + data.len();
+        bytes += topic.len() + data.as_object().map_or(0, |o| o.len());
         Ok(())
     }) {
         Ok(()) => {}

@@ -36,15 +36,22 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
     assert_eq!(rec.trajectory, trajectory);
     assert_eq!(rec.balance_residual, trajectory.balance_residual());
     assert_eq!(rec.q_names, sc.model.q_names());
+    // One message per sample on each per-sample topic (one `FrameTransforms` with every frame);
+    // the scene once; the trail at 50 Hz of simulated time; no forces unless asked for.
     for topic in TOPICS {
-        let per = if *topic == "/tf" {
-            1 + sc.model.n_wheels
-        } else {
-            1
-        };
-        assert_eq!(rec.count(topic), (trajectory.len() * per) as u64, "{topic}");
+        assert_eq!(rec.count(topic), trajectory.len() as u64, "{topic}");
     }
+    assert_eq!(rec.count("/scene"), 1);
+    let updates = (1.2 / 0.02) as u64;
+    assert_eq!(rec.count("/naxle/trail"), updates, "one segment per 20 ms");
+    assert_eq!(rec.count("/naxle/forces"), 0);
     assert_eq!(rec.count(naxle_mcap::TERRAIN_TOPIC), 1);
+    assert_eq!(rec.metadata["format"], naxle_mcap::FORMAT_VERSION);
+    assert_eq!(rec.metadata["time_base"], "sim");
+    assert!(rec
+        .topics
+        .iter()
+        .all(|t| t.encoding == "protobuf" && !t.schema.is_empty()));
     assert_eq!(
         rec.metadata["stats"]["accepted_steps"],
         summary.stats.accepted_steps
@@ -68,6 +75,61 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
     assert_eq!(again.balance_residual, rec.balance_residual);
     assert_eq!(again.metadata["figures"], rec.metadata["figures"]);
     assert_eq!(again.topics, rec.topics);
+}
+
+#[test]
+fn forces_and_the_wall_time_base_are_recorded_when_asked_for() {
+    use naxle_mcap::{RecordOptions, TimeBase};
+    let (config, sc) = scenario(0.1);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("forces.mcap");
+    let info = RunInfo::from_scenario("forces", &config).unwrap();
+    let before = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let options = RecordOptions {
+        time_base: TimeBase::Wall,
+        forces: true,
+        ..RecordOptions::default()
+    };
+    let mut recorder =
+        McapRecorder::create_with(&path, &sc.model, &sc.world.terrain, info, options).unwrap();
+    let mut trajectory = Trajectory::new(&sc.model);
+    let summary = run(
+        &sc.model,
+        &sc.world,
+        sc.torque_input(),
+        &sc.options,
+        &mut Tee(&mut recorder, &mut trajectory),
+    )
+    .unwrap();
+    recorder.finish(&summary).unwrap();
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(
+        rec.trajectory, trajectory,
+        "the samples keep simulated time in t"
+    );
+    assert_eq!(rec.count("/naxle/forces"), 6, "0, 20, …, 100 ms");
+    assert_eq!(rec.metadata["time_base"], "wall");
+    let offset = rec.metadata["time_offset_ns"].as_u64().unwrap();
+    assert!(
+        offset >= before && rec.time_range_ns.0 == offset,
+        "{offset} {before}"
+    );
+    assert_eq!(rec.time_range_ns.1 - rec.time_range_ns.0, 100_000_000);
+    // Arrows at the contact points, along the traction forces of the samples.
+    let mut arrows = 0;
+    naxle_mcap::visit_messages(&path, |topic, _, m| {
+        if topic == "/naxle/forces" {
+            let e = &m["entities"][0];
+            assert_eq!(e["frame_id"], "base_link");
+            arrows += e["arrows"].as_array().unwrap().len();
+        }
+        Ok(())
+    })
+    .unwrap();
+    assert!(arrows >= 4 * 5, "{arrows} arrows");
 }
 
 #[test]
@@ -149,4 +211,59 @@ fn a_final_name_of_250_characters_is_accepted() {
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();
     read_recording(&path).unwrap();
+}
+
+/// A JSON recording of format 1, written by naxle before protobuf (paper-case1, 0.05 s,
+/// `dt_out = 0.01`): it reads back as the same trajectory the simulation gives today.
+#[test]
+fn a_json_recording_of_format_1_still_reads() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/json-v2-paper-case1.mcap");
+    let rec = read_recording(&path).unwrap();
+    assert!(rec.metadata["format"].is_null(), "format 1 has no key");
+    assert_eq!(rec.metadata["model_version"], 2);
+    assert!(rec.topics.iter().all(|t| t.encoding == "json"));
+    assert_eq!(rec.count("/tf"), 6 * 5, "one FrameTransform per frame");
+    let mut config = ScenarioConfig::preset("paper-case1").unwrap();
+    config.t_end = 0.05;
+    config.solver.dt_out = 0.01;
+    let sc = config.build().unwrap();
+    let mut trajectory = Trajectory::new(&sc.model);
+    run(
+        &sc.model,
+        &sc.world,
+        sc.torque_input(),
+        &sc.options,
+        &mut trajectory,
+    )
+    .unwrap();
+    assert_eq!(rec.len(), trajectory.len());
+    assert_eq!(rec.trajectory.t, trajectory.t);
+    let close = |a: &[f64], b: &[f64], what: &str| {
+        assert_eq!(a.len(), b.len(), "{what}");
+        for (x, y) in a.iter().zip(b) {
+            assert!(
+                (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
+                "{what}: {x} vs {y}"
+            );
+        }
+    };
+    close(&rec.trajectory.q, &trajectory.q, "q");
+    close(&rec.trajectory.v, &trajectory.v, "v");
+    close(
+        &rec.trajectory.wheels.normal_load,
+        &trajectory.wheels.normal_load,
+        "normal_load",
+    );
+    // Its messages are visited as JSON values like a protobuf file's.
+    let mut tf = 0;
+    naxle_mcap::visit_messages(&path, |topic, _, m| {
+        if topic == "/tf" {
+            assert!(m["child_frame_id"].is_string());
+            tf += 1;
+        }
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(tf, 30);
 }

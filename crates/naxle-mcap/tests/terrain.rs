@@ -72,7 +72,7 @@ fn messages(path: &Path, topic: &str) -> Vec<(u64, Value)> {
     let mut out = Vec::new();
     visit_messages(path, |t, ns, data| {
         if t == topic {
-            out.push((ns, serde_json::from_slice(data).unwrap()));
+            out.push((ns, data.clone()));
         }
         Ok(())
     })
@@ -87,14 +87,17 @@ fn f(v: &Value) -> f64 {
 /// Checks the `/tf` wheel frames of `rec` against the contact points and `r + f_j`.
 fn check_wheel_frames(path: &Path, rec: &Recording, model: &Model) {
     let w = model.n_wheels;
+    // One `FrameTransforms` per sample: world → base_link, then base_link → wheel_j.
     let tfs = messages(path, "/tf");
-    assert_eq!(tfs.len(), rec.len() * (1 + w));
-    for (k, chunk) in tfs.chunks(1 + w).enumerate() {
+    assert_eq!(tfs.len(), rec.len());
+    for (k, (_, message)) in tfs.iter().enumerate() {
+        let chunk = message["transforms"].as_array().unwrap();
+        assert_eq!(chunk.len(), 1 + w);
         let q = rec.trajectory.q_at(k);
         let rm = rotation(q);
-        assert_eq!(chunk[0].1["child_frame_id"], "base_link");
+        assert_eq!(chunk[0]["child_frame_id"], "base_link");
         for j in 0..w {
-            let tf = &chunk[1 + j].1;
+            let tf = &chunk[1 + j];
             assert_eq!(tf["parent_frame_id"], "base_link");
             assert_eq!(tf["child_frame_id"], format!("wheel_{j}"));
             let t = &tf["translation"];
@@ -271,14 +274,14 @@ fn the_ridge_preset_mesh_stays_small() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("ridge.mcap");
     record(&path, &config, &sc);
-    let mut bytes = 0;
-    visit_messages(&path, |topic, _, data| {
-        if topic == TERRAIN_TOPIC {
-            bytes = data.len();
-        }
-        Ok(())
-    })
-    .unwrap();
+    // The encoded size of the one /terrain message, read with the MCAP library.
+    let file = std::fs::read(&path).unwrap();
+    let bytes: usize = mcap::MessageStream::new(&file)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == TERRAIN_TOPIC)
+        .map(|m| m.data.len())
+        .sum();
     assert!(bytes > 0 && bytes < 1 << 20, "/terrain is {bytes} bytes");
     let (_, tri) = terrain_message(&path);
     let points = tri["points"].as_array().unwrap();

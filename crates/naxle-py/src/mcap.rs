@@ -120,7 +120,8 @@ impl Recording {
     }
 
     /// Motor torques in force (T, W) [N·m]: the delivered torques (the commanded ones clamped by
-    /// the robot's ``motor.limits``, if any).
+    /// the robot's ``motor.limits``, if any; with ``motor.dc`` the motors' torques for the
+    /// commanded voltages).
     #[getter]
     fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         array2(

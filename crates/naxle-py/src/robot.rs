@@ -151,7 +151,7 @@ impl Robot {
 
     /// The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
     /// ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7). ``tau`` is the
-    /// delivered torque: ``motor.limits`` is not applied here.
+    /// delivered torque: no motor model (``motor.limits``, ``motor.dc``) is applied here.
     #[pyo3(signature = (q, v, tau, surface, terrain = None))]
     fn forward_dynamics<'py>(
         &self,
@@ -175,7 +175,8 @@ impl Robot {
     /// The linearization ``(A, B)`` of the continuous dynamics ``x' = f(x, tau)`` at
     /// ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat):
     /// ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau`` (nq+nv, W); ``tau`` is the commanded torque,
-    /// taken through the robot's ``motor.limits`` (a saturated wheel's column is ~0).
+    /// taken through the robot's ``motor.limits`` (a saturated wheel's column is ~0), or the
+    /// armature voltage [V] with ``motor.dc`` (then ``B`` is per volt).
     ///
     /// The state ``x`` is ``q`` (nq,) followed by ``v`` (nv,), in the order of ``q_names()`` and
     /// ``v_names()``: the pose ``x, y, z, roll, pitch, yaw``; the lateral and longitudinal

@@ -381,7 +381,8 @@ fn is_short(job: &Job) -> bool {
 /// 0.001 s) or ``{"controller": "wheel_speed", "kp", "ki", "tau_max", "period", "schedule":
 /// [(t_start, [omega_0, ..., omega_{W-1}]), ...]}`` (wheel rates [rad/s]): a per-wheel PI
 /// (gains ``kp`` [N·m·s/rad], ``ki`` [N·m/rad] ``>= 0``) with anti-windup and the torque limit
-/// ``tau_max`` [N·m] ``> 0``. A bad value raises ``ConfigError`` naming ``torque.<field>``
+/// ``tau_max`` [N·m] ``> 0`` (with ``motor.dc`` the outputs and ``tau_max`` are volts, the gains
+/// V·s/rad and V/rad). A bad value raises ``ConfigError`` naming ``torque.<field>``
 /// (``torque.kp``, ``torque.schedule[1].t_start``).
 ///
 /// ``q0`` (nq,): initial configuration (default: ``robot.equilibrium(terrain=terrain)``);
@@ -893,7 +894,8 @@ impl Trajectory {
     }
 
     /// Motor torques in force (T, W) [N·m]: the delivered torques (the commanded ones clamped by
-    /// the robot's ``motor.limits``, if any).
+    /// the robot's ``motor.limits``, if any; with ``motor.dc`` the motors' torques for the
+    /// commanded voltages).
     #[getter]
     fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let tr = &self.trajectory;

@@ -138,8 +138,8 @@ impl Sim {
         guarded(|| self.sim.reset(q0.as_deref(), v0.as_deref()))
     }
 
-    /// Advances exactly ``dt`` with the torques ``tau`` (W,) [N·m] held; returns the new
-    /// ``(q, v)`` (copies).
+    /// Advances exactly ``dt`` with the torques ``tau`` (W,) [N·m] held (armature voltages [V]
+    /// with ``motor.dc``); returns the new ``(q, v)`` (copies).
     ///
     /// ``ConfigError`` for a ``tau`` of the wrong size or with NaN/inf (nothing changes then).
     /// A failed integration raises the ``SolverError`` subclass (``TooManySteps``,

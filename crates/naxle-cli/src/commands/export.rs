@@ -56,12 +56,9 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
             path: path.display().to_string(),
             source: e,
         };
-        let value: Value = serde_json::from_slice(data).map_err(|e| McapError::Format {
-            path: topic.into(),
-            reason: format!("message at {log_time} ns is not JSON: {e}"),
-        })?;
+        let value: &Value = data;
         let mut cells = Vec::new();
-        flatten("", &value, &mut cells);
+        flatten("", value, &mut cells);
         if !tables.contains_key(topic) {
             let file = File::create(&path).map_err(io)?;
             let columns: Vec<String> = cells.iter().map(|(k, _)| k.clone()).collect();

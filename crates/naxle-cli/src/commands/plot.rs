@@ -5,6 +5,7 @@ use std::sync::Once;
 
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
+use naxle_core::{DriveConfig, ScenarioConfig};
 use naxle_mcap::{read_recording, Recording};
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
@@ -81,7 +82,10 @@ pub fn run(args: PlotArgs) -> Result<Outcome> {
 }
 
 fn wheel_label(j: usize) -> String {
-    format!("wheel {j} ({})", if j % 2 == 0 { "right" } else { "left" })
+    format!(
+        "wheel {j} ({})",
+        if j.is_multiple_of(2) { "right" } else { "left" }
+    )
 }
 
 /// The most wheels a figure draws a curve for: a legend of more is unreadable (and a hostile
@@ -126,7 +130,48 @@ fn v_index(rec: &Recording, name: &str) -> Option<usize> {
     rec.v_names.iter().position(|n| n == name)
 }
 
+/// The drive of the recorded run, when it had one: the `[drive]` table of the scenario file
+/// attached to the recording, else the recording's `torque` metadata entry (where the writer
+/// stores the drive table, `{"controller": "twist", …}`: runs of a preset have no attachment).
+/// Both are read by the core's readers (`ScenarioConfig`, `DriveConfig`).
+fn recorded_drive(rec: &Recording) -> Option<DriveConfig> {
+    let attached = rec.attachments.iter().find_map(|a| {
+        let text = std::str::from_utf8(&a.data).ok()?;
+        let json = a.media_type == "application/json" || a.name.ends_with(".json");
+        let config = if json {
+            ScenarioConfig::from_json_str(text, &a.name)
+        } else {
+            ScenarioConfig::from_toml_str(text, &a.name)
+        };
+        config.ok()
+    });
+    match attached {
+        Some(config) => config.drive,
+        None => serde_json::from_value(rec.metadata.get("torque")?.clone()).ok(),
+    }
+}
+
+/// The points of the commanded path of a twist-driven run: the exact unicycle path of the
+/// commanded `(v, ω)` ([`naxle_core::TwistConfig::commanded_path`]) from the pose `(x, y, yaw)`
+/// of the first sample, over the recorded time span. `None` for any other run, or when the
+/// recording lacks what it needs (no `yaw` entry, non-finite values).
+fn commanded_path(rec: &Recording) -> Option<Vec<(f64, f64)>> {
+    let Some(DriveConfig::Twist(twist)) = recorded_drive(rec) else {
+        return None;
+    };
+    let tr = &rec.trajectory;
+    let pose = |name: &str| index(rec, name).map(|i| entry(&tr.q, tr.nq, 0, i));
+    let (x0, y0, yaw0) = (pose("x")?, pose("y")?, pose("yaw")?);
+    let (t0, t_end) = (*tr.t.first()?, *tr.t.last()?);
+    // Arcs drawn as chords of at most 1/4000 of the span (and 1 ms).
+    let dt = ((t_end - t0) / 4000.0).max(1e-3);
+    let path = twist.commanded_path(x0, y0, yaw0, t0, t_end, dt).ok()?;
+    Some(path.iter().map(|p| (p[1], p[2])).collect())
+}
+
 /// The figures of a recording: the paper's Figs. 5–12, normal loads and the energy balance.
+/// The path figure (`path_xy.png`) also draws the commanded path when the run was driven by the
+/// twist controller (see `commanded_path`).
 ///
 /// Every value is looked up with its bounds checked: an entry a recording lacks (a name beyond
 /// `nq`, a short array, no `x`, `y`, `z` in a model of fewer coordinates) is NaN and is not
@@ -189,12 +234,17 @@ pub fn figures(rec: &Recording) -> Vec<Figure> {
             title: "Path of the centre of mass (paper Fig. 7)".into(),
             x_label: "x [m]",
             y_label: "y [m]",
-            series: vec![Series {
+            series: std::iter::once(Series {
                 label: "centre of mass".into(),
                 points: (0..rec.len())
                     .map(|k| (q(k, Some(0)), q(k, Some(1))))
                     .collect(),
-            }],
+            })
+            .chain(commanded_path(rec).map(|points| Series {
+                label: "commanded (v, ω), unicycle".into(),
+                points,
+            }))
+            .collect(),
         },
         fig(
             "height_z.png",
@@ -390,6 +440,67 @@ mod tests {
                 assert!(s.points[1..].iter().all(|p| p.1.is_nan()), "{}", fig.file);
             }
         }
+    }
+
+    fn path_figure(rec: &Recording) -> Figure {
+        figures(rec)
+            .into_iter()
+            .find(|f| f.file == "path_xy.png")
+            .expect("the path figure")
+    }
+
+    /// `naxle run` of a twist-driven scenario, then `naxle plot`: the path figure has the
+    /// achieved and the commanded path, for a scenario file (read from the attachment) and for
+    /// a preset (no attachment: read from the metadata); a torque-driven run has the achieved
+    /// path alone.
+    #[test]
+    fn path_figure_of_a_twist_run_has_the_commanded_path() {
+        let dir = tempfile::tempdir().unwrap();
+        let example =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/square_gravel.toml");
+        let out = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+        let cli = |args: &[&str]| {
+            let mut all = vec!["naxle"];
+            all.extend_from_slice(args);
+            assert_eq!(crate::main_from_args(all), 0, "{args:?}");
+        };
+        let run = |scenario: &[&str], output: &str| {
+            let output = out(output);
+            let mut args = vec!["run"];
+            args.extend_from_slice(scenario);
+            args.extend_from_slice(&["--t-end", "1.5", "--dt-out", "0.01", "-q", "-o", &output]);
+            cli(&args);
+        };
+        run(&[&example.to_string_lossy()], "file.mcap");
+        run(&["--preset", "square-ice"], "preset.mcap");
+        run(&["--preset", "paper-case1"], "torque.mcap");
+        cli(&["plot", &out("file.mcap"), "-o", &out("plots")]);
+        let png = std::fs::read(dir.path().join("plots/path_xy.png")).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+
+        for name in ["file.mcap", "preset.mcap"] {
+            let rec = read_recording(dir.path().join(name)).unwrap();
+            assert_eq!(rec.attachments.is_empty(), name == "preset.mcap");
+            let fig = path_figure(&rec);
+            assert_eq!(fig.series.len(), 2, "{name}");
+            let (achieved, commanded) = (&fig.series[0].points, &fig.series[1].points);
+            // The commanded path starts at the first sample's pose: 1 s straight ahead at
+            // 0.5 m/s (the rest pose's yaw is 0), then turns on the spot.
+            assert_eq!(commanded[0], achieved[0], "{name}");
+            let (x0, y0) = commanded[0];
+            let (x1, y1) = commanded[commanded.len() - 1];
+            assert!(
+                (x1 - x0 - 0.5).abs() < 1e-9 && (y1 - y0).abs() < 1e-9,
+                "{name}: {x1} {y1}"
+            );
+            assert!(fig.series[1].label.contains("commanded"));
+        }
+        // The attachment alone suffices (the metadata cleared).
+        let mut rec = read_recording(dir.path().join("file.mcap")).unwrap();
+        rec.metadata = serde_json::Value::Null;
+        assert_eq!(path_figure(&rec).series.len(), 2);
+        let rec = read_recording(dir.path().join("torque.mcap")).unwrap();
+        assert_eq!(path_figure(&rec).series.len(), 1);
     }
 
     #[test]

@@ -42,9 +42,43 @@ pub struct RunArgs {
         next_help_heading = "Solver options (replace the scenario's [solver] values)"
     )]
     pub solver: scenario::SolverFlags,
+    /// Record the traction force of every wheel as arrows on `/naxle/forces` (50 Hz).
+    #[arg(long)]
+    pub forces: bool,
+    /// Time base of the recording's log times: `sim` (the run starts at 0) or `wall` (it
+    /// starts at the wall-clock time of the run, so a viewer shows its date).
+    #[arg(long, value_name = "BASE", value_enum, default_value_t = TimeBaseArg::Sim)]
+    pub time_base: TimeBaseArg,
+    /// Serve the run on a Foxglove WebSocket while it records (open it in Foxglove with
+    /// "Open connection" → `ws://localhost:8765`).
+    #[arg(long)]
+    pub live: bool,
+    /// Port of the live view (0: any free port; the address is printed on stderr).
+    #[arg(long, value_name = "PORT", default_value_t = 8765, requires = "live")]
+    pub port: u16,
+    /// Address the live view listens on (`0.0.0.0` to serve other machines).
+    #[arg(
+        long,
+        value_name = "ADDRESS",
+        default_value = "127.0.0.1",
+        requires = "live"
+    )]
+    pub host: String,
+    /// Pace the run at this many times real time (default: as fast as possible).
+    #[arg(long, value_name = "FACTOR", value_parser = scenario::positive_f64)]
+    pub realtime: Option<f64>,
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `--time-base`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TimeBaseArg {
+    /// Simulated time: the run starts at 0.
+    Sim,
+    /// The wall-clock time of the run.
+    Wall,
 }
 
 impl RunArgs {
@@ -136,8 +170,28 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
         );
         bar
     };
-    let mut recorder = McapRecorder::create(&output, &sc.model, &sc.world.terrain, info)
-        .with_context(|| format!("cannot create {}", output.display()))?;
+    let options = naxle_mcap::RecordOptions {
+        time_base: match args.time_base {
+            TimeBaseArg::Wall => naxle_mcap::TimeBase::Wall,
+            TimeBaseArg::Sim => naxle_mcap::TimeBase::Sim,
+        },
+        forces: args.forces,
+        live: args.live.then(|| naxle_mcap::LiveOptions {
+            host: args.host.clone(),
+            port: args.port,
+        }),
+        realtime: args.realtime,
+    };
+    let mut recorder =
+        McapRecorder::create_with(&output, &sc.model, &sc.world.terrain, info, options)
+            .with_context(|| format!("cannot create {}", output.display()))?;
+    if let Some(port) = recorder.live_port() {
+        // Always shown (also with --quiet): a client needs the address.
+        eprintln!(
+            "live view on ws://{}:{port} (Foxglove: Open connection → Foxglove WebSocket)",
+            args.host
+        );
+    }
     let start = Instant::now();
     let mut progress = Progress {
         bar: bar.clone(),

@@ -168,6 +168,10 @@ pub struct MotorConfig {
     /// beyond MODEL.md, see `docs/model.md`, "Motor limits").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limits: Option<MotorLimitsConfig>,
+    /// Voltage-driven DC motor (default: none; exclusive with `limits`): every input of the
+    /// wheel is then the armature voltage [V] (`docs/model.md`, "Motor limits").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dc: Option<DcMotorConfig>,
 }
 
 /// The torque–speed envelope of a DC motor with a current limit and an optional power limit:
@@ -183,6 +187,30 @@ pub struct MotorLimitsConfig {
     /// Mechanical power limit `P` [W] (> 0; default none): `|τ θm'| ≤ P`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub power_limit: Option<PerWheel>,
+}
+
+/// A voltage-driven DC motor with a gearbox (quasi-static armature, no inductance): the input of
+/// the wheel is the armature voltage `u` [V], and the torque delivered on the gearbox output side
+/// `θm` is `τ = G k_t i`, `i = clamp((clamp(u, −V_s, V_s) − k_e G θm') / R, −i_max, i_max)`
+/// (`docs/model.md`, "Motor limits"). `motor.inertia` is then the inertia reflected to `θm`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DcMotorConfig {
+    /// Torque constant `k_t` [N·m/A] (> 0), scalar or per wheel.
+    pub torque_constant: PerWheel,
+    /// Back-EMF constant `k_e` [V·s/rad] (> 0), scalar or per wheel.
+    pub back_emf_constant: PerWheel,
+    /// Winding (armature) resistance `R` [Ω] (> 0), scalar or per wheel.
+    pub resistance: PerWheel,
+    /// Gear ratio `G` (> 0, default 1): motor shaft rate over `θm'`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gear_ratio: Option<PerWheel>,
+    /// Current limit `i_max` [A] (> 0; default none): `|i| ≤ i_max`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_limit: Option<PerWheel>,
+    /// Supply voltage `V_s` [V] (> 0; default none): the input is clamped to `|u| ≤ V_s`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supply_voltage: Option<PerWheel>,
 }
 
 /// The intermediate suspension mass of every wheel.
@@ -303,6 +331,7 @@ impl RobotConfig {
                 damping: 0.0,
                 backlash: 0.0,
                 limits: None,
+                dc: None,
             },
             particle: Some(ParticleConfig { mass: 0.04.into() }),
             upper: Some(stage(180.0, 55.0)),

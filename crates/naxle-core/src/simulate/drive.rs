@@ -85,7 +85,8 @@ pub struct WheelSpeedPiConfig {
     pub kp: f64,
     /// Integral gain `k_i` [N·m/rad] (≥ 0).
     pub ki: f64,
-    /// Torque limit `τ_max` [N·m] (> 0): `|τ_j| ≤ τ_max`.
+    /// Torque limit `τ_max` [N·m] (> 0): `|τ_j| ≤ τ_max`. With `motor.dc` the outputs are
+    /// armature voltages and `τ_max` is a voltage limit [V] (`docs/control.md`).
     pub tau_max: f64,
     /// Control period [s] (> 0; default 0.001), used by [`DriveConfig`] (ignored by `build`).
     #[serde(default = "default_period")]
@@ -167,7 +168,7 @@ pub struct TwistConfig {
     pub kp: f64,
     /// Integral gain of the wheel PI `k_i` [N·m/rad] (≥ 0).
     pub ki: f64,
-    /// Torque limit `τ_max` [N·m] (> 0).
+    /// Torque limit `τ_max` [N·m] (> 0; volts with `motor.dc`).
     pub tau_max: f64,
     /// ICR expansion factor `χ` (≥ 1; default 1: the kinematic track `2b`).
     #[serde(default = "one")]
@@ -209,6 +210,120 @@ impl TwistConfig {
             side,
             setpoint: vec![0.0; model.n_wheels],
         })
+    }
+}
+
+/// The most points [`TwistConfig::commanded_path`] returns.
+const MAX_PATH_POINTS: usize = 10_000_000;
+
+/// `sin(u) / u`, 1 at 0 (its Taylor series near 0, where the quotient loses digits).
+fn sinc(u: f64) -> f64 {
+    if u.abs() < 1e-4 {
+        1.0 - u * u / 6.0
+    } else {
+        u.sin() / u
+    }
+}
+
+impl TwistConfig {
+    /// The **commanded path**: the poses `[t, x, y, ψ]` [s, m, m, rad] of a unicycle that starts
+    /// at `(x0, y0, ψ0)` at time `t0` and follows the commands of `schedule` exactly
+    /// (`x' = v cos ψ`, `y' = v sin ψ`, `ψ' = ω`; zero before the first entry), up to `t_end`.
+    /// This is the path the twist controller asks for; how far the robot's path departs from it
+    /// is the skid (docs/control.md).
+    ///
+    /// The commands are piecewise constant, so each piece is integrated in closed form (a
+    /// segment, or an arc of radius `v / ω`): the poses are exact, not a numerical integration.
+    /// They are returned at `t0`, at every command breakpoint in `(t0, t_end)` (the corners of a
+    /// square schedule are points of the path) and on an even grid of spacing at most `dt`
+    /// inside each piece, ending at `t_end`. The control period and the gains do not enter: the
+    /// controller's own zero-order hold shifts a command change by less than one period.
+    ///
+    /// # Errors
+    /// [`NaxleError::InvalidParameter`] naming `schedule[i].t_start` (not finite or not strictly
+    /// increasing), `x0`, `y0`, `yaw0`, `t0` (not finite), `t_end` (not finite or before `t0`),
+    /// `dt` (not finite and > 0, or more than 10⁷ points);
+    /// [`NaxleError::NonFiniteInput`] naming `schedule[i] values`.
+    pub fn commanded_path(
+        &self,
+        x0: f64,
+        y0: f64,
+        yaw0: f64,
+        t0: f64,
+        t_end: f64,
+        dt: f64,
+    ) -> Result<Vec<[f64; 4]>> {
+        let segments = self
+            .schedule
+            .iter()
+            .map(|&(t, v, w)| (t, vec![v, w]))
+            .collect();
+        let schedule = SetpointSchedule::new("schedule", "values", segments, 2)?;
+        for (name, x) in [("x0", x0), ("y0", y0), ("yaw0", yaw0), ("t0", t0)] {
+            if !x.is_finite() {
+                return Err(invalid(name, x, "must be finite"));
+            }
+        }
+        if !(t_end.is_finite() && t_end >= t0) {
+            return Err(invalid("t_end", t_end, "must be finite and >= t0"));
+        }
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(invalid("dt", dt, "must be finite and > 0"));
+        }
+        // The pieces: from t0 through every breakpoint inside (t0, t_end) to t_end.
+        let mut bounds = vec![t0];
+        let mut t = t0;
+        while let Some(b) = schedule.next_breakpoint(t).filter(|&b| b < t_end) {
+            bounds.push(b);
+            t = b;
+        }
+        bounds.push(t_end);
+        let counts: Vec<usize> = bounds
+            .windows(2)
+            .map(|w| {
+                ((w[1] - w[0]) / dt)
+                    .ceil()
+                    .max(1.0)
+                    .min(MAX_PATH_POINTS as f64) as usize
+            })
+            .collect();
+        let total = counts.iter().fold(1usize, |n, &c| n.saturating_add(c));
+        if total > MAX_PATH_POINTS {
+            return Err(invalid(
+                "dt",
+                dt,
+                format!("gives {total} points, more than {MAX_PATH_POINTS}"),
+            ));
+        }
+        let mut path = Vec::with_capacity(total);
+        let (mut x, mut y, mut yaw) = (x0, y0, yaw0);
+        path.push([t0, x, y, yaw]);
+        if t_end == t0 {
+            return Ok(path);
+        }
+        for (w, &n) in bounds.windows(2).zip(&counts) {
+            let (a, b) = (w[0], w[1]);
+            let cmd = schedule.at(a);
+            let (v, omega) = (cmd[0], cmd[1]);
+            for i in 1..=n {
+                let s = if i == n {
+                    b - a
+                } else {
+                    (b - a) * i as f64 / n as f64
+                };
+                let half = 0.5 * omega * s;
+                let chord = v * s * sinc(half);
+                path.push([
+                    a + s,
+                    x + chord * (yaw + half).cos(),
+                    y + chord * (yaw + half).sin(),
+                    yaw + omega * s,
+                ]);
+            }
+            let end = path[path.len() - 1];
+            (x, y, yaw) = (end[1], end[2], end[3]);
+        }
+        Ok(path)
     }
 }
 

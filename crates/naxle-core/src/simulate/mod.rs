@@ -126,13 +126,35 @@ pub struct RunSummary {
     pub error: Option<NaxleError>,
 }
 
-/// The ODE of the robot, with the held torques.
-struct RobotOde<'a> {
+/// The ODE of the robot, `y = (q, v, W_in, W_diss)` with the torques held: the right-hand side
+/// [`run`] and [`Sim::step`] integrate (no per-wheel outputs, no sampling). Public so that the
+/// bare integration work of a step can be measured on its own (`benches/benches/step.rs`): an
+/// [`Integrator`] from [`SolverSettings::integrator`] over `[t, t + dt]` on it is what
+/// [`Sim::step`] does inside.
+pub struct RobotOde<'a> {
     model: &'a Model,
     world: &'a World,
     tau: Vec<f64>,
     /// Scratch for the delivered torques (size `W`).
     delivered: Vec<f64>,
+}
+
+impl<'a> RobotOde<'a> {
+    /// The ODE of `model` in `world` with the commanded torques `tau` (size `W`) held.
+    ///
+    /// # Errors
+    /// [`NaxleError::DimensionMismatch`] / [`NaxleError::NonFiniteInput`] naming `tau`;
+    /// [`NaxleError::InvalidParameter`] when `world` does not suit the model.
+    pub fn new(model: &'a Model, world: &'a World, tau: &[f64]) -> Result<RobotOde<'a>> {
+        check_vec("tau", tau, model.n_wheels)?;
+        world.check_model(model)?;
+        Ok(RobotOde {
+            model,
+            world,
+            tau: tau.to_vec(),
+            delivered: vec![0.0; model.n_wheels],
+        })
+    }
 }
 
 impl OdeSystem for RobotOde<'_> {
@@ -156,7 +178,7 @@ impl OdeSystem for RobotOde<'_> {
 /// torques `tau` held: `(q', v', P_in, P_diss)`. The one definition, used by the driver ([`run`])
 /// and by the stepping simulator ([`Sim`]). The motors deliver [`Model::delivered_torques`]
 /// (computed into `delivered`, size `W`; the commanded torques themselves without
-/// `motor.limits`), and `P_in = Σ τ_delivered θm'`. The integrator needs only q', v' and the
+/// `motor.limits` or `motor.dc`, whose inputs are voltages), and `P_in = Σ τ_delivered θm'`. The integrator needs only q', v' and the
 /// power terms: no per-wheel outputs are computed.
 pub(crate) fn robot_rhs(
     model: &Model,
@@ -170,7 +192,7 @@ pub(crate) fn robot_rhs(
     let (q, v) = (&y[..nq], &y[nq..nq + nv]);
     let (qdot, rest) = dy.split_at_mut(nq);
     let (vdot, energy) = rest.split_at_mut(nv);
-    let tau = if model.motor_limits.is_some() {
+    let tau = if model.has_motor_model() {
         model.delivered_torques(tau, v, delivered);
         &*delivered
     } else {
