@@ -10,7 +10,7 @@ accept any array-like (``numpy.asarray`` semantics) and raise ``ConfigError`` ("
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from os import PathLike
-from typing import Any, ClassVar, TypeAlias, TypedDict, final
+from typing import Any, ClassVar, Literal, TypeAlias, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -494,13 +494,27 @@ class Trajectory:
     def __len__(self) -> int:
         """Number of samples ``T``."""
 
-    def to_mcap(self, path: str | PathLike[str]) -> None:
+    def to_mcap(
+        self,
+        path: str | PathLike[str],
+        *,
+        forces: bool = False,
+        time_base: Literal["sim", "wall"] = "sim",
+        live: int | None = None,
+        live_host: str = "127.0.0.1",
+        realtime: float | None = None,
+    ) -> None:
         """Writes the trajectory to an MCAP file at ``path``, in the layout of ``naxle run``
-        (topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``, ``/naxle/energy``,
-        ``/tf``, ``/scene``; a ``naxle`` metadata record with the robot, surface, torque and
-        solver configuration; a ``naxle.error`` record for a failed run). ``read_mcap`` reads
-        it back with ``t``, ``q``, ``v`` equal bit for bit. Raises ``RecordingError`` (an
-        ``OSError``) when the file cannot be written."""
+        (protobuf topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``,
+        ``/naxle/energy``, ``/tf``, the scene, the trail and the terrain; a ``naxle`` metadata
+        record with the robot, surface, torque and solver configuration; a ``naxle.error``
+        record for a failed run; ``docs/recording.md``). ``read_mcap`` reads it back with ``t``,
+        ``q``, ``v`` equal bit for bit. ``forces=True`` adds the traction arrows
+        (``/naxle/forces``); ``time_base="wall"`` stamps the messages from now instead of 0.
+        ``live=PORT`` serves the run on a Foxglove WebSocket (``live_host``, default
+        ``127.0.0.1``) while it is written, at ``realtime`` times real time (``None``: as fast
+        as possible). Raises ``RecordingError`` (an ``OSError``) when the file cannot be written
+        and ``ValueError`` for a bad option."""
 
 @final
 class Recording:

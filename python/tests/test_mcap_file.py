@@ -258,3 +258,142 @@ def test_read_mcap_errors_name_the_path(tmp_path: Path) -> None:
     traj = naxle.simulate(robot, surface, torque, 0.01, dt_out=0.01)
     with pytest.raises(naxle.RecordingError, match="no_such_dir"):
         traj.to_mcap(tmp_path / "no_such_dir" / "x.mcap")
+
+
+def test_to_mcap_options_forces_time_base_and_bad_values(tmp_path: Path) -> None:
+    import time
+
+    naxle = pytest.importorskip("naxle")
+    robot, surface, torque, _ = naxle.scenario("paper-case1")
+    traj = naxle.simulate(robot, surface, torque, 0.1, dt_out=0.01)
+    path = tmp_path / "forces.mcap"
+    before = time.time_ns()
+    traj.to_mcap(path, forces=True, time_base="wall")
+    _, messages, metadata, _ = read_all(path)
+    forces = [(m, p) for _, c, m, p in messages if c.topic == "/naxle/forces"]
+    assert len(forces) == 6, "every 20 ms of simulated time"
+    arrows = forces[-1][1].entities[0].arrows  # (at rest at t = 0: no force, no arrow)
+    assert len(arrows) == N_WHEELS and all(a.shaft_length > 0 for a in arrows)
+    state = [m for _, c, m, _ in messages if c.topic == "/naxle/state"]
+    assert state[0].log_time >= before
+    assert state[-1].log_time - state[0].log_time == 100_000_000
+    meta = {m.name: m.metadata for m in metadata}["naxle"]
+    assert meta["time_base"] == "wall" and int(meta["time_offset_ns"]) == state[0].log_time
+    rec = naxle.read_mcap(path)
+    assert (rec.t == traj.t).all() and (rec.q == traj.q).all()
+    with pytest.raises(ValueError, match="time_base"):
+        traj.to_mcap(tmp_path / "x.mcap", time_base="gps")
+    with pytest.raises(ValueError, match="realtime"):
+        traj.to_mcap(tmp_path / "x.mcap", realtime=0.0)
+    assert not (tmp_path / "x.mcap").exists()
+
+
+def test_to_mcap_serves_a_live_view_while_it_writes(tmp_path: Path) -> None:
+    """A Foxglove client's WebSocket handshake succeeds while `to_mcap(live=...)` replays the
+    run at real time; the file still gets every sample."""
+    import socket
+    import threading
+    import time
+
+    naxle = pytest.importorskip("naxle")
+    robot, surface, torque, _ = naxle.scenario("paper-case1")
+    traj = naxle.simulate(robot, surface, torque, 0.6, dt_out=0.01)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    replies: list[bytes] = []
+
+    def client() -> None:
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            try:
+                conn = socket.create_connection(("127.0.0.1", port), timeout=2)
+            except OSError:
+                time.sleep(0.02)
+                continue
+            with conn:
+                conn.sendall(
+                    b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+                    b"Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                    b"Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n")
+                replies.append(conn.recv(4096))
+            return
+
+    thread = threading.Thread(target=client)
+    thread.start()
+    path = tmp_path / "live.mcap"
+    traj.to_mcap(path, live=port, realtime=1.0)
+    thread.join()
+    assert replies and replies[0].startswith(b"HTTP/1.1 101"), replies
+    assert b"foxglove.sdk.v1" in replies[0]
+    assert len(naxle.read_mcap(path)) == len(traj) == 61
+
+
+def test_the_foxglove_layout_plots_fields_the_recording_has(recording: Path) -> None:
+    """Every plot path of docs/foxglove/naxle-layout.json names a topic of the recording and a
+    field its messages have; the 3D panel shows topics the recording has."""
+    import re
+
+    layout = json.loads((REPO / "docs/foxglove/naxle-layout.json").read_text())
+    _, messages, _, _ = read_all(recording)
+    last: dict[str, Any] = {}
+    for _, c, _, p in messages:
+        last[c.topic] = p
+    paths = [p["value"] for key, cfg in layout["configById"].items() if key.startswith("Plot!")
+             for p in cfg["paths"]]
+    assert len(paths) >= 10
+    for path in paths:
+        topic, _, fields = path.partition(".")
+        value = last[topic]
+        for part in fields.split("."):
+            m = re.fullmatch(r"(\w+)(?:\[(\d+)\])?", part)
+            assert m, path
+            value = getattr(value, m.group(1))
+            if m.group(2) is not None:
+                value = value[int(m.group(2))]
+        assert isinstance(value, float), path
+    three_d = layout["configById"]["3D!naxle"]
+    assert set(three_d["topics"]) <= set(last) | {"/naxle/forces"}
+    assert three_d["followTf"] == "base_link"
+    # Every panel of the mosaic is configured.
+    def panels(node: Any) -> list[str]:
+        return [node] if isinstance(node, str) else panels(node["first"]) + panels(node["second"])
+    assert sorted(panels(layout["layout"])) == sorted(layout["configById"])
+
+
+def test_docs_recording_names_every_field_of_every_naxle_message(recording: Path) -> None:
+    text = (REPO / "docs/recording.md").read_text()
+    _, messages, _, _ = read_all(recording)
+    seen: dict[str, Any] = {}
+    for schema, c, _, p in messages:
+        if schema.name.startswith("naxle."):
+            seen[schema.name] = p
+    assert set(seen) == {"naxle.State", "naxle.Body", "naxle.Wheels", "naxle.Energy"}
+    names = set()
+    for proto in seen.values():
+        names |= {f.name for f in proto.DESCRIPTOR.fields}
+    names |= {f.name for f in seen["naxle.Wheels"].wheels[0].DESCRIPTOR.fields}
+    missing = sorted(n for n in names if f"`{n}`" not in text)
+    assert not missing, f"docs/recording.md does not name {missing}"
+    for topic in {c.topic for _, c, _, _ in messages} | {"/naxle/forces"}:
+        assert f"`{topic}`" in text, topic
+
+
+def test_runs_of_simulate_many_record_in_parallel_to_files_of_their_own(tmp_path: Path) -> None:
+    """Each recording has its own writer thread (and Foxglove context): files written from
+    threads at once are each the trajectory they were given."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    naxle = pytest.importorskip("naxle")
+    robot, _, torque, _ = naxle.scenario("paper-case1")
+    surfaces = ["loose_gravel", "ice", "dry_asphalt", "snow"]
+    trajs = naxle.simulate_many(
+        [{"robot": robot, "surface": s, "torque": torque, "t_end": 0.2, "dt_out": 0.005}
+         for s in surfaces])
+    paths = [tmp_path / f"{s}.mcap" for s in surfaces]
+    with ThreadPoolExecutor(4) as pool:
+        list(pool.map(lambda job: job[0].to_mcap(job[1]), zip(trajs, paths)))
+    for traj, path in zip(trajs, paths):
+        rec = naxle.read_mcap(path)
+        assert (rec.q == traj.q).all() and (rec.tau == traj.tau).all(), path.name
+        assert rec.metadata["surface"]["preset"] == path.stem

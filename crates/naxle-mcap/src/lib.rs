@@ -76,8 +76,8 @@ pub use info::{input_json, schedule_json, RunInfo, ScenarioFile};
 pub use live::LiveOptions;
 pub use reader::{read_recording, visit_messages, Recording, TopicInfo, MAX_RECORD_BYTES};
 pub use writer::{
-    temporary_path, write_trajectory, McapRecorder, OutputFile, RecordOptions, TimeBase,
-    VIEWER_PERIOD_NS,
+    temporary_path, write_trajectory, write_trajectory_with, McapRecorder, OutputFile,
+    RecordOptions, TimeBase, VIEWER_PERIOD_NS,
 };
 
 /// The per-sample topics of a recording, in the order they are written for one sample (the

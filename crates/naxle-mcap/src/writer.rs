@@ -111,12 +111,17 @@ const CHANNEL_TOPICS: [&str; CHANNELS] = [
 /// Samples a recorder may hold in its queue before the simulation waits for the writer.
 const QUEUE: usize = 1024;
 
+/// Samples sent to the writer together: one wake-up of the writer thread per batch, not per
+/// sample (a wake-up costs a few µs on a VM, as much as encoding a sample).
+const BATCH: usize = 32;
+
 /// Period of the viewer topics (`/naxle/trail`, `/naxle/forces`) in simulated time: 50 Hz.
 pub const VIEWER_PERIOD_NS: u64 = 20_000_000;
 
 /// What the simulation thread sends the writer thread.
 enum Job {
-    Sample(Box<SampleRecord>),
+    /// The first `n` samples of the batch.
+    Samples(Vec<SampleRecord>, usize),
     Finish(Box<FinishJob>),
 }
 
@@ -133,7 +138,8 @@ struct FinishJob {
 /// Writes a run to an MCAP file as it goes (see the crate docs for the layout).
 ///
 /// Encoding, compression and I/O run on a writer thread of the recorder's own, fed by a
-/// bounded queue of [`QUEUE`] samples: the simulation only copies each sample. A full queue
+/// bounded queue of [`QUEUE`] samples in batches of [`BATCH`]: the simulation only copies each
+/// sample. A full queue
 /// makes the simulation wait (no sample is ever dropped); a write error ends the writer, and the
 /// next sample (or [`McapRecorder::finish`]) returns it, with the operating system's message.
 ///
@@ -142,8 +148,11 @@ struct FinishJob {
 /// removes it, so an aborted run never leaves a half-written file under the final name.
 pub struct McapRecorder {
     tx: Option<SyncSender<Job>>,
-    /// Sample buffers the writer is done with.
-    recycled: Receiver<Box<SampleRecord>>,
+    /// Batches the writer is done with (their buffers are reused).
+    recycled: Receiver<Vec<SampleRecord>>,
+    /// The batch being filled, and how many of its samples are filled.
+    batch: Vec<SampleRecord>,
+    filled: usize,
     thread: Option<JoinHandle<Result<PathBuf, McapError>>>,
     path: PathBuf,
     nq: usize,
@@ -394,7 +403,7 @@ impl McapRecorder {
             realtime: options.realtime,
             pace_start: None,
         };
-        let (tx, rx) = sync_channel::<Job>(QUEUE);
+        let (tx, rx) = sync_channel::<Job>(QUEUE / BATCH);
         let (recycle, recycled) = std::sync::mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("naxle-mcap-writer".into())
@@ -412,6 +421,8 @@ impl McapRecorder {
         Ok(McapRecorder {
             tx: Some(tx),
             recycled,
+            batch: Vec::with_capacity(BATCH),
+            filled: 0,
             thread: Some(thread),
             path,
             nq: model.nq,
@@ -499,13 +510,31 @@ impl McapRecorder {
         self.first_ns.get_or_insert(ns);
         self.bounds.add(s.q[0], s.q[1]);
         self.figures.add(s);
-        let mut record = self
+        if self.filled == self.batch.len() {
+            self.batch.push(SampleRecord::default());
+        }
+        self.batch[self.filled].fill(ns, s, self.figures.initial_energy);
+        self.filled += 1;
+        if self.filled == BATCH {
+            self.send_batch()
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Sends the samples of the current batch to the writer.
+    fn send_batch(&mut self) -> Result<(), McapError> {
+        if self.filled == 0 {
+            return Ok(());
+        }
+        let next = self
             .recycled
             .try_recv()
-            .unwrap_or_else(|_| Box::new(SampleRecord::default()));
-        record.fill(ns, s, self.figures.initial_energy);
+            .unwrap_or_else(|_| Vec::with_capacity(BATCH));
+        let batch = std::mem::replace(&mut self.batch, next);
+        let n = std::mem::take(&mut self.filled);
         let sent = match &self.tx {
-            Some(tx) => tx.send(Job::Sample(record)).is_ok(),
+            Some(tx) => tx.send(Job::Samples(batch, n)).is_ok(),
             None => false,
         };
         if sent {
@@ -524,6 +553,7 @@ impl McapRecorder {
         if let Some(e) = self.failure.take() {
             return Err(e);
         }
+        self.send_batch()?;
         let metadata = self.metadata(summary);
         let error_record = summary.error.as_ref().map(|e| {
             let mut m = BTreeMap::new();
@@ -680,13 +710,15 @@ impl Sink {
     fn run(
         mut self,
         rx: Receiver<Job>,
-        recycle: std::sync::mpsc::Sender<Box<SampleRecord>>,
+        recycle: std::sync::mpsc::Sender<Vec<SampleRecord>>,
     ) -> Result<PathBuf, McapError> {
         loop {
             match rx.recv() {
-                Ok(Job::Sample(record)) => {
-                    self.sample(&record)?;
-                    let _ = recycle.send(record);
+                Ok(Job::Samples(batch, n)) => {
+                    for record in &batch[..n.min(batch.len())] {
+                        self.sample(record)?;
+                    }
+                    let _ = recycle.send(batch);
                 }
                 Ok(Job::Finish(job)) => return self.finish(*job),
                 // The recorder was dropped without `finish`: the temporary file goes with `self`.
@@ -885,10 +917,33 @@ pub fn write_trajectory(
     trajectory: &Trajectory,
     summary: &RunSummary,
 ) -> Result<PathBuf, McapError> {
+    write_trajectory_with(
+        path,
+        model,
+        world,
+        info,
+        trajectory,
+        summary,
+        RecordOptions::default(),
+    )
+}
+
+/// [`write_trajectory`] with `options`: with [`RecordOptions::live`] and
+/// [`RecordOptions::realtime`], the finished run is replayed on the live view at that pace
+/// while it is written.
+pub fn write_trajectory_with(
+    path: impl AsRef<Path>,
+    model: &Model,
+    world: &World,
+    info: RunInfo,
+    trajectory: &Trajectory,
+    summary: &RunSummary,
+    options: RecordOptions,
+) -> Result<PathBuf, McapError> {
     let invalid = |e: naxle_core::NaxleError| McapError::Invalid(e.to_string());
     trajectory.check(model).map_err(invalid)?;
     world.check_model(model).map_err(invalid)?;
-    let mut recorder = McapRecorder::create(path, model, &world.terrain, info)?;
+    let mut recorder = McapRecorder::create_with(path, model, &world.terrain, info, options)?;
     naxle_core::replay(model, world, trajectory, &mut recorder).map_err(invalid)?;
     if let Some(e) = recorder.failure.take() {
         return Err(e);

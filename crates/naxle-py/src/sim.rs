@@ -15,7 +15,7 @@ use naxle_core::{
     ScenarioConfig, SimOptions, SimOutput, SolverSettings, StopFlag, TorqueInput,
     TorqueSchedule as CoreSchedule, Trajectory as CoreTrajectory, World, SOLVER_OPTIONS,
 };
-use naxle_mcap::{write_trajectory, RunInfo};
+use naxle_mcap::RunInfo;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
@@ -988,12 +988,54 @@ impl Trajectory {
     }
 
     /// Writes the trajectory to an MCAP file at ``path``, in the layout of ``naxle run``
-    /// (topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``, ``/naxle/energy``,
-    /// ``/tf``, ``/scene``; a ``naxle`` metadata record with the robot, surface, torque and
-    /// solver configuration; a ``naxle.error`` record for a failed run). ``read_mcap`` reads
-    /// it back with ``t``, ``q``, ``v`` equal bit for bit. Raises ``RecordingError`` (an
-    /// ``OSError``) when the file cannot be written.
-    fn to_mcap(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+    /// (protobuf topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``,
+    /// ``/naxle/energy``, ``/tf``, the scene, the trail and the terrain; a ``naxle`` metadata
+    /// record with the robot, surface, torque and solver configuration; a ``naxle.error``
+    /// record for a failed run; ``docs/recording.md``). ``read_mcap`` reads it back with ``t``,
+    /// ``q``, ``v`` equal bit for bit. ``forces=True`` adds the traction arrows
+    /// (``/naxle/forces``); ``time_base="wall"`` stamps the messages from now instead of 0.
+    /// ``live=PORT`` serves the run on a Foxglove WebSocket (``live_host``, default
+    /// ``127.0.0.1``) while it is written, at ``realtime`` times real time (``None``: as fast
+    /// as possible). Raises ``RecordingError`` (an ``OSError``) when the file cannot be written
+    /// and ``ValueError`` for a bad option.
+    #[pyo3(signature = (path, *, forces = false, time_base = "sim", live = None,
+                        live_host = "127.0.0.1", realtime = None))]
+    #[allow(clippy::too_many_arguments)] // Python keyword arguments
+    fn to_mcap(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        forces: bool,
+        time_base: &str,
+        live: Option<u16>,
+        live_host: &str,
+        realtime: Option<f64>,
+    ) -> PyResult<()> {
+        let time_base = match time_base {
+            "sim" => naxle_mcap::TimeBase::Sim,
+            "wall" => naxle_mcap::TimeBase::Wall,
+            other => {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "time_base = {other:?}: expected \"sim\" or \"wall\""
+                )))
+            }
+        };
+        if let Some(f) = realtime {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "realtime = {f}: the real-time factor must be finite and > 0"
+                )));
+            }
+        }
+        let options = naxle_mcap::RecordOptions {
+            time_base,
+            forces,
+            live: live.map(|port| naxle_mcap::LiveOptions {
+                host: live_host.to_string(),
+                port,
+            }),
+            realtime,
+        };
         let info = RunInfo::from_parts(
             "python",
             &self.model,
@@ -1004,13 +1046,14 @@ impl Trajectory {
         );
         py.detach(|| {
             catch_unwind(AssertUnwindSafe(|| {
-                write_trajectory(
+                naxle_mcap::write_trajectory_with(
                     &path,
                     &self.model,
                     &self.world,
                     info,
                     &self.trajectory,
                     &self.summary,
+                    options,
                 )
             }))
         })
