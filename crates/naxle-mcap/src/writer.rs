@@ -386,10 +386,13 @@ impl McapRecorder {
                 + model.n_wheels as f64
                     * (model.wheel_mass + model.wheels.first().map_or(0.0, |w| w.particle_mass)));
         let sink = Sink {
-            writer,
-            path: shown,
-            channels,
-            sequence: 0,
+            out: Output {
+                writer,
+                path: shown,
+                channels,
+                sequence: 0,
+                live,
+            },
             encoder: Encoder::new(&geometry),
             geometry,
             forces: options.forces,
@@ -399,7 +402,6 @@ impl McapRecorder {
             last_point: None,
             trail_segments: 0,
             scene_written: false,
-            live,
             realtime: options.realtime,
             pace_start: None,
         };
@@ -675,12 +677,48 @@ fn channel_schema(k: usize) -> (String, Vec<u8>) {
     }
 }
 
-/// The writer thread's side: the MCAP writer and what it needs to encode the samples.
-struct Sink {
+/// Where the writer thread's messages go: the file, and the live view if there is one.
+struct Output {
     writer: mcap::Writer<BufWriter<OutputFile>>,
     path: String,
     channels: [u16; CHANNELS],
     sequence: u32,
+    /// The live view, when there is one: it gets every message the file gets.
+    live: Option<LiveServer>,
+}
+
+impl Output {
+    fn mcap_err(&self) -> impl Fn(mcap::McapError) -> McapError + '_ {
+        |source| McapError::from_mcap(self.path.clone(), source)
+    }
+
+    /// Writes one message of channel `ch` at `ns` (and sends it to the live view).
+    fn put(&mut self, ch: Ch, ns: u64, data: &[u8]) -> Result<(), McapError> {
+        if let Some(live) = &self.live {
+            live.log(ch as usize, ns, data);
+        }
+        let header = MessageHeader {
+            channel_id: self.channels[ch as usize],
+            sequence: self.sequence,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        let path = &self.path;
+        self.writer
+            .write_to_known_channel(&header, data)
+            .map_err(|source| McapError::from_mcap(path.clone(), source))
+    }
+
+    fn put_scene(&mut self, ch: Ch, ns: u64, update: &SceneUpdate) -> Result<(), McapError> {
+        let data = prost::Message::encode_to_vec(update);
+        self.put(ch, ns, &data)
+    }
+}
+
+/// The writer thread's side: the output and what it needs to encode the samples.
+struct Sink {
+    out: Output,
     geometry: Geometry,
     encoder: Encoder,
     forces: bool,
@@ -693,18 +731,12 @@ struct Sink {
     last_point: Option<([f64; 3], u64)>,
     trail_segments: u64,
     scene_written: bool,
-    /// The live view, when there is one: it gets every message the file gets.
-    live: Option<LiveServer>,
     realtime: Option<f64>,
     /// Wall clock and log time [ns] of the first paced sample.
     pace_start: Option<(std::time::Instant, u64)>,
 }
 
 impl Sink {
-    fn mcap_err(&self) -> impl Fn(mcap::McapError) -> McapError + '_ {
-        |source| McapError::from_mcap(self.path.clone(), source)
-    }
-
     /// Writes every queued sample until `finish`; returns the final path, or the first error
     /// (which ends the thread: the recorder's next send fails and fetches it).
     fn run(
@@ -731,28 +763,6 @@ impl Sink {
         }
     }
 
-    fn put(&mut self, ch: Ch, ns: u64, data: &[u8]) -> Result<(), McapError> {
-        if let Some(live) = &self.live {
-            live.log(ch as usize, ns, data);
-        }
-        let header = MessageHeader {
-            channel_id: self.channels[ch as usize],
-            sequence: self.sequence,
-            log_time: ns,
-            publish_time: ns,
-        };
-        self.sequence = self.sequence.wrapping_add(1);
-        let path = &self.path;
-        self.writer
-            .write_to_known_channel(&header, data)
-            .map_err(|source| McapError::from_mcap(path.clone(), source))
-    }
-
-    fn put_scene(&mut self, ch: Ch, ns: u64, update: &SceneUpdate) -> Result<(), McapError> {
-        let data = prost::Message::encode_to_vec(update);
-        self.put(ch, ns, &data)
-    }
-
     fn sample(&mut self, r: &SampleRecord) -> Result<(), McapError> {
         let ns = r.ns;
         if let Some(factor) = self.realtime {
@@ -767,35 +777,16 @@ impl Sink {
             }
         }
         // Each message is encoded into the encoder's buffer and written before the next.
-        macro_rules! put {
-            ($ch:expr, $encode:expr) => {{
-                let data: &[u8] = $encode;
-                if let Some(live) = &self.live {
-                    live.log($ch as usize, ns, data);
-                }
-                let header = MessageHeader {
-                    channel_id: self.channels[$ch as usize],
-                    sequence: self.sequence,
-                    log_time: ns,
-                    publish_time: ns,
-                };
-                self.sequence = self.sequence.wrapping_add(1);
-                let path = &self.path;
-                self.writer
-                    .write_to_known_channel(&header, data)
-                    .map_err(|source| McapError::from_mcap(path.clone(), source))?;
-            }};
-        }
-        let (g, enc) = (&self.geometry, &mut self.encoder);
-        put!(Ch::State, enc.state(r));
-        put!(Ch::Body, enc.body(g, r));
-        put!(Ch::Wheels, enc.wheels(g, r));
-        put!(Ch::Energy, enc.energy(r));
-        put!(Ch::Tf, enc.transforms(g, r));
+        let (g, enc, out) = (&self.geometry, &mut self.encoder, &mut self.out);
+        out.put(Ch::State, ns, enc.state(r))?;
+        out.put(Ch::Body, ns, enc.body(g, r))?;
+        out.put(Ch::Wheels, ns, enc.wheels(g, r))?;
+        out.put(Ch::Energy, ns, enc.energy(r))?;
+        out.put(Ch::Tf, ns, enc.transforms(g, r))?;
         if !self.scene_written {
             self.scene_written = true;
             let scene = messages::scene(&self.geometry, ns);
-            self.put_scene(Ch::Scene, ns, &scene)?;
+            self.out.put_scene(Ch::Scene, ns, &scene)?;
         }
         let point = [r.q[0], r.q[1], r.q[2]];
         self.last_point = Some((point, ns));
@@ -804,7 +795,7 @@ impl Sink {
             self.trail_to(point, ns)?;
             if self.forces {
                 let update = messages::forces(&self.geometry, ns, r, self.force_scale);
-                self.put_scene(Ch::Forces, ns, &update)?;
+                self.out.put_scene(Ch::Forces, ns, &update)?;
             }
         }
         Ok(())
@@ -817,7 +808,7 @@ impl Sink {
             if from != point {
                 let update = messages::trail_segment(ns, self.trail_segments, from, point);
                 self.trail_segments += 1;
-                self.put_scene(Ch::Trail, ns, &update)?;
+                self.out.put_scene(Ch::Trail, ns, &update)?;
             }
         }
         if finite {
@@ -835,25 +826,28 @@ impl Sink {
         // theirs: MCAP allows that in an indexed file), in a chunk of its own, so the chunks of
         // the samples keep their own time ranges.
         let terrain = terrain_update(&job.terrain, job.bounds, job.first_ns);
-        self.writer.flush().map_err(self.mcap_err())?;
-        self.put_scene(Ch::Terrain, job.first_ns, &terrain)?;
-        self.writer.flush().map_err(self.mcap_err())?;
-        self.writer
+        self.out.writer.flush().map_err(self.out.mcap_err())?;
+        self.out.put_scene(Ch::Terrain, job.first_ns, &terrain)?;
+        self.out.writer.flush().map_err(self.out.mcap_err())?;
+        self.out
+            .writer
             .write_metadata(&Metadata {
                 name: METADATA_NAME.into(),
                 metadata: job.metadata,
             })
-            .map_err(self.mcap_err())?;
+            .map_err(self.out.mcap_err())?;
         if let Some(m) = job.error_record {
-            self.writer
+            self.out
+                .writer
                 .write_metadata(&Metadata {
                     name: ERROR_METADATA_NAME.into(),
                     metadata: m,
                 })
-                .map_err(self.mcap_err())?;
+                .map_err(self.out.mcap_err())?;
         }
         if let Some(file) = &job.attachment {
-            self.writer
+            self.out
+                .writer
                 .attach(&Attachment {
                     log_time: 0,
                     create_time: 0,
@@ -861,10 +855,10 @@ impl Sink {
                     media_type: file.media_type.clone(),
                     data: Cow::Borrowed(&file.data),
                 })
-                .map_err(self.mcap_err())?;
+                .map_err(self.out.mcap_err())?;
         }
-        self.writer.finish().map_err(self.mcap_err())?;
-        let Sink { writer, path, .. } = self;
+        self.out.writer.finish().map_err(self.out.mcap_err())?;
+        let Output { writer, path, .. } = self.out;
         let io_err = |source| McapError::Io {
             path: path.clone(),
             source,
