@@ -859,6 +859,9 @@ def simulate(
     max_steps: int | None = None,
     dt_out: float | None = None,
     control_period: float | None = None,
+    live: int | None = None,
+    live_host: str = "127.0.0.1",
+    realtime: float | None = None,
 ) -> Trajectory:
     """Simulates ``robot`` on ``surface`` over ``terrain`` (a ``Terrain``, a component dict or
     list of them; default flat) from ``t = 0`` to ``t_end`` [s].
@@ -890,6 +893,12 @@ def simulate(
     tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
     fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
     output). ``None`` (the default of each) means the core's default.
+
+    ``live=PORT`` serves the run on a Foxglove WebSocket while it is simulated (on
+    ``live_host``, default ``127.0.0.1``; docs/recording.md), paced at ``realtime`` times real
+    time (``None``: as fast as possible): open ``ws://localhost:PORT`` in Foxglove. The call
+    returns when the live view has shown the whole run. A port in use raises ``RecordingError``;
+    ``realtime`` without ``live`` or not finite and > 0 raises ``ValueError``.
 
     The GIL is released while the simulation runs; a controller takes it back for each call.
     Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/

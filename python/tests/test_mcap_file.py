@@ -288,20 +288,20 @@ def test_to_mcap_options_forces_time_base_and_bad_values(tmp_path: Path) -> None
     assert not (tmp_path / "x.mcap").exists()
 
 
-def test_to_mcap_serves_a_live_view_while_it_writes(tmp_path: Path) -> None:
-    """A Foxglove client's WebSocket handshake succeeds while `to_mcap(live=...)` replays the
-    run at real time; the file still gets every sample."""
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def handshake_while(port: int, replies: list[bytes]) -> Any:
+    """A thread that connects to the live view on `port` as Foxglove does (a WebSocket upgrade
+    asking for `foxglove.sdk.v1`) and keeps the server's answer."""
     import socket
     import threading
     import time
-
-    naxle = pytest.importorskip("naxle")
-    robot, surface, torque, _ = naxle.scenario("paper-case1")
-    traj = naxle.simulate(robot, surface, torque, 0.6, dt_out=0.01)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    replies: list[bytes] = []
 
     def client() -> None:
         deadline = time.monotonic() + 10
@@ -321,12 +321,56 @@ def test_to_mcap_serves_a_live_view_while_it_writes(tmp_path: Path) -> None:
 
     thread = threading.Thread(target=client)
     thread.start()
+    return thread
+
+
+def test_to_mcap_serves_a_live_view_while_it_writes(tmp_path: Path) -> None:
+    """A Foxglove client's WebSocket handshake succeeds while `to_mcap(live=...)` replays the
+    run at real time; the file still gets every sample."""
+    naxle = pytest.importorskip("naxle")
+    robot, surface, torque, _ = naxle.scenario("paper-case1")
+    traj = naxle.simulate(robot, surface, torque, 0.6, dt_out=0.01)
+    port = free_port()
+    replies: list[bytes] = []
+    thread = handshake_while(port, replies)
     path = tmp_path / "live.mcap"
     traj.to_mcap(path, live=port, realtime=1.0)
     thread.join()
     assert replies and replies[0].startswith(b"HTTP/1.1 101"), replies
     assert b"foxglove.sdk.v1" in replies[0]
     assert len(naxle.read_mcap(path)) == len(traj) == 61
+
+
+def test_simulate_serves_a_live_view_while_a_python_controller_drives(tmp_path: Path) -> None:
+    """`simulate(..., live=PORT, realtime=...)`: served while it runs, paced, and the trajectory
+    is the one without the live view."""
+    import time
+
+    import numpy as np
+
+    naxle = pytest.importorskip("naxle")
+    robot = naxle.Robot()
+
+    def controller(t: float, q: Any, v: Any) -> Any:
+        return np.full(N_WHEELS, 0.5)
+
+    kwargs: dict[str, Any] = {"control_period": 0.01, "dt_out": 0.01}
+    plain = naxle.simulate(robot, "loose_gravel", controller, 0.5, **kwargs)
+    port = free_port()
+    replies: list[bytes] = []
+    thread = handshake_while(port, replies)
+    start = time.monotonic()
+    live = naxle.simulate(robot, "loose_gravel", controller, 0.5, live=port, realtime=1.0,
+                          **kwargs)
+    wall = time.monotonic() - start
+    thread.join()
+    assert replies and replies[0].startswith(b"HTTP/1.1 101"), replies
+    assert wall >= 0.45, f"paced at real time: {wall:.3f} s for 0.5 s"
+    assert (live.q == plain.q).all() and (live.tau == plain.tau).all()
+    with pytest.raises(ValueError, match="realtime"):
+        naxle.simulate(robot, "ice", "paper", 0.01, realtime=2.0)
+    with pytest.raises(ValueError, match="realtime"):
+        naxle.simulate(robot, "ice", "paper", 0.01, live=free_port(), realtime=-1.0)
 
 
 def test_the_foxglove_layout_plots_fields_the_recording_has(recording: Path) -> None:

@@ -331,7 +331,43 @@ impl McapRecorder {
         info: RunInfo,
         options: RecordOptions,
     ) -> Result<McapRecorder, McapError> {
-        let path = path.as_ref().to_path_buf();
+        McapRecorder::create_inner(Some(path.as_ref()), model, terrain, info, options)
+    }
+
+    /// A recorder without a file: the live view alone ([`RecordOptions::live`] must be set),
+    /// for a run that should be watched and not kept. [`McapRecorder::finish`] returns an empty
+    /// path.
+    pub fn live_only(
+        model: &Model,
+        terrain: &Terrain,
+        options: RecordOptions,
+    ) -> Result<McapRecorder, McapError> {
+        if options.live.is_none() {
+            return Err(McapError::Invalid(
+                "a recorder without a file needs a live view (RecordOptions::live)".into(),
+            ));
+        }
+        let info = RunInfo {
+            name: "live".into(),
+            robot: Value::Null,
+            surface: Value::Null,
+            terrain: Value::Null,
+            torque: Value::Null,
+            solver: Value::Null,
+            t_end: 0.0,
+            initial: Value::Null,
+            scenario_file: None,
+        };
+        McapRecorder::create_inner(None, model, terrain, info, options)
+    }
+
+    fn create_inner(
+        path: Option<&Path>,
+        model: &Model,
+        terrain: &Terrain,
+        info: RunInfo,
+        options: RecordOptions,
+    ) -> Result<McapRecorder, McapError> {
         if let Some(f) = options.realtime {
             if !(f.is_finite() && f > 0.0) {
                 return Err(McapError::Invalid(format!(
@@ -342,37 +378,42 @@ impl McapRecorder {
         if let Some(live) = &options.live {
             live.check()?;
         }
-        let shown = path.display().to_string();
-        let file = OutputFile::create(&path).map_err(|source| McapError::Io {
-            path: shown.clone(),
-            source,
-        })?;
+        let shown = path.map_or_else(|| "the live view".into(), |p| p.display().to_string());
         let mcap_err = |source| McapError::from_mcap(shown.clone(), source);
-        let mut writer = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            // Level 1: the fastest of zstd's levels; level 3 (the default) saves ~4 % of the
-            // bytes for ~25 % more time (docs/performance.md).
-            .compression_level(1)
-            // Chunks smaller than level 1's 512 KiB window keep zstd on its contiguous-input
-            // path (a frame that outgrows the window wraps zstd's input buffer onto the slower
-            // external-dictionary matcher).
-            .chunk_size(Some(256 << 10))
-            // zstd's worker threads would compete with the simulation for the cores.
-            .compression_threads(0)
-            .library(format!("naxle-mcap {}", env!("CARGO_PKG_VERSION")))
-            .profile("")
-            .create(BufWriter::new(file))
-            .map_err(mcap_err)?;
         let mut channels = [0u16; CHANNELS];
         let mut declared = Vec::with_capacity(CHANNELS);
+        let mut writer = None;
+        if let Some(path) = path {
+            let file = OutputFile::create(path).map_err(|source| McapError::Io {
+                path: shown.clone(),
+                source,
+            })?;
+            let mut w = WriteOptions::new()
+                .compression(Some(Compression::Zstd))
+                // Level 1: the fastest of zstd's levels; level 3 (the default) saves ~4 % of the
+                // bytes for ~25 % more time (docs/performance.md).
+                .compression_level(1)
+                // Chunks smaller than level 1's 512 KiB window keep zstd on its contiguous-input
+                // path (a frame that outgrows the window wraps zstd's input buffer onto the slower
+                // external-dictionary matcher).
+                .chunk_size(Some(256 << 10))
+                // zstd's worker threads would compete with the simulation for the cores.
+                .compression_threads(0)
+                .library(format!("naxle-mcap {}", env!("CARGO_PKG_VERSION")))
+                .profile("")
+                .create(BufWriter::new(file))
+                .map_err(mcap_err)?;
+            for (k, topic) in CHANNEL_TOPICS.iter().enumerate() {
+                let (name, data) = channel_schema(k);
+                let schema_id = w.add_schema(&name, "protobuf", &data).map_err(mcap_err)?;
+                channels[k] = w
+                    .add_channel(schema_id, topic, "protobuf", &BTreeMap::new())
+                    .map_err(mcap_err)?;
+            }
+            writer = Some(w);
+        }
         for (k, topic) in CHANNEL_TOPICS.iter().enumerate() {
             let (name, data) = channel_schema(k);
-            let schema_id = writer
-                .add_schema(&name, "protobuf", &data)
-                .map_err(mcap_err)?;
-            channels[k] = writer
-                .add_channel(schema_id, topic, "protobuf", &BTreeMap::new())
-                .map_err(mcap_err)?;
             declared.push((*topic, name, data));
         }
         let live = match &options.live {
@@ -411,7 +452,7 @@ impl McapRecorder {
             .name("naxle-mcap-writer".into())
             .spawn(move || sink.run(rx, recycle))
             .map_err(|source| McapError::Io {
-                path: path.display().to_string(),
+                path: path.map_or_else(String::new, |p| p.display().to_string()),
                 source,
             })?;
         let offset_ns = match options.time_base {
@@ -426,7 +467,7 @@ impl McapRecorder {
             batch: Vec::with_capacity(BATCH),
             filled: 0,
             thread: Some(thread),
-            path,
+            path: path.map(Path::to_path_buf).unwrap_or_default(),
             nq: model.nq,
             nv: model.nv,
             n_wheels: model.n_wheels,
@@ -679,7 +720,8 @@ fn channel_schema(k: usize) -> (String, Vec<u8>) {
 
 /// Where the writer thread's messages go: the file, and the live view if there is one.
 struct Output {
-    writer: mcap::Writer<BufWriter<OutputFile>>,
+    /// The file (`None` for [`McapRecorder::live_only`]).
+    writer: Option<mcap::Writer<BufWriter<OutputFile>>>,
     path: String,
     channels: [u16; CHANNELS],
     sequence: u32,
@@ -705,9 +747,12 @@ impl Output {
         };
         self.sequence = self.sequence.wrapping_add(1);
         let path = &self.path;
-        self.writer
-            .write_to_known_channel(&header, data)
-            .map_err(|source| McapError::from_mcap(path.clone(), source))
+        match &mut self.writer {
+            Some(w) => w
+                .write_to_known_channel(&header, data)
+                .map_err(|source| McapError::from_mcap(path.clone(), source)),
+            None => Ok(()),
+        }
     }
 
     fn put_scene(&mut self, ch: Ch, ns: u64, update: &SceneUpdate) -> Result<(), McapError> {
@@ -826,28 +871,33 @@ impl Sink {
         // theirs: MCAP allows that in an indexed file), in a chunk of its own, so the chunks of
         // the samples keep their own time ranges.
         let terrain = terrain_update(&job.terrain, job.bounds, job.first_ns);
-        self.out.writer.flush().map_err(self.out.mcap_err())?;
+        if let Some(w) = &mut self.out.writer {
+            w.flush().map_err(self.out.mcap_err())?;
+        }
         self.out.put_scene(Ch::Terrain, job.first_ns, &terrain)?;
-        self.out.writer.flush().map_err(self.out.mcap_err())?;
-        self.out
-            .writer
+        let Some(mut writer) = self.out.writer.take() else {
+            // The live view alone: nothing to finish.
+            return Ok(PathBuf::new());
+        };
+        let path = self.out.path.clone();
+        let mcap_err = |source| McapError::from_mcap(path.clone(), source);
+        writer.flush().map_err(mcap_err)?;
+        writer
             .write_metadata(&Metadata {
                 name: METADATA_NAME.into(),
                 metadata: job.metadata,
             })
-            .map_err(self.out.mcap_err())?;
+            .map_err(mcap_err)?;
         if let Some(m) = job.error_record {
-            self.out
-                .writer
+            writer
                 .write_metadata(&Metadata {
                     name: ERROR_METADATA_NAME.into(),
                     metadata: m,
                 })
-                .map_err(self.out.mcap_err())?;
+                .map_err(mcap_err)?;
         }
         if let Some(file) = &job.attachment {
-            self.out
-                .writer
+            writer
                 .attach(&Attachment {
                     log_time: 0,
                     create_time: 0,
@@ -855,10 +905,9 @@ impl Sink {
                     media_type: file.media_type.clone(),
                     data: Cow::Borrowed(&file.data),
                 })
-                .map_err(self.out.mcap_err())?;
+                .map_err(mcap_err)?;
         }
-        self.out.writer.finish().map_err(self.out.mcap_err())?;
-        let Output { writer, path, .. } = self.out;
+        writer.finish().map_err(mcap_err)?;
         let io_err = |source| McapError::Io {
             path: path.clone(),
             source,

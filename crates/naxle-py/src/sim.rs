@@ -44,6 +44,8 @@ struct Job {
     world: Arc<World>,
     torque: Torque,
     options: SimOptions,
+    /// The live view of `simulate(..., live=PORT)`: it observes the run beside the trajectory.
+    live: Option<std::sync::Mutex<Option<naxle_mcap::McapRecorder>>>,
 }
 
 /// The arguments of `simulate` (and keys of a `simulate_many` job) other than the solver
@@ -189,6 +191,7 @@ fn prepare(a: &Args<'_, '_>) -> PyResult<Job> {
             .map(|x| vec1(x, "v0"))
             .transpose()?;
     Ok(Job {
+        live: None,
         model,
         world,
         torque,
@@ -249,6 +252,39 @@ enum Failure {
 /// Runs a prepared job; needs no GIL (a Python controller takes it for each call).
 fn execute(job: &Job) -> Outcome {
     let mut controller_error = None;
+    // The live view, taken out of the job: it is finished (its queue served at its pace, its
+    // server stopped) when the run ends.
+    let mut live = job.live.as_ref().and_then(|m| {
+        m.lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take()
+    });
+    let mut core_simulate = |model: &Model,
+                             world: &naxle_core::World,
+                             input: TorqueInput<'_>,
+                             options: &SimOptions|
+     -> Result<SimOutput, CoreError> {
+        match live.take() {
+            None => core_simulate(model, world, input, options),
+            Some(mut view) => {
+                let mut trajectory =
+                    naxle_core::Trajectory::with_capacity(model, options.expected_samples());
+                let summary = naxle_core::run(
+                    model,
+                    world,
+                    input,
+                    options,
+                    &mut naxle_core::simulate::Tee(&mut trajectory, &mut view),
+                )?;
+                // A failure of the live view (a client gone) does not fail the run.
+                let _ = view.finish(&summary);
+                Ok(SimOutput {
+                    trajectory,
+                    summary,
+                })
+            }
+        }
+    };
     let result = catch_unwind(AssertUnwindSafe(|| match &job.torque {
         Torque::Schedule(s) => core_simulate(
             &job.model,
@@ -395,6 +431,12 @@ fn is_short(job: &Job) -> bool {
 /// fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
 /// output). ``None`` (the default of each) means the core's default.
 ///
+/// ``live=PORT`` serves the run on a Foxglove WebSocket while it is simulated (on
+/// ``live_host``, default ``127.0.0.1``; docs/recording.md), paced at ``realtime`` times real
+/// time (``None``: as fast as possible): open ``ws://localhost:PORT`` in Foxglove. The call
+/// returns when the live view has shown the whole run. A port in use raises ``RecordingError``;
+/// ``realtime`` without ``live`` or not finite and > 0 raises ``ValueError``.
+///
 /// The GIL is released while the simulation runs; a controller takes it back for each call.
 /// Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/
 /// ``NonFinite`` (``SolverError``) when the integration fails, with the partial trajectory as
@@ -405,7 +447,8 @@ fn is_short(job: &Job) -> bool {
 #[pyfunction]
 #[pyo3(signature = (robot, surface, torque, t_end, *, terrain = None, q0 = None, v0 = None,
                     method = None, rtol = None, atol = None, h0 = None, h_max = None, dt = None,
-                    max_steps = None, dt_out = None, control_period = None))]
+                    max_steps = None, dt_out = None, control_period = None, live = None,
+                    live_host = "127.0.0.1", realtime = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
@@ -425,6 +468,9 @@ pub(crate) fn simulate<'py>(
     max_steps: Option<Bound<'py, PyAny>>,
     dt_out: Option<Bound<'py, PyAny>>,
     control_period: Option<f64>,
+    live: Option<u16>,
+    live_host: &str,
+    realtime: Option<f64>,
 ) -> PyResult<Py<Trajectory>> {
     // The names are the core's (`SOLVER_OPTIONS`); python/tests/test_solver_options.py checks
     // that this signature has every one of them.
@@ -449,9 +495,24 @@ pub(crate) fn simulate<'py>(
         solver,
         control_period,
     })?;
+    match (live, realtime) {
+        (Some(port), _) => {
+            let options = live_options(port, live_host, realtime, false, "sim")?;
+            let view = naxle_mcap::McapRecorder::live_only(&job.model, &job.world.terrain, options)
+                .map_err(crate::mcap::mcap_err)?;
+            job.live = Some(std::sync::Mutex::new(Some(view)));
+        }
+        (None, Some(_)) => {
+            return Err(pyo3::exceptions::PyValueError::new_err(
+                "realtime paces the live view: give live=PORT too",
+            ))
+        }
+        (None, None) => {}
+    }
     let stop = StopFlag::new();
     job.options.stop = Some(stop.clone());
-    let (outcome, interrupt) = run_interruptible(py, &stop, is_short(&job), || execute(&job))?;
+    let inline = is_short(&job) && job.live.is_none();
+    let (outcome, interrupt) = run_interruptible(py, &stop, inline, || execute(&job))?;
     let result = finish(py, &job, outcome);
     match interrupt {
         None => result,
@@ -465,6 +526,42 @@ pub(crate) fn simulate<'py>(
             Err(e)
         }
     }
+}
+
+/// The recording options of the Python keywords (`live=PORT` on `host`, `realtime`, `forces`,
+/// `time_base`), checked: a bad value is a `ValueError` naming the keyword.
+fn live_options(
+    port: u16,
+    host: &str,
+    realtime: Option<f64>,
+    forces: bool,
+    time_base: &str,
+) -> PyResult<naxle_mcap::RecordOptions> {
+    let time_base = match time_base {
+        "sim" => naxle_mcap::TimeBase::Sim,
+        "wall" => naxle_mcap::TimeBase::Wall,
+        other => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "time_base = {other:?}: expected \"sim\" or \"wall\""
+            )))
+        }
+    };
+    if let Some(f) = realtime {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "realtime = {f}: the real-time factor must be finite and > 0"
+            )));
+        }
+    }
+    Ok(naxle_mcap::RecordOptions {
+        time_base,
+        forces,
+        live: Some(naxle_mcap::LiveOptions {
+            host: host.to_string(),
+            port,
+        }),
+        realtime,
+    })
 }
 
 /// The error `e` of job `index` of `simulate_many`, marked with the job: a note
@@ -1011,31 +1108,12 @@ impl Trajectory {
         live_host: &str,
         realtime: Option<f64>,
     ) -> PyResult<()> {
-        let time_base = match time_base {
-            "sim" => naxle_mcap::TimeBase::Sim,
-            "wall" => naxle_mcap::TimeBase::Wall,
-            other => {
-                return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                    "time_base = {other:?}: expected \"sim\" or \"wall\""
-                )))
-            }
-        };
-        if let Some(f) = realtime {
-            if !(f.is_finite() && f > 0.0) {
-                return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                    "realtime = {f}: the real-time factor must be finite and > 0"
-                )));
-            }
+        let mut options = live_options(0, live_host, realtime, forces, time_base)?;
+        if live.is_none() {
+            options.live = None;
+        } else if let Some(l) = &mut options.live {
+            l.port = live.unwrap_or(0);
         }
-        let options = naxle_mcap::RecordOptions {
-            time_base,
-            forces,
-            live: live.map(|port| naxle_mcap::LiveOptions {
-                host: live_host.to_string(),
-                port,
-            }),
-            realtime,
-        };
         let info = RunInfo::from_parts(
             "python",
             &self.model,
