@@ -216,3 +216,57 @@ fn rows_are_in_grid_order_and_replace_the_old_output_at_the_end() {
     names.sort();
     assert_eq!(names, ["out.csv", "s.toml"]);
 }
+
+#[test]
+fn record_writes_one_recording_per_run_that_matches_its_row() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("s.toml"),
+        "preset = \"paper-case1\"\n[grid]\nsurface = [\"loose_gravel\", \"ice\", \"snow\"]\n\
+         t_end = [0.2]\n\"solver.dt_out\" = [0.01]\n",
+    )
+    .unwrap();
+    let o = naxle(
+        dir.path(),
+        &[
+            "sweep",
+            "s.toml",
+            "--record",
+            "runs",
+            "--threads",
+            "2",
+            "-q",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (header, rows) = read_csv(&dir.path().join("s.csv"));
+    let (x, err) = (column(&header, "x"), column(&header, "error"));
+    let mut names: Vec<String> = std::fs::read_dir(dir.path().join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["run-0000.mcap", "run-0001.mcap", "run-0002.mcap"]);
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[err], "", "{row:?}");
+        let rec =
+            naxle_mcap::read_recording(dir.path().join(format!("runs/{}", names[k]))).unwrap();
+        assert_eq!(rec.metadata["surface"]["preset"], row[0].as_str());
+        assert_eq!(rec.len(), 21);
+        // The row's final x is the recording's last sample.
+        let last = rec.trajectory.q_at(rec.len() - 1)[0];
+        let csv_x: f64 = row[x].parse().unwrap();
+        assert!(
+            (last - csv_x).abs() <= 1e-9 * (1.0 + last.abs()),
+            "{last} vs {csv_x}"
+        );
+    }
+    // A directory that cannot be created: no run, an error naming it.
+    std::fs::write(dir.path().join("file"), "x").unwrap();
+    let o = naxle(
+        dir.path(),
+        &["sweep", "s.toml", "--record", "file/runs", "-q"],
+    );
+    assert_ne!(o.status.code(), Some(0));
+    assert!(stderr(&o).contains("file/runs"), "{}", stderr(&o));
+}

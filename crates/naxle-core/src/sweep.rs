@@ -578,7 +578,13 @@ pub fn parallel_map<R: Send>(
 type RunOutcome = (Metrics, Option<Box<SweepRun>>);
 
 /// Runs one configuration; never fails (a failure is in `metrics.error`).
-fn run_one(config: &Value, keep: bool, stop: Option<&StopFlag>) -> RunOutcome {
+fn run_one(
+    i: usize,
+    config: &Value,
+    keep: bool,
+    stop: Option<&StopFlag>,
+    observer: Option<ObserverFactory<'_>>,
+) -> RunOutcome {
     let start = Instant::now();
     let result = catch_unwind(AssertUnwindSafe(|| -> Result<RunOutcome> {
         let config: ScenarioConfig =
@@ -587,6 +593,24 @@ fn run_one(config: &Value, keep: bool, stop: Option<&StopFlag>) -> RunOutcome {
         sc.options.stop = stop.cloned();
         let mut metrics = MetricsObserver::default();
         let input = sc.torque_input();
+        if let Some(make) = observer {
+            let mut extra = match make(i, &config, &sc) {
+                Ok(extra) => extra,
+                Err(e) => return Ok((Metrics::failed(e, start.elapsed().as_secs_f64()), None)),
+            };
+            let summary = {
+                let mut tee = Tee(&mut metrics, &mut *extra);
+                run(&sc.model, &sc.world, input, &sc.options, &mut tee)?
+            };
+            let mut m = metrics.finish(&summary, start.elapsed().as_secs_f64());
+            if let Err(e) = extra.end(&summary) {
+                m.error = Some(match m.error.take() {
+                    Some(run) => format!("{run}; {e}"),
+                    None => e,
+                });
+            }
+            return Ok((m, None));
+        }
         if keep {
             let mut trajectory = Trajectory::new(&sc.model);
             let summary = {
@@ -664,6 +688,24 @@ pub fn prepare_sweep(base: &Value, variations: &[Variation]) -> Result<Vec<Value
 /// A callback with the index of a run and its row.
 pub type RowCallback<'a> = &'a (dyn Fn(usize, &SweepRow) + Sync);
 
+/// An observer of one whole run of a sweep (a recording of it, say): it sees every sample, then
+/// the run's summary. An error of `end` (a file that could not be written) becomes the row's
+/// error.
+pub trait RunObserver: crate::SampleObserver + Send {
+    /// The run has ended as `summary` says.
+    fn end(&mut self, summary: &crate::RunSummary) -> std::result::Result<(), String>;
+}
+
+/// Makes the [`RunObserver`] of run `i` of a sweep from its configuration and the scenario
+/// built from it (called on the worker thread, before the run). An `Err` is the row's error and
+/// the run does not start.
+pub type ObserverFactory<'a> = &'a (dyn Fn(
+    usize,
+    &ScenarioConfig,
+    &crate::Scenario,
+) -> std::result::Result<Box<dyn RunObserver>, String>
+         + Sync);
+
 /// What a caller of [`run_sweep_with`] can watch and control. The default watches nothing.
 #[derive(Clone, Copy, Default)]
 pub struct SweepHooks<'a> {
@@ -675,6 +717,8 @@ pub struct SweepHooks<'a> {
     /// Stops the sweep: the running runs end as interrupted (their rows say so), and no new
     /// run starts (those rows say "not run").
     pub stop: Option<&'a StopFlag>,
+    /// An extra observer of each run (`naxle sweep --record DIR`: one MCAP file per run).
+    pub observer: Option<ObserverFactory<'a>>,
 }
 
 /// The error of a row whose run was never started because the sweep was stopped.
@@ -698,7 +742,16 @@ pub fn run_sweep_with(
         configs.len(),
         threads,
         &|i| {
-            let r = row(i, run_one(&configs[i], keep_trajectories, hooks.stop));
+            let r = row(
+                i,
+                run_one(
+                    i,
+                    &configs[i],
+                    keep_trajectories,
+                    hooks.stop,
+                    hooks.observer,
+                ),
+            );
             if let Some(on_row) = hooks.on_row {
                 on_row(i, &r);
             }

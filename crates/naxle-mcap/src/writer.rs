@@ -593,6 +593,12 @@ impl McapRecorder {
     /// `summary` is how the run ended: its error, if any, goes into a `naxle.error` metadata
     /// record. A write error met during the run is returned here.
     pub fn finish(mut self, summary: &RunSummary) -> Result<PathBuf, McapError> {
+        self.finish_in_place(summary)
+    }
+
+    /// [`McapRecorder::finish`] through a `&mut` (for a recorder held as a trait object); the
+    /// recorder is spent afterwards (a second call is an error).
+    pub fn finish_in_place(&mut self, summary: &RunSummary) -> Result<PathBuf, McapError> {
         if let Some(e) = self.failure.take() {
             return Err(e);
         }
@@ -930,6 +936,15 @@ fn error_kind(e: &naxle_core::NaxleError) -> &'static str {
         E::Solver(S::NonFinite { .. }) => "non_finite",
         E::Controller { .. } => "controller",
         _ => "other",
+    }
+}
+
+/// A recorder is an observer of a whole run of a sweep (`naxle sweep --record DIR`).
+impl naxle_core::sweep::RunObserver for McapRecorder {
+    fn end(&mut self, summary: &RunSummary) -> Result<(), String> {
+        self.finish_in_place(summary)
+            .map(|_| ())
+            .map_err(|e| format!("recording: {e}"))
     }
 }
 

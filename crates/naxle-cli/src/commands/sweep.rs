@@ -51,6 +51,10 @@ pub struct SweepArgs {
     /// Output CSV file [default: <sweep file stem>.csv in the current directory].
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Record every run to an MCAP file in this directory (created if missing): `run-<k>.mcap`
+    /// for the CSV's row `k` (0-based, grid order), written in parallel like the runs.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
     /// Number of worker threads [default: the number of CPUs].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub threads: Option<u64>,
@@ -434,6 +438,27 @@ pub fn run(args: SweepArgs) -> Result<Outcome> {
     let start = Instant::now();
     let progress = |done: usize| bar.set_position(done as u64);
     let on_row = |i: usize, row: &SweepRow| csv.row(i, row);
+    if let Some(dir) = &args.record {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create directory {}", dir.display()))?;
+    }
+    let digits = n.saturating_sub(1).to_string().len().max(4);
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "sweep".into());
+    let record = |i: usize,
+                  config: &ScenarioConfig,
+                  sc: &naxle_core::Scenario|
+     -> Result<Box<dyn naxle_core::sweep::RunObserver>, String> {
+        let dir = args.record.as_deref().unwrap_or(Path::new("."));
+        let file = dir.join(format!("run-{i:0digits$}.mcap"));
+        let info = naxle_mcap::RunInfo::from_scenario(&format!("{name} run {i}"), config)
+            .map_err(|e| format!("recording: {e}"))?;
+        let recorder = naxle_mcap::McapRecorder::create(&file, &sc.model, &sc.world.terrain, info)
+            .map_err(|e| format!("recording: {e}"))?;
+        Ok(Box::new(recorder))
+    };
     let rows = run_sweep_with(
         &base,
         &variations,
@@ -443,6 +468,7 @@ pub fn run(args: SweepArgs) -> Result<Outcome> {
             progress: Some(&progress),
             on_row: Some(&on_row),
             stop: Some(&stop),
+            observer: args.record.is_some().then_some(&record as _),
         },
     )
     .map_err(|e| anyhow!("{}: {e}", path.display()))?;
