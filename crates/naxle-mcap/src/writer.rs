@@ -174,6 +174,10 @@ pub struct McapRecorder {
     /// Added to every log time [ns] (the wall-clock start with [`TimeBase::Wall`]).
     offset_ns: u64,
     live_port: Option<u16>,
+    /// Set when the run was interrupted (or the recorder dropped): the writer stops pacing and
+    /// writes what is queued at once (a Ctrl-C of a `--realtime` run does not wait for the
+    /// queue to play out).
+    unpaced: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 /// Output files created so far by this process: with the process id, it makes each temporary
@@ -426,6 +430,7 @@ impl McapRecorder {
             * (model.body_mass
                 + model.n_wheels as f64
                     * (model.wheel_mass + model.wheels.first().map_or(0.0, |w| w.particle_mass)));
+        let unpaced = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let sink = Sink {
             out: Output {
                 writer,
@@ -445,6 +450,7 @@ impl McapRecorder {
             scene_written: false,
             realtime: options.realtime,
             pace_start: None,
+            unpaced: unpaced.clone(),
         };
         let (tx, rx) = sync_channel::<Job>(QUEUE / BATCH);
         let (recycle, recycled) = std::sync::mpsc::channel();
@@ -484,6 +490,7 @@ impl McapRecorder {
             options,
             offset_ns,
             live_port,
+            unpaced,
         })
     }
 
@@ -602,6 +609,14 @@ impl McapRecorder {
         if let Some(e) = self.failure.take() {
             return Err(e);
         }
+        if summary
+            .error
+            .as_ref()
+            .is_some_and(|e| error_kind(e) == "interrupted")
+        {
+            self.unpaced
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
         self.send_batch()?;
         let metadata = self.metadata(summary);
         let error_record = summary.error.as_ref().map(|e| {
@@ -699,7 +714,10 @@ impl McapRecorder {
 impl Drop for McapRecorder {
     fn drop(&mut self) {
         // Without `finish`: the writer sees the queue close, stops, and its `OutputFile`
-        // removes the temporary file. Waiting for it keeps that removal before the drop returns.
+        // removes the temporary file. Waiting for it keeps that removal before the drop returns
+        // (unpaced: what is queued is not played out).
+        self.unpaced
+            .store(true, std::sync::atomic::Ordering::Relaxed);
         self.tx = None;
         if let Some(thread) = self.thread.take() {
             let _ = thread.join();
@@ -785,6 +803,8 @@ struct Sink {
     realtime: Option<f64>,
     /// Wall clock and log time [ns] of the first paced sample.
     pace_start: Option<(std::time::Instant, u64)>,
+    /// See [`McapRecorder`]'s field of the same name.
+    unpaced: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Sink {
@@ -816,15 +836,20 @@ impl Sink {
 
     fn sample(&mut self, r: &SampleRecord) -> Result<(), McapError> {
         let ns = r.ns;
-        if let Some(factor) = self.realtime {
+        let paced = !self.unpaced.load(std::sync::atomic::Ordering::Relaxed);
+        if let (Some(factor), true) = (self.realtime, paced) {
             // Sample `ns` is due (ns − ns0) / factor after the first.
             let (t0, ns0) = *self
                 .pace_start
                 .get_or_insert((std::time::Instant::now(), ns));
             let due =
                 std::time::Duration::from_secs_f64(ns.saturating_sub(ns0) as f64 * 1e-9 / factor);
-            if let Some(wait) = due.checked_sub(t0.elapsed()) {
-                std::thread::sleep(wait);
+            // In slices, so that an interrupted run stops waiting at once.
+            while let Some(wait) = due.checked_sub(t0.elapsed()) {
+                if self.unpaced.load(std::sync::atomic::Ordering::Relaxed) {
+                    break;
+                }
+                std::thread::sleep(wait.min(std::time::Duration::from_millis(20)));
             }
         }
         // Each message is encoded into the encoder's buffer and written before the next.

@@ -267,3 +267,52 @@ fn a_json_recording_of_format_1_still_reads() {
     .unwrap();
     assert_eq!(tf, 30);
 }
+
+/// A paced recording (`realtime`) that is interrupted writes what is queued at once: a Ctrl-C
+/// does not wait for the queue to play out at the real-time factor.
+#[test]
+fn an_interrupted_paced_recording_finishes_without_playing_out_its_queue() {
+    use naxle_core::{Sample, SampleObserver, StopFlag};
+    use naxle_mcap::RecordOptions;
+    use std::ops::ControlFlow;
+
+    /// Stops the run once `t` reaches `at`.
+    struct StopAt(StopFlag, f64);
+    impl SampleObserver for StopAt {
+        fn on_sample(&mut self, s: &Sample<'_>) -> ControlFlow<()> {
+            if s.t >= self.1 {
+                self.0.stop();
+            }
+            ControlFlow::Continue(())
+        }
+    }
+    let (config, mut sc) = scenario(0.5);
+    let stop = StopFlag::new();
+    sc.options.stop = Some(stop.clone());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("paced.mcap");
+    let info = RunInfo::from_scenario("paced", &config).unwrap();
+    // 1/1000 of real time: the 0.2 s that run before the stop would take 200 s to play out.
+    let options = RecordOptions {
+        realtime: Some(1e-3),
+        ..RecordOptions::default()
+    };
+    let mut recorder =
+        McapRecorder::create_with(&path, &sc.model, &sc.world.terrain, info, options).unwrap();
+    let start = std::time::Instant::now();
+    let summary = run(
+        &sc.model,
+        &sc.world,
+        sc.torque_input(),
+        &sc.options,
+        &mut Tee(&mut recorder, &mut StopAt(stop, 0.2)),
+    )
+    .unwrap();
+    recorder.finish(&summary).unwrap();
+    let elapsed = start.elapsed().as_secs_f64();
+    assert!(elapsed < 4.0, "{elapsed} s: the queue was played out");
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.metadata["status"], "interrupted");
+    assert_eq!(rec.len(), summary.samples);
+    assert!(rec.len() >= 41, "{} samples", rec.len());
+}
