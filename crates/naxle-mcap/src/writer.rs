@@ -45,6 +45,23 @@ pub struct RecordOptions {
     pub realtime: Option<f64>,
 }
 
+impl RecordOptions {
+    /// Checks the options: the real-time factor (finite, > 0) and the live view's host.
+    pub fn check(&self) -> Result<(), McapError> {
+        if let Some(f) = self.realtime {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(McapError::Invalid(format!(
+                    "realtime = {f}: the real-time factor must be finite and > 0"
+                )));
+            }
+        }
+        match &self.live {
+            Some(live) => live.check(),
+            None => Ok(()),
+        }
+    }
+}
+
 impl Default for RecordOptions {
     fn default() -> Self {
         RecordOptions {
@@ -74,6 +91,18 @@ impl TimeBase {
             TimeBase::Sim => "sim",
             TimeBase::Wall => "wall",
         }
+    }
+
+    /// The time base of a [`TimeBase::name`]; an error names the value and what is allowed.
+    pub fn from_name(name: &str) -> Result<TimeBase, McapError> {
+        [TimeBase::Sim, TimeBase::Wall]
+            .into_iter()
+            .find(|t| t.name() == name)
+            .ok_or_else(|| {
+                McapError::Invalid(format!(
+                    "time_base = {name:?}: expected \"sim\" or \"wall\""
+                ))
+            })
     }
 }
 
@@ -372,16 +401,7 @@ impl McapRecorder {
         info: RunInfo,
         options: RecordOptions,
     ) -> Result<McapRecorder, McapError> {
-        if let Some(f) = options.realtime {
-            if !(f.is_finite() && f > 0.0) {
-                return Err(McapError::Invalid(format!(
-                    "realtime = {f}: the real-time factor must be finite and > 0"
-                )));
-            }
-        }
-        if let Some(live) = &options.live {
-            live.check()?;
-        }
+        options.check()?;
         let shown = path.map_or_else(|| "the live view".into(), |p| p.display().to_string());
         let mcap_err = |source| McapError::from_mcap(shown.clone(), source);
         let mut channels = [0u16; CHANNELS];
@@ -634,17 +654,16 @@ impl McapRecorder {
             error_record,
             attachment: self.info.scenario_file.clone(),
         };
-        let sent = match self.tx.take() {
-            Some(tx) => tx.send(Job::Finish(Box::new(job))).is_ok(),
-            None => false,
-        };
+        // A writer that has already stopped answers with its error through `join`.
+        if let Some(tx) = self.tx.take() {
+            let _ = tx.send(Job::Finish(Box::new(job)));
+        }
         match self.thread.take().map(JoinHandle::join) {
             Some(Ok(result)) => result,
             Some(Err(_)) => Err(McapError::Invalid(format!(
                 "{}: the MCAP writer thread panicked",
                 self.path.display()
             ))),
-            None if sent => Err(McapError::Invalid("the recorder already finished".into())),
             None => Err(McapError::Invalid("the recorder already finished".into())),
         }
     }

@@ -12,13 +12,16 @@ fn scenario(t_end: f64) -> (ScenarioConfig, naxle_core::Scenario) {
     (config, sc)
 }
 
-#[test]
-fn live_and_replayed_recordings_hold_the_exact_trajectory() {
-    let (config, sc) = scenario(1.2);
-    let dir = tempfile::tempdir().unwrap();
-    let live = dir.path().join("live.mcap");
-    let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
-    let mut recorder = McapRecorder::create(&live, &sc.model, &sc.world.terrain, info).unwrap();
+/// Runs `sc` recorded to `path` with `options` and kept in memory; the run and how it ended.
+fn record(
+    path: &std::path::Path,
+    config: &ScenarioConfig,
+    sc: &naxle_core::Scenario,
+    options: naxle_mcap::RecordOptions,
+) -> (Trajectory, naxle_core::RunSummary) {
+    let info = RunInfo::from_scenario("paper-case1", config).unwrap();
+    let mut recorder =
+        McapRecorder::create_with(path, &sc.model, &sc.world.terrain, info, options).unwrap();
     let mut trajectory = Trajectory::new(&sc.model);
     let summary = run(
         &sc.model,
@@ -28,8 +31,17 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
         &mut Tee(&mut recorder, &mut trajectory),
     )
     .unwrap();
-    assert!(summary.error.is_none());
     recorder.finish(&summary).unwrap();
+    (trajectory, summary)
+}
+
+#[test]
+fn live_and_replayed_recordings_hold_the_exact_trajectory() {
+    let (config, sc) = scenario(1.2);
+    let dir = tempfile::tempdir().unwrap();
+    let live = dir.path().join("live.mcap");
+    let (trajectory, summary) = record(&live, &config, &sc, Default::default());
+    assert!(summary.error.is_none());
 
     let rec = read_recording(&live).unwrap();
     // Every sample, every per-wheel quantity, every energy: bit for bit.
@@ -83,7 +95,6 @@ fn forces_and_the_wall_time_base_are_recorded_when_asked_for() {
     let (config, sc) = scenario(0.1);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("forces.mcap");
-    let info = RunInfo::from_scenario("forces", &config).unwrap();
     let before = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
@@ -93,18 +104,7 @@ fn forces_and_the_wall_time_base_are_recorded_when_asked_for() {
         forces: true,
         ..RecordOptions::default()
     };
-    let mut recorder =
-        McapRecorder::create_with(&path, &sc.model, &sc.world.terrain, info, options).unwrap();
-    let mut trajectory = Trajectory::new(&sc.model);
-    let summary = run(
-        &sc.model,
-        &sc.world,
-        sc.torque_input(),
-        &sc.options,
-        &mut Tee(&mut recorder, &mut trajectory),
-    )
-    .unwrap();
-    recorder.finish(&summary).unwrap();
+    let (trajectory, _) = record(&path, &config, &sc, options);
     let rec = read_recording(&path).unwrap();
     assert_eq!(
         rec.trajectory, trajectory,

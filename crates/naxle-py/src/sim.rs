@@ -497,7 +497,7 @@ pub(crate) fn simulate<'py>(
     })?;
     match (live, realtime) {
         (Some(port), _) => {
-            let options = live_options(port, live_host, realtime, false, "sim")?;
+            let options = live_options(Some(port), live_host, realtime, false, "sim")?;
             let view = naxle_mcap::McapRecorder::live_only(&job.model, &job.world.terrain, options)
                 .map_err(crate::mcap::mcap_err)?;
             job.live = Some(std::sync::Mutex::new(Some(view)));
@@ -531,37 +531,25 @@ pub(crate) fn simulate<'py>(
 /// The recording options of the Python keywords (`live=PORT` on `host`, `realtime`, `forces`,
 /// `time_base`), checked: a bad value is a `ValueError` naming the keyword.
 fn live_options(
-    port: u16,
+    port: Option<u16>,
     host: &str,
     realtime: Option<f64>,
     forces: bool,
     time_base: &str,
 ) -> PyResult<naxle_mcap::RecordOptions> {
-    let time_base = match time_base {
-        "sim" => naxle_mcap::TimeBase::Sim,
-        "wall" => naxle_mcap::TimeBase::Wall,
-        other => {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "time_base = {other:?}: expected \"sim\" or \"wall\""
-            )))
-        }
-    };
-    if let Some(f) = realtime {
-        if !(f.is_finite() && f > 0.0) {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "realtime = {f}: the real-time factor must be finite and > 0"
-            )));
-        }
-    }
-    Ok(naxle_mcap::RecordOptions {
-        time_base,
+    let value_error =
+        |e: naxle_mcap::McapError| pyo3::exceptions::PyValueError::new_err(e.to_string());
+    let options = naxle_mcap::RecordOptions {
+        time_base: naxle_mcap::TimeBase::from_name(time_base).map_err(value_error)?,
         forces,
-        live: Some(naxle_mcap::LiveOptions {
+        live: port.map(|port| naxle_mcap::LiveOptions {
             host: host.to_string(),
             port,
         }),
         realtime,
-    })
+    };
+    options.check().map_err(value_error)?;
+    Ok(options)
 }
 
 /// The error `e` of job `index` of `simulate_many`, marked with the job: a note
@@ -1108,12 +1096,7 @@ impl Trajectory {
         live_host: &str,
         realtime: Option<f64>,
     ) -> PyResult<()> {
-        let mut options = live_options(0, live_host, realtime, forces, time_base)?;
-        if live.is_none() {
-            options.live = None;
-        } else if let Some(l) = &mut options.live {
-            l.port = live.unwrap_or(0);
-        }
+        let options = live_options(live, live_host, realtime, forces, time_base)?;
         let info = RunInfo::from_parts(
             "python",
             &self.model,

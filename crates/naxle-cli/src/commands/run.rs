@@ -47,8 +47,8 @@ pub struct RunArgs {
     pub forces: bool,
     /// Time base of the recording's log times: `sim` (the run starts at 0) or `wall` (it
     /// starts at the wall-clock time of the run, so a viewer shows its date).
-    #[arg(long, value_name = "BASE", value_enum, default_value_t = TimeBaseArg::Sim)]
-    pub time_base: TimeBaseArg,
+    #[arg(long, value_name = "BASE", default_value = "sim", value_parser = time_base)]
+    pub time_base: naxle_mcap::TimeBase,
     /// Serve the run on a Foxglove WebSocket while it records (open it in Foxglove with
     /// "Open connection" → `ws://localhost:8765`).
     #[arg(long)]
@@ -72,13 +72,9 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
-/// `--time-base`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum TimeBaseArg {
-    /// Simulated time: the run starts at 0.
-    Sim,
-    /// The wall-clock time of the run.
-    Wall,
+/// `--time-base`: the names of [`naxle_mcap::TimeBase`].
+fn time_base(name: &str) -> Result<naxle_mcap::TimeBase, String> {
+    naxle_mcap::TimeBase::from_name(name).map_err(|e| e.to_string())
 }
 
 impl RunArgs {
@@ -171,10 +167,7 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
         bar
     };
     let options = naxle_mcap::RecordOptions {
-        time_base: match args.time_base {
-            TimeBaseArg::Wall => naxle_mcap::TimeBase::Wall,
-            TimeBaseArg::Sim => naxle_mcap::TimeBase::Sim,
-        },
+        time_base: args.time_base,
         forces: args.forces,
         live: args.live.then(|| naxle_mcap::LiveOptions {
             host: args.host.clone(),
