@@ -1,11 +1,12 @@
 //! One right-hand-side evaluation (`forward_dynamics`, state and torques fixed) of the paper's
 //! robot and of robots of n = 1 … 64 axles, structured against the dense (faer) reference; and
-//! the same evaluation on terrain (analytic components, a height-map grid) against flat ground.
+//! the same evaluation on terrain (analytic components, a height-map grid) against flat ground,
+//! and over ten surface patches against one surface.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Bencher, BenchmarkId, Criterion, Throughput};
-use naxle_benches::{moving_state, robot, AXLE_COUNTS};
+use naxle_benches::{moving_state, patch_worlds, robot, AXLE_COUNTS};
 use naxle_core::dense::forward_dynamics_dense;
 use naxle_core::{forward_dynamics, Data, Model, Surface, Terrain, World};
 
@@ -81,6 +82,36 @@ fn terrain(c: &mut Criterion) {
     group.finish();
 }
 
+fn patches(c: &mut Criterion) {
+    let base = Surface::preset("loose_gravel").expect("a surface preset");
+    let mut group = c.benchmark_group("forward_dynamics/patches");
+    for (label, model) in [
+        ("paper", Model::preset("paper").expect("the paper preset")),
+        ("n8", robot(8, false)),
+    ] {
+        let state = moving_state(&model);
+        let mut data = Data::new(&model);
+        let one = World::flat(base.clone());
+        let [on, blends] = patch_worlds(&base);
+        let (q, v, tau) = &state;
+        for (name, world) in [("ten_patches", &on), ("ten_patches_in_blends", &blends)] {
+            forward_dynamics(&model, &mut data, q, v, tau, world).expect("forward dynamics");
+            let s = &data.wheels.surface;
+            eprintln!("{label}/{name}: surfaces under the wheels {s:?}");
+        }
+        group.bench_function(format!("{label}/one_surface"), |b| {
+            rhs(b, &model, &mut data, &state, &one)
+        });
+        group.bench_function(format!("{label}/ten_patches"), |b| {
+            rhs(b, &model, &mut data, &state, &on)
+        });
+        group.bench_function(format!("{label}/ten_patches_in_blends"), |b| {
+            rhs(b, &model, &mut data, &state, &blends)
+        });
+    }
+    group.finish();
+}
+
 fn paper(c: &mut Criterion) {
     let model = Model::preset("paper").expect("the paper preset");
     let surface = surface();
@@ -139,6 +170,6 @@ fn scaling(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = naxle_benches::criterion();
-    targets = paper, scaling, terrain
+    targets = paper, scaling, terrain, patches
 }
 criterion_main!(benches);

@@ -59,8 +59,8 @@ fn case1(c: &mut Criterion) {
     group.bench_function("mcap_1ms", |b| {
         b.iter(|| {
             let info = RunInfo::from_scenario("paper-case1", &config).expect("run info");
-            let mut rec = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info)
-                .expect("an MCAP file");
+            let mut rec =
+                McapRecorder::create(&path, &sc.model, &sc.world, info).expect("an MCAP file");
             let summary = run(
                 &sc.model,
                 &sc.world,

@@ -5,7 +5,9 @@
 //! `benches/benches/step.rs` (paper robot, loose gravel, `dt = 10 ms`, constant torques), `N`
 //! rounds of a reset and 200 `Sim::step`s, or of the bare integration of the same 200 steps;
 //! both first record the 200 step-start states, so the difference of two counts is the
-//! difference of the rounds.
+//! difference of the rounds. `instruction_count patches one|on|blends`: 100 000 forward
+//! dynamics at the state of the `forward_dynamics/patches` benchmark, on one surface or over its
+//! ten patches (on one patch, or in a blend).
 use naxle_core::integrate::{Integrator, OdeSystem};
 use naxle_core::simulate::RobotOde;
 use naxle_core::{
@@ -64,6 +66,25 @@ fn main() {
             .and_then(|n| n.parse().ok())
             .unwrap_or(1);
         stepping(which == "bare", rounds);
+    } else if which == "patches" {
+        // `patches one|on|blends`: 100 000 forward dynamics of the paper robot at the state of
+        // the `forward_dynamics/patches` benchmark, on one surface or over its ten patches.
+        let model = Model::preset("paper").unwrap();
+        let base = Surface::preset("loose_gravel").unwrap();
+        let [on, blends] = naxle_benches::patch_worlds(&base);
+        let world = match std::env::args().nth(2).as_deref() {
+            Some("on") => on,
+            Some("blends") => blends,
+            _ => World::flat(base),
+        };
+        let (q, mut v, tau) = naxle_benches::moving_state(&model);
+        let mut data = Data::new(&model);
+        let mut acc = 0.0;
+        for k in 0..100_000 {
+            v[1] = 1e-6 * k as f64;
+            acc += forward_dynamics(&model, &mut data, &q, &v, &tau, &world).unwrap()[0];
+        }
+        println!("{acc}");
     } else if which == "fd" {
         let model = Model::preset("paper").unwrap();
         let world = World::new(Surface::preset("loose_gravel").unwrap(), Terrain::flat());

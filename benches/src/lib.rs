@@ -9,7 +9,10 @@ use std::time::Duration;
 
 use criterion::Criterion;
 use naxle_core::integrate::OdeSystem;
-use naxle_core::{equilibrium, forward_dynamics, Data, Model, RobotConfig, SuspensionKind, World};
+use naxle_core::{
+    equilibrium, forward_dynamics, Data, Model, RobotConfig, Surface, SurfacePatches,
+    SuspensionKind, World,
+};
 
 /// The axle counts of the scaling benchmarks.
 pub const AXLE_COUNTS: [usize; 7] = [1, 2, 4, 8, 16, 32, 64];
@@ -146,4 +149,55 @@ impl OdeSystem for Decay {
             *d = -x;
         }
     }
+}
+
+/// Ten patches of every region kind around the state of `moving_state` (G at (0.3, −0.2)):
+/// nine that no wheel is on (a half-plane whose distance every wheel computes, a polygon, a
+/// 50 × 50 friction map, six rectangles and circles metres away) above one under the robot, all
+/// on table-model surfaces like the base, so that the comparison is the patches' cost, not
+/// another traction model's. `under`: the patch under the robot; a rectangle holding every
+/// wheel, or a half-plane through `G` with a 1 m blend, which puts every wheel in its blend
+/// band (two contacts per wheel: the worst case).
+pub fn ten_patches(base: &Surface, under: serde_json::Value) -> SurfacePatches {
+    let index: Vec<Vec<i64>> = (0..50)
+        .map(|k| (0..50).map(|i| ((i + 2 * k) % 3) as i64 - 1).collect())
+        .collect();
+    let far = |kind: &str, x: f64, y: f64| match kind {
+        "rectangle" => serde_json::json!({"surface": "ice", "region": {"kind": "rectangle",
+            "corners": [x, y, x + 1.0, y + 0.5], "angle_deg": 20.0}}),
+        _ => serde_json::json!({"surface": "ice", "region": {"kind": "circle",
+            "center": [x, y], "radius": 0.5}}),
+    };
+    let patches = serde_json::json!([
+        {"surface": {"preset": "loose_gravel", "lon_peak": 40.0}, "region": under},
+        {"surface": "ice", "region": {"kind": "half_plane", "point": [50.0, 0.0], "normal": [1.0, 0.3]}},
+        {"surface": "ice", "region": {"kind": "polygon",
+            "points": [[2.6, -0.8], [3.2, -0.7], [3.3, -0.2], [2.9, 0.1], [2.7, -0.3], [2.5, -0.5]]}},
+        {"region": {"kind": "grid", "origin": [-6.0, 2.0], "spacing": [0.2, 0.2],
+            "surfaces": ["ice", "loose_gravel"], "index": index}},
+        far("rectangle", 3.0, 1.0), far("circle", -3.0, 1.0), far("rectangle", 2.0, -4.0),
+        far("circle", -4.0, -3.0), far("rectangle", 5.0, 0.0), far("circle", 0.0, 4.0)
+    ]);
+    SurfacePatches::from_json_value(&patches, base, "patches").expect("patches")
+}
+
+/// The two patched worlds of the benchmarks over `base`: [`ten_patches`] with the robot on the
+/// rectangle (every wheel on one surface), and with the robot in the 1 m blend of the half-plane.
+pub fn patch_worlds(base: &Surface) -> [World; 2] {
+    let on = ten_patches(
+        base,
+        serde_json::json!({"kind": "rectangle", "corners": [-5.0, -5.0, 5.0, 5.0]}),
+    );
+    let mut blends = ten_patches(
+        base,
+        serde_json::json!({"kind": "half_plane", "point": [0.3, -0.2], "normal": [1.0, 0.2]}),
+    )
+    .config()
+    .to_vec();
+    blends[0].blend = 1.0;
+    let blends = SurfacePatches::new(&blends, base, "patches").expect("patches");
+    [
+        World::flat(base.clone()).with_patches(on),
+        World::flat(base.clone()).with_patches(blends),
+    ]
 }

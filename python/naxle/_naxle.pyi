@@ -52,6 +52,7 @@ __version__: str
 _Array: TypeAlias = npt.NDArray[np.float64]
 _SurfaceLike: TypeAlias = Surface | str | Mapping[str, Any]
 _TerrainLike: TypeAlias = Terrain | Mapping[str, Any] | Sequence[Mapping[str, Any]] | None
+_PatchesLike: TypeAlias = Mapping[str, Any] | Sequence[Mapping[str, Any]] | None
 _FloatOrArray: TypeAlias = float | _Array
 _Controller: TypeAlias = Callable[[float, _Array, _Array], npt.ArrayLike]
 _TorqueLike: TypeAlias = (
@@ -189,10 +190,13 @@ class Robot:
         tau: npt.ArrayLike,
         surface: _SurfaceLike,
         terrain: _TerrainLike = None,
+        *,
+        patches: _PatchesLike = None,
     ) -> _Array:
         """The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
-        ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7). ``tau`` is the
-        delivered torque: no motor model (``motor.limits``, ``motor.dc``) is applied here."""
+        ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7), with the surface
+        ``patches`` (default none; as for ``simulate``). ``tau`` is the delivered torque: no motor
+        model (``motor.limits``, ``motor.dc``) is applied here."""
 
     def linearize(
         self,
@@ -201,12 +205,15 @@ class Robot:
         tau: npt.ArrayLike,
         surface: _SurfaceLike,
         terrain: _TerrainLike = None,
+        *,
+        patches: _PatchesLike = None,
     ) -> tuple[_Array, _Array]:
         """The linearization ``(A, B)`` of the continuous dynamics ``x' = f(x, tau)`` at
-        ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat):
-        ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau`` (nq+nv, W); ``tau`` is the commanded
-        torque, taken through the robot's ``motor.limits`` (a saturated wheel's column is ~0), or
-        the armature voltage [V] with ``motor.dc`` (then ``B`` is per volt).
+        ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat) with the
+        surface ``patches`` (default none): ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau``
+        (nq+nv, W); ``tau`` is the commanded torque, taken through the robot's ``motor.limits``
+        (a saturated wheel's column is ~0), or the armature voltage [V] with ``motor.dc`` (then
+        ``B`` is per volt).
 
         The state ``x`` is ``q`` (nq,) followed by ``v`` (nv,), in the order of ``q_names()`` and
         ``v_names()``: the pose ``x, y, z, roll, pitch, yaw``; the lateral and longitudinal
@@ -250,8 +257,11 @@ class Robot:
         tau: npt.ArrayLike,
         surface: _SurfaceLike,
         terrain: _TerrainLike = None,
+        *,
+        patches: _PatchesLike = None,
     ) -> float:
-        """``dE/dt`` of MODEL.md §10 (``E = T + U``) at ``(q, v)`` with torques ``tau``:
+        """``dE/dt`` of MODEL.md §10 (``E = T + U``) at ``(q, v)`` with torques ``tau`` (on
+        ``surface`` over ``terrain`` with the surface ``patches``, defaults flat and none):
         ``input + traction + rolling - damping``. The terms are in ``power_terms``."""
 
     def power_terms(
@@ -261,6 +271,8 @@ class Robot:
         tau: npt.ArrayLike,
         surface: _SurfaceLike,
         terrain: _TerrainLike = None,
+        *,
+        patches: _PatchesLike = None,
     ) -> _Power:
         """The power balance terms as floats [W]: ``input`` (``Σ τ θm'``), ``traction``
         (``≤ 0``), ``rolling`` (rolling resistance), ``damping`` (``2D``) and ``total``
@@ -272,13 +284,17 @@ class Robot:
         v: npt.ArrayLike,
         surface: _SurfaceLike,
         terrain: _TerrainLike = None,
+        *,
+        patches: _PatchesLike = None,
     ) -> dict[str, _Array]:
         """Per-wheel quantities at ``(q, v)``, each a (W,) array, keyed as ``wheel_quantities()``
         lists them (with units and meanings): ``normal_load`` [N], ``slip_ratio``,
         ``slip_angle`` [rad], ``slip_velocity`` [m/s], ``longitudinal_slip`` (``r θw − ρ`` [m]),
         ``lateral_slip`` (``η`` [m]), ``force_x``, ``force_y`` [N], ``rolling_moment`` [N·m],
         ``rho_dot``, ``eta_dot`` [m/s], ``upper_compression``, ``lower_compression`` [m],
-        ``terrain_height`` (the terrain under the contact point [m])."""
+        ``terrain_height`` (the terrain under the contact point [m]), ``surface`` (the index of
+        the surface of largest weight under it: 0 ``surface``, then those of ``patches`` in
+        order, as ``Trajectory.surface_labels`` lists them)."""
 
     def __reduce__(self) -> tuple[type[Robot], tuple[dict[str, Any]]]:
         """Pickles by configuration."""
@@ -484,6 +500,17 @@ class Trajectory:
         """The terrain simulated."""
 
     @property
+    def patches(self) -> list[dict[str, Any]]:
+        """The surface patches simulated, as a list of dicts (the schema of ``simulate``'s
+        ``patches``; empty for none)."""
+
+    @property
+    def surface_labels(self) -> list[str]:
+        """Labels of the surfaces by the index of the per-wheel output ``surface``: 0 the base
+        ``surface``, then the surfaces of ``patches`` in order (a preset name, ``table``, or
+        ``<preset> (modified)``)."""
+
+    @property
     def q_names(self) -> list[str]:
         """Names of the columns of ``q``."""
 
@@ -669,7 +696,8 @@ class Sim:
     """A stepping simulator of one robot: ``reset`` it, then ``step(tau)`` advances exactly ``dt``
     seconds with the torques ``tau`` (W,) held.
 
-    ``dt`` [s] is the step period; the solver options are those of ``simulate``
+    ``patches`` as for ``simulate``; ``dt`` [s] is the step period; the solver options are those
+    of ``simulate``
     (``solver_options()``), except that RK4's fixed step is ``rk4_dt`` (``simulate``'s ``dt``)
     and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
     with RK45), so ``N`` steps with torques ``tau_k`` give what ``simulate`` gives with the
@@ -683,6 +711,7 @@ class Sim:
         surface: _SurfaceLike,
         *,
         terrain: _TerrainLike = None,
+        patches: _PatchesLike = None,
         dt: float,
         method: str | None = None,
         rtol: float | None = None,
@@ -781,6 +810,7 @@ class SimBatch:
         surface: _SurfaceLike,
         *,
         terrain: _TerrainLike = None,
+        patches: _PatchesLike = None,
         dt: float,
         threads: int | None = None,
         method: str | None = None,
@@ -848,6 +878,7 @@ def simulate(
     t_end: float,
     *,
     terrain: _TerrainLike = None,
+    patches: _PatchesLike = None,
     q0: npt.ArrayLike | None = None,
     v0: npt.ArrayLike | None = None,
     method: str | None = None,
@@ -865,6 +896,19 @@ def simulate(
 ) -> Trajectory:
     """Simulates ``robot`` on ``surface`` over ``terrain`` (a ``Terrain``, a component dict or
     list of them; default flat) from ``t = 0`` to ``t_end`` [s].
+
+    ``patches``: surface patches (friction zones; docs/terrain.md, "Surface patches"), a patch
+    dict or a list of them (later ones on top; default none: ``surface`` everywhere). A patch is
+    ``{"surface": "ice" or a surface dict, "region": {...}, "blend": 0.05}`` with a region
+    ``{"kind": "rectangle", "corners": [x0, y0, x1, y1], "angle_deg": 0}``, ``{"kind": "circle",
+    "center": [x, y], "radius": r}``, ``{"kind": "polygon", "points": [[x, y], ...]}``,
+    ``{"kind": "half_plane", "point": [x, y], "normal": [nx, ny]}`` (the side the normal points
+    to) or a friction map ``{"kind": "grid", "origin": [x0, y0], "spacing": [dx, dy],
+    "surfaces": [...], "index": [[...], ...]}`` (rows along y of indices into ``surfaces``, -1
+    for none; a grid patch has no ``surface``); NumPy arrays are accepted for the lists. The
+    traction blends across a boundary over ``blend`` metres (0: a switch). A bad patch raises
+    ``ConfigError`` naming ``patches[k].<field>``. The per-wheel output ``surface`` is the index
+    of the surface under each wheel (``Trajectory.surface_labels``).
 
     ``torque``: ``"paper"`` (the paper's schedule), a ``TorqueSchedule``, a list of
     ``(t_start, tau)`` pairs, a drive controller run in Rust, or a controller: a callable
@@ -937,8 +981,8 @@ def simulate_many(
 @final
 class Scenario:
     """A scenario preset: unpacks as ``robot, surface, torque, t_end =
-    naxle.scenario(name)`` (as in naxle 0.1), and also carries its ``terrain`` and solver
-    ``options``; ``scenario.run()`` simulates all of it."""
+    naxle.scenario(name)`` (as in naxle 0.1), and also carries its ``terrain``, surface
+    ``patches`` and solver ``options``; ``scenario.run()`` simulates all of it."""
 
     @property
     def name(self) -> str:
@@ -966,13 +1010,19 @@ class Scenario:
         """The terrain (flat for the paper's cases)."""
 
     @property
+    def patches(self) -> list[dict[str, Any]]:
+        """The surface patches (the scenario's ``[[surface_patch]]`` tables) as a list of dicts, the
+        schema of ``simulate``'s ``patches`` (empty for none)."""
+
+    @property
     def options(self) -> dict[str, Any]:
-        """The keyword arguments of ``simulate`` the scenario sets: ``terrain`` and every solver
-        option of ``solver_options()`` (``None`` for one the scenario leaves unset)."""
+        """The keyword arguments of ``simulate`` the scenario sets: ``terrain``, ``patches`` and
+        every solver option of ``solver_options()`` (``None`` for one the scenario leaves unset)."""
 
     def run(self, **kwargs: Any) -> Trajectory:
         """``simulate(robot, surface, torque, t_end, **options)``; keyword arguments given here
-        (``t_end=1.0``, ``rtol=1e-8``, ``terrain=...``) replace those of the scenario."""
+        (``t_end=1.0``, ``rtol=1e-8``, ``terrain=...``, ``patches=...``) replace those of the
+        scenario."""
 
     def __len__(self) -> int:
         """4: a scenario unpacks as ``(robot, surface, torque, t_end)``."""
@@ -1002,7 +1052,8 @@ def solver_options() -> dict[str, _SolverOption]:
 def scenarios() -> list[str]:
     """Names of the scenario presets (``paper-case1`` … ``paper-case4``, the terrain presets
     ``ridge``, ``grade``, ``washboard``, ``uneven-turn``, and the twist-driven squares
-    ``square-gravel``, ``square-ice``)."""
+    ``square-gravel``, ``square-ice``, and the surface-patch presets ``split-mu``,
+    ``gravel-ice-turn``)."""
 
 class _WheelQuantity(TypedDict):
     unit: str

@@ -31,7 +31,7 @@ _SOLVER_KEYS: tuple[str, ...] = tuple(_naxle.solver_options())
 """The solver options (the core's list): keys of a job dict that go to the ``solver`` table."""
 
 _JOB_KEYS: tuple[str, ...] = (
-    ("robot", "surface", "terrain", "torque", "t_end", "q0", "v0", "control_period")
+    ("robot", "surface", "terrain", "patches", "torque", "t_end", "q0", "v0", "control_period")
     + _SOLVER_KEYS
     + ("solver", "initial")
 )
@@ -155,6 +155,16 @@ def base_config(base: Mapping[str, Any] | str) -> dict[str, Any]:
         )
     if terrain:
         config["terrain"] = [dict(c) for c in terrain]
+    patches = base.get("patches")
+    if isinstance(patches, Mapping):
+        patches = [patches]
+    elif patches is not None and not isinstance(patches, (list, tuple)):
+        raise _naxle.ConfigError(
+            "sweep base: `patches` must be a patch dict, a list of them or None"
+        )
+    if patches:
+        # The scenario file's `[[surface_patch]]` tables (errors name `surface_patch[k]`).
+        config["surface_patch"] = list(patches)
     given_initial = base.get("initial") or {}
     if not isinstance(given_initial, Mapping):
         raise _naxle.ConfigError(

@@ -98,7 +98,8 @@ def test_scenario_tuple() -> None:
     assert naxle.scenario("paper-case4")[0].nv == 11
     assert naxle.scenarios() == ["paper-case1", "paper-case2", "paper-case3", "paper-case4",
                                  "ridge", "grade", "washboard", "uneven-turn",
-                                 "square-gravel", "square-ice"]
+                                 "square-gravel", "square-ice", "split-mu",
+                                 "gravel-ice-turn"]
 
 
 def test_equilibrium_is_static(robot, gravel) -> None:

@@ -191,6 +191,9 @@ pub struct Overrides {
     pub surface: Option<String>,
     /// A terrain file (TOML `[[terrain]]` tables or JSON), replacing the scenario's terrain.
     pub terrain: Option<PathBuf>,
+    /// A patches file (TOML `[[surface_patch]]` tables or JSON), replacing the scenario's
+    /// surface patches.
+    pub patches: Option<PathBuf>,
     /// End time [s].
     pub t_end: Option<f64>,
     /// Solver options.
@@ -198,7 +201,7 @@ pub struct Overrides {
 }
 
 impl Overrides {
-    /// Applies the overrides to `config`; fails if the terrain file cannot be read.
+    /// Applies the overrides to `config`; fails if the terrain or patches file cannot be read.
     pub fn apply(&self, config: &mut ScenarioConfig) -> Result<()> {
         if let Some(s) = &self.surface {
             config.surface = SurfaceConfig::Preset(s.clone());
@@ -208,6 +211,10 @@ impl Overrides {
                 .map_err(|e| anyhow!("--terrain: {e}"))?;
             config.terrain = terrain;
             config.base_dir = Some(dir);
+        }
+        if let Some(path) = &self.patches {
+            config.patches = naxle_core::patches::read_patches_file(path)
+                .map_err(|e| anyhow!("--patches: {e}"))?;
         }
         if let Some(t) = self.t_end {
             config.t_end = t;

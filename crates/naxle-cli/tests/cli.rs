@@ -811,3 +811,75 @@ fn drive_scenarios_run_check_and_refuse_bad_gains() {
         &["`torque` or `drive`"],
     );
 }
+
+/// `--patches FILE` replaces the scenario's surface patches (TOML `[[surface_patch]]` tables or
+/// JSON); a bad patch exits 2 naming the field, and nothing is written.
+#[test]
+fn patches_files_replace_the_scenarios_patches() {
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "ice.toml",
+        "[[surface_patch]]\nsurface = \"ice\"\nregion = { kind = \"half_plane\", point = [0.0, 0.0], normal = [0.0, 1.0] }\n",
+    );
+    write(
+        dir.path(),
+        "ice.json",
+        r#"[{"surface": "ice", "region": {"kind": "circle", "center": [0.5, 0.0], "radius": 0.3}}]"#,
+    );
+    for file in ["ice.toml", "ice.json"] {
+        let o = naxle(
+            dir.path(),
+            &[
+                "run",
+                "--preset",
+                "ridge",
+                "--patches",
+                file,
+                "--t-end",
+                "0.2",
+                "-o",
+                "p.mcap",
+            ],
+        );
+        assert_eq!(o.status.code(), Some(0), "{file}: {}", stderr(&o));
+        assert!(dir.path().join("p.mcap").is_file());
+    }
+    write(
+        dir.path(),
+        "bad.toml",
+        "[[surface_patch]]\nsurface = \"ice\"\nregion = { kind = \"circle\", center = [0.0, 0.0], radius = -1.0 }\n",
+    );
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "ridge",
+            "--patches",
+            "bad.toml",
+            "-o",
+            "x.mcap",
+        ],
+    );
+    assert_usage_error(&o, &["surface_patch[0].region.radius"]);
+    write(
+        dir.path(),
+        "sand.json",
+        r#"{"surface_patch": [{"surface": "sand", "region": {"kind": "circle", "center": [0, 0], "radius": 1}}]}"#,
+    );
+    let o = naxle(
+        dir.path(),
+        &[
+            "run",
+            "--preset",
+            "ridge",
+            "--patches",
+            "sand.json",
+            "-o",
+            "x.mcap",
+        ],
+    );
+    assert_usage_error(&o, &["surface_patch[0].surface", "sand"]);
+    assert!(!dir.path().join("x.mcap").exists());
+}

@@ -235,7 +235,7 @@ fn real() -> Crafted {
     config.solver.dt_out = 0.005;
     let sc = config.build().unwrap();
     let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
-    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
     let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();

@@ -247,13 +247,18 @@ pub fn applied_forces(
         let (h, h_dot) = particle(model, q, v, j);
         let geo = wheel_geometry(model, j, q, &bk, h, h_dot, &world.terrain);
         let load = normal_load(model, j, &geo.springs);
-        let c = world.surface.contact(
-            geo.contact.rho_dot,
-            geo.contact.eta_dot,
-            v[vl.spin + j],
-            model.wheel_radius,
-            load,
-        );
+        let p = bk.rot * model.wheels[j].contact;
+        let (c, _) = world
+            .patches
+            .contact(&world.surface, q[0] + p.x, q[1] + p.y, |s| {
+                s.contact(
+                    geo.contact.rho_dot,
+                    geo.contact.eta_dot,
+                    v[vl.spin + j],
+                    model.wheel_radius,
+                    load,
+                )
+            });
         out[l.rho + j] = c.force_x;
         out[l.eta + j] = c.force_y;
         out[l.spin + j] = -model.wheel_radius * c.force_x + c.rolling_moment;

@@ -14,6 +14,7 @@ use crate::error::{check_vec, NaxleError, Result};
 use crate::kinematics::{body_velocities, BodyKinematics, MountKinematics};
 use crate::model::Model;
 use crate::outputs::Power;
+use crate::patches::SurfacePatches;
 use crate::terrain::{Terrain, World};
 use crate::traction::{Contact, Surface};
 
@@ -217,7 +218,7 @@ pub(crate) fn evaluate(
     q: &[f64],
     v: &[f64],
     tau: Option<&[f64]>,
-    surface: Option<&Surface>,
+    surface: Option<(&Surface, &SurfacePatches)>,
     terrain: &Terrain,
 ) -> bool {
     let Data {
@@ -254,7 +255,15 @@ pub(crate) fn evaluate_in(
     tau: Option<&[f64]>,
     world: &World,
 ) -> bool {
-    evaluate(model, data, q, v, tau, Some(&world.surface), &world.terrain)
+    evaluate(
+        model,
+        data,
+        q,
+        v,
+        tau,
+        Some((&world.surface, &world.patches)),
+        &world.terrain,
+    )
 }
 
 /// The right-hand side of the integrator: `q' = S v` into `qdot` (size `nq`), `v'` into `vdot`
@@ -280,7 +289,7 @@ pub(crate) fn evaluate_rhs(
         q,
         v,
         Some(tau),
-        Some(&world.surface),
+        Some((&world.surface, &world.patches)),
         &world.terrain,
     ) {
         Some(body) => (body.solved, body.power),
@@ -311,7 +320,7 @@ fn evaluate_impl<const FULL: bool>(
     q: &[f64],
     v: &[f64],
     tau: Option<&[f64]>,
-    surface: Option<&Surface>,
+    surface: Option<(&Surface, &SurfacePatches)>,
     terrain: &Terrain,
 ) -> Option<BodyBlock> {
     let w = model.n_wheels;
@@ -384,13 +393,22 @@ fn evaluate_impl<const FULL: bool>(
             let (mk, ck, springs) = (&geo.mount, &geo.contact, &geo.springs);
             let load = normal_load(model, j, springs);
             let spin_rate = v_spin[j];
-            let contact = surface.map_or_else(Contact::default, |s| {
+            let of = |s: &Surface| {
                 if FULL {
                     s.contact(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
                 } else {
                     s.contact_rhs(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
                 }
-            });
+            };
+            let (contact, surface_index) = match surface {
+                None => (Contact::default(), 0),
+                Some((s, patches)) if patches.is_empty() => (of(s), 0),
+                Some((s, patches)) => {
+                    // The surface under the contact point (where the terrain is evaluated).
+                    let p = bk.rot * params.contact;
+                    patches.contact(s, q[0] + p.x, q[1] + p.y, of)
+                }
+            };
 
             if let Some(out) = out.as_deref_mut() {
                 out.normal_load[j] = load;
@@ -407,6 +425,7 @@ fn evaluate_impl<const FULL: bool>(
                 out.upper_compression[j] = springs.upper_compression;
                 out.lower_compression[j] = springs.lower_compression;
                 out.terrain_height[j] = geo.ground;
+                out.surface[j] = surface_index as f64;
             }
             qdot[ql.eta + j] = ck.eta_dot;
             qdot[ql.rho + j] = ck.rho_dot;
@@ -799,7 +818,7 @@ mod tests {
                     &q,
                     &v,
                     Some(&tau),
-                    Some(surface),
+                    Some((surface, &world.patches)),
                     &world.terrain,
                 ));
                 let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());

@@ -75,6 +75,48 @@ pub enum NaxleError {
     Solver(#[from] SolverError),
 }
 
+impl NaxleError {
+    /// The error with the field it names (of an invalid parameter, a wrong size or a non-finite
+    /// input) renamed by `rename`; other errors as they are.
+    pub fn renamed(self, rename: impl Fn(&str) -> String) -> NaxleError {
+        match self {
+            NaxleError::InvalidParameter {
+                name,
+                value,
+                reason,
+            } => NaxleError::InvalidParameter {
+                name: rename(&name),
+                value,
+                reason,
+            },
+            NaxleError::DimensionMismatch {
+                what,
+                expected,
+                found,
+            } => NaxleError::DimensionMismatch {
+                what: rename(&what),
+                expected,
+                found,
+            },
+            NaxleError::NonFiniteInput { what, index, value } => NaxleError::NonFiniteInput {
+                what: rename(&what),
+                index,
+                value,
+            },
+            other => other,
+        }
+    }
+
+    /// The error with `prefix.` put before the field it names (`kp` → `drive.kp`); an empty
+    /// prefix changes nothing.
+    pub fn prefixed(self, prefix: &str) -> NaxleError {
+        if prefix.is_empty() {
+            return self;
+        }
+        self.renamed(|name| format!("{prefix}.{name}"))
+    }
+}
+
 /// Result alias of naxle-core.
 pub type Result<T, E = NaxleError> = std::result::Result<T, E>;
 

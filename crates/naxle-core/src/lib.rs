@@ -41,6 +41,7 @@ mod kinematics;
 mod linearize;
 mod model;
 mod outputs;
+pub mod patches;
 pub mod simulate;
 /// The scenario: the schema of a scenario file and the runnable scenario built from it (lives in
 /// [`config::scenario`]).
@@ -60,6 +61,7 @@ pub use error::{NaxleError, Result};
 pub use linearize::{linearize, Linearization};
 pub use model::{DcMotor, Model, MotorLimits, QLayout, VLayout, WheelParams};
 pub use outputs::{Quantity, WheelOutputs, WHEEL_QUANTITY_COUNT};
+pub use patches::{PatchConfig, RegionConfig, SurfacePatches};
 pub use scenario::{RobotSpec, Scenario, ScenarioConfig, ScenarioInput, SCENARIO_PRESETS};
 pub use simulate::{
     replay, run, simulate, Controller, Figures, Method, RunSummary, Sample, SampleObserver, Sim,

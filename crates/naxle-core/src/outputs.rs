@@ -84,6 +84,7 @@ wheel_outputs! {
     upper_compression ["m"] "Upper spring compression `δ_u,j`.",
     lower_compression ["m"] "Lower spring compression `δ_l,j`.",
     terrain_height ["m"] "Terrain height `f_j` under the contact point (MODEL.md v2 §3.1).",
+    surface [""] "Index of the surface of largest blend weight under the contact point: 0 the base surface, then the patches' surfaces in order (`World::surface_labels`; `docs/terrain.md`).",
 }
 
 impl WheelOutputs {
@@ -149,7 +150,7 @@ mod tests {
             assert_eq!(o.column(q.name).unwrap()[1], k as f64, "{}", q.name);
         }
         assert_eq!(o.slip_ratio[1], 1.0);
-        assert_eq!(o.terrain_height[1], (WHEEL_QUANTITY_COUNT - 1) as f64);
+        assert_eq!(o.surface[1], (WHEEL_QUANTITY_COUNT - 1) as f64);
         let mut names: Vec<_> = WheelOutputs::QUANTITIES.iter().map(|q| q.name).collect();
         names.sort_unstable();
         names.dedup();

@@ -883,29 +883,47 @@ pub fn read_terrain_file(path: &Path) -> Result<(Vec<TerrainConfig>, PathBuf)> {
     Ok((configs, dir))
 }
 
-/// Everything outside the robot: the ground's shape and its surface (MODEL.md §3.1, §8). The
-/// one value that travels beside a [`crate::Model`] into the dynamics, the energy, the
-/// equilibrium and the simulation.
+/// Everything outside the robot: the ground's shape, its base surface and the surface patches on
+/// it (MODEL.md §3.1, §8; `docs/terrain.md`). The one value that travels beside a
+/// [`crate::Model`] into the dynamics, the energy, the equilibrium and the simulation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct World {
-    /// The traction surface.
+    /// The base traction surface (where no patch lies).
     pub surface: crate::traction::Surface,
     /// The terrain (flat by default).
     pub terrain: Terrain,
+    /// The surface patches (none by default): other surfaces in places, later ones on top.
+    pub patches: crate::patches::SurfacePatches,
 }
 
 impl World {
-    /// A world of `surface` over `terrain`.
+    /// A world of `surface` over `terrain`, no patches.
     pub fn new(surface: crate::traction::Surface, terrain: Terrain) -> World {
-        World { surface, terrain }
+        World {
+            surface,
+            terrain,
+            patches: crate::patches::SurfacePatches::none(),
+        }
     }
 
     /// `surface` on flat ground.
     pub fn flat(surface: crate::traction::Surface) -> World {
-        World {
-            surface,
-            terrain: Terrain::flat(),
-        }
+        World::new(surface, Terrain::flat())
+    }
+
+    /// This world with `patches` (validated over its base surface).
+    pub fn with_patches(mut self, patches: crate::patches::SurfacePatches) -> World {
+        self.patches = patches;
+        self
+    }
+
+    /// Labels of the world's surfaces by index, as the `surface` wheel output counts them: 0 its
+    /// base surface, then each patch's surfaces in order (a preset name, `table`, or `<preset>
+    /// (modified)`).
+    pub fn surface_labels(&self) -> Vec<String> {
+        let mut labels = vec![crate::patches::label(self.surface.config())];
+        labels.extend(self.patches.surface_labels().iter().skip(1).cloned());
+        labels
     }
 
     /// Checks that `model` can live in this world: a rigid robot needs flat ground (MODEL.md §9).

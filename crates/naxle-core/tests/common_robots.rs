@@ -6,7 +6,8 @@ use naxle_core::config::{
     BodyConfig, MotorConfig, ParticleConfig, PerWheel, StageConfig, TractionPoint, WheelConfig,
 };
 use naxle_core::{
-    equilibrium, Model, RobotConfig, Surface, SurfaceConfig, SuspensionKind, Terrain, World,
+    equilibrium, Model, RobotConfig, Surface, SurfaceConfig, SurfacePatches, SuspensionKind,
+    Terrain, World,
 };
 
 /// xorshift64* generator: deterministic and good enough for test inputs.
@@ -307,12 +308,44 @@ pub fn terrain_for(model: &Model, k: usize) -> Terrain {
     }
 }
 
-/// [`test_surfaces`] as worlds over `terrain`.
+/// [`test_surfaces`] as worlds over `terrain`, and a world of surface patches of every region
+/// kind over loose gravel ([`test_patches`]).
 pub fn test_worlds(terrain: &Terrain) -> Vec<(&'static str, World)> {
-    test_surfaces()
+    let mut worlds: Vec<_> = test_surfaces()
         .into_iter()
         .map(|(n, s)| (n, World::new(s, terrain.clone())))
-        .collect()
+        .collect();
+    let base = Surface::preset("loose_gravel").unwrap();
+    let patches = SurfacePatches::from_json_value(&test_patches(), &base, "patches").unwrap();
+    worlds.push((
+        "patches",
+        World::new(base, terrain.clone()).with_patches(patches),
+    ));
+    worlds
+}
+
+/// Surface patches of every region kind (each traction model among them) over `±5 m`, with wide
+/// blends, so that the random states put wheels on blended, overlapping patches.
+pub fn test_patches() -> serde_json::Value {
+    let index: Vec<Vec<i64>> = (0..10)
+        .map(|k| (0..10).map(|i| ((i * 7 + k * 3) % 4) as i64 - 1).collect())
+        .collect();
+    serde_json::json!([
+        {"surface": "dry_asphalt", "region": {"kind": "half_plane", "point": [0.0, 0.5],
+            "normal": [0.3, 1.0]}, "blend": 1.0},
+        {"region": {"kind": "grid", "origin": [-5.0, -5.0], "spacing": [1.0, 0.8],
+            "surfaces": ["ice", {"model": "dugoff", "mu": 0.8, "Cx": 300.0, "Cy": 250.0},
+                {"model": "linear", "Cx": 200.0, "Cy": 150.0, "v_eps": 0.2}],
+            "index": index}, "blend": 0.6},
+        {"surface": {"preset": "loose_gravel", "lat_peak": 9.0, "reference_load": 25.0},
+            "region": {"kind": "rectangle", "corners": [-1.0, -2.0, 1.5, 0.5], "angle_deg": 30.0},
+            "blend": 0.8},
+        {"surface": "wet_asphalt", "region": {"kind": "circle", "center": [1.0, 1.0],
+            "radius": 1.2}, "blend": 0.5},
+        {"surface": "ice", "region": {"kind": "polygon",
+            "points": [[-3.0, 0.0], [-1.0, 0.2], [-1.5, 2.0], [-2.2, 1.0], [-3.5, 2.5]]},
+            "blend": 0.4}
+    ])
 }
 
 pub fn test_surfaces() -> Vec<(&'static str, Surface)> {

@@ -19,7 +19,7 @@
 //! | `/naxle/wheels` | `naxle.Wheels`             | 1 per sample                                 |
 //! | `/naxle/energy` | `naxle.Energy`             | 1 per sample                                 |
 //! | `/tf`           | `foxglove.FrameTransforms` | 1 per sample (world→base_link, base_link→wheel_j) |
-//! | `/scene`        | `foxglove.SceneUpdate`     | 1 per run: body and wheels, frame-locked     |
+//! | `/scene`        | `foxglove.SceneUpdate`     | 1 per run: body and wheels, frame-locked; the surface patches on the ground (`patch_k`) |
 //! | `/naxle/trail`  | `foxglove.SceneUpdate`     | ≤ 50 Hz: one more segment of the path of `G` |
 //! | `/naxle/forces` | `foxglove.SceneUpdate`     | ≤ 50 Hz, with [`RecordOptions::forces`]: traction arrows |
 //! | `/terrain`      | `foxglove.SceneUpdate`     | 1 per run                                    |
@@ -35,8 +35,15 @@
 //! Metadata records: `naxle` (always) and `naxle.error` (only when the run failed). `naxle` holds
 //! `format` ([`FORMAT_VERSION`]; absent from the JSON files of format 1), `model_version`
 //! ([`MODEL_VERSION`]; absent before v2), `time_base` and `time_offset_ns`, `traction_point`
-//! (`contact` or `mount`), `terrain` (the list of terrain components, `[]` for flat ground), the
-//! robot, surface, torque, solver and initial state, and the run's statistics and [`Figures`].
+//! (`contact` or `mount`), `terrain` (the list of terrain components, `[]` for flat ground),
+//! `surface_labels` (the names of the surfaces the wheels' `surface` counts: the base surface,
+//! then the patches'; `naxle_core::SurfacePatches::surface_labels`) and `surface_patches` (how
+//! many patches), the robot, surface, torque, solver and initial state, and the run's statistics
+//! and [`Figures`].
+//!
+//! The surface patches are drawn in `/scene` (entities `patch_k` in `world`): flat,
+//! semi-transparent fills a few millimetres above the ground, coloured by surface, clipped to a
+//! box around the start (`docs/recording.md`, "Surface patches").
 //!
 //! [`read_recording`] reads both formats: the protobuf files of format 2 and the JSON files
 //! (`jsonschema` schemas, one `foxglove.FrameTransform` per transform, `/scene` every sample)
@@ -52,7 +59,7 @@
 //! let dir = tempfile::tempdir().unwrap();
 //! let path = dir.path().join("run.mcap");
 //! let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
-//! let mut rec = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+//! let mut rec = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
 //! let summary = run(&sc.model, &sc.world, sc.torque_input(), &sc.options, &mut rec).unwrap();
 //! rec.finish(&summary).unwrap();
 //! let r = read_recording(&path).unwrap();
@@ -66,6 +73,7 @@ mod figures;
 mod info;
 mod live;
 mod messages;
+mod patches;
 mod proto;
 mod reader;
 mod terrain;

@@ -37,7 +37,8 @@ pub struct Recording {
     pub error: Option<BTreeMap<String, String>>,
     /// The samples of `/naxle/state`, `/naxle/energy` and `/naxle/wheels` (per-wheel
     /// quantities absent from older files: `terrain_height` is 0 in files written before v2,
-    /// which were on flat ground; any other is NaN).
+    /// which were on flat ground, `surface` 0 in files written before surface patches, which
+    /// had the base surface everywhere; any other is NaN).
     pub trajectory: Trajectory,
     /// Names of the entries of `q`.
     pub q_names: Vec<String>,
@@ -94,9 +95,10 @@ struct EnergyMsg {
 }
 
 /// The value of a per-wheel quantity absent from a message: files written before v2 lack
-/// `terrain_height` (they were all on flat ground: 0); anything else absent reads as NaN.
+/// `terrain_height` (they were all on flat ground: 0), files written before surface patches lack
+/// `surface` (the base surface everywhere: 0); anything else absent reads as NaN.
 fn absent(quantity: &str) -> f64 {
-    if quantity == "terrain_height" {
+    if quantity == "terrain_height" || quantity == "surface" {
         0.0
     } else {
         f64::NAN

@@ -15,7 +15,8 @@ use foxglove::messages::{FrameTransforms, SceneUpdate};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions};
 use naxle_core::{
-    Model, RunSummary, Sample, SampleObserver, Terrain, TractionPoint, Trajectory, World,
+    Model, RunSummary, Sample, SampleObserver, SurfacePatches, Terrain, TractionPoint, Trajectory,
+    World,
 };
 use serde_json::{json, Value};
 
@@ -23,6 +24,7 @@ use crate::figures::Figures;
 use crate::info::RunInfo;
 use crate::live::{LiveOptions, LiveServer};
 use crate::messages::{self, Encoder, Geometry, SampleRecord};
+use crate::patches::patch_entities;
 use crate::proto;
 use crate::terrain::{terrain_update, PathBounds};
 use crate::{
@@ -196,6 +198,10 @@ pub struct McapRecorder {
     /// The path of `G` so far (what `/terrain` covers).
     bounds: PathBounds,
     terrain: Terrain,
+    /// Labels of the world's surfaces by index (the `surface` wheel output), and the number of
+    /// patches: the metadata's `surface_labels` and `surface_patches`.
+    surface_labels: Vec<String>,
+    patch_count: usize,
     traction_point: TractionPoint,
     failure: Option<McapError>,
     info: RunInfo,
@@ -344,27 +350,28 @@ impl std::io::Seek for OutputFile {
 
 impl McapRecorder {
     /// Creates the (temporary) file, writes the schemas and channels and starts the writer
-    /// thread, with the default [`RecordOptions`]. `terrain` is the ground the run drives on
-    /// (the simulation's `World::terrain`): [`McapRecorder::finish`] draws it under the path on
-    /// `/terrain`.
+    /// thread, with the default [`RecordOptions`]. `world` is the world the run drives in (the
+    /// simulation's): [`McapRecorder::finish`] draws its terrain under the path on `/terrain`,
+    /// its surface patches are drawn on the ground in `/scene`, and the metadata names its
+    /// surfaces (`surface_labels`).
     pub fn create(
         path: impl AsRef<Path>,
         model: &Model,
-        terrain: &Terrain,
+        world: &World,
         info: RunInfo,
     ) -> Result<McapRecorder, McapError> {
-        McapRecorder::create_with(path, model, terrain, info, RecordOptions::default())
+        McapRecorder::create_with(path, model, world, info, RecordOptions::default())
     }
 
     /// [`McapRecorder::create`] with `options`.
     pub fn create_with(
         path: impl AsRef<Path>,
         model: &Model,
-        terrain: &Terrain,
+        world: &World,
         info: RunInfo,
         options: RecordOptions,
     ) -> Result<McapRecorder, McapError> {
-        McapRecorder::create_inner(Some(path.as_ref()), model, terrain, info, options)
+        McapRecorder::create_inner(Some(path.as_ref()), model, world, info, options)
     }
 
     /// A recorder without a file: the live view alone ([`RecordOptions::live`] must be set),
@@ -372,7 +379,7 @@ impl McapRecorder {
     /// path.
     pub fn live_only(
         model: &Model,
-        terrain: &Terrain,
+        world: &World,
         options: RecordOptions,
     ) -> Result<McapRecorder, McapError> {
         if options.live.is_none() {
@@ -391,13 +398,13 @@ impl McapRecorder {
             initial: Value::Null,
             scenario_file: None,
         };
-        McapRecorder::create_inner(None, model, terrain, info, options)
+        McapRecorder::create_inner(None, model, world, info, options)
     }
 
     fn create_inner(
         path: Option<&Path>,
         model: &Model,
-        terrain: &Terrain,
+        world: &World,
         info: RunInfo,
         options: RecordOptions,
     ) -> Result<McapRecorder, McapError> {
@@ -468,6 +475,8 @@ impl McapRecorder {
             last_point: None,
             trail_segments: 0,
             scene_written: false,
+            patches: world.patches.clone(),
+            terrain: world.terrain.clone(),
             realtime: options.realtime,
             pace_start: None,
             unpaced: unpaced.clone(),
@@ -503,7 +512,9 @@ impl McapRecorder {
             last_ns: 0,
             first_ns: None,
             bounds: PathBounds::new(),
-            terrain: terrain.clone(),
+            terrain: world.terrain.clone(),
+            surface_labels: world.surface_labels(),
+            patch_count: world.patches.len(),
             traction_point: model.config().traction_point,
             failure: None,
             info,
@@ -695,6 +706,8 @@ impl McapRecorder {
         put("robot", info.robot.clone());
         put("surface", info.surface.clone());
         put("terrain", info.terrain.clone());
+        put("surface_labels", json!(self.surface_labels));
+        put("surface_patches", json!(self.patch_count));
         put("torque", info.torque.clone());
         put("solver", info.solver.clone());
         put("t_end", json!(info.t_end));
@@ -819,6 +832,9 @@ struct Sink {
     last_point: Option<([f64; 3], u64)>,
     trail_segments: u64,
     scene_written: bool,
+    /// The world's surface patches and terrain, drawn in `/scene`.
+    patches: SurfacePatches,
+    terrain: Terrain,
     realtime: Option<f64>,
     /// Wall clock and log time [ns] of the first paced sample.
     pace_start: Option<(std::time::Instant, u64)>,
@@ -880,7 +896,13 @@ impl Sink {
         out.put(Ch::Tf, ns, enc.transforms(g, r))?;
         if !self.scene_written {
             self.scene_written = true;
-            let scene = messages::scene(&self.geometry, ns);
+            let mut scene = messages::scene(&self.geometry, ns);
+            scene.entities.extend(patch_entities(
+                &self.patches,
+                &self.terrain,
+                [r.q[0], r.q[1]],
+                ns,
+            ));
             self.out.put_scene(Ch::Scene, ns, &scene)?;
         }
         let point = [r.q[0], r.q[1], r.q[2]];
@@ -1045,7 +1067,7 @@ pub fn write_trajectory_with(
     let invalid = |e: naxle_core::NaxleError| McapError::Invalid(e.to_string());
     trajectory.check(model).map_err(invalid)?;
     world.check_model(model).map_err(invalid)?;
-    let mut recorder = McapRecorder::create_with(path, model, &world.terrain, info, options)?;
+    let mut recorder = McapRecorder::create_with(path, model, world, info, options)?;
     naxle_core::replay(model, world, trajectory, &mut recorder).map_err(invalid)?;
     if let Some(e) = recorder.failure.take() {
         return Err(e);

@@ -155,7 +155,7 @@ fn recording() -> Vec<u8> {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
     let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
-    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
     let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();

@@ -21,7 +21,7 @@ fn record(
 ) -> (Trajectory, naxle_core::RunSummary) {
     let info = RunInfo::from_scenario("paper-case1", config).unwrap();
     let mut recorder =
-        McapRecorder::create_with(path, &sc.model, &sc.world.terrain, info, options).unwrap();
+        McapRecorder::create_with(path, &sc.model, &sc.world, info, options).unwrap();
     let mut trajectory = Trajectory::new(&sc.model);
     let summary = run(
         &sc.model,
@@ -138,7 +138,7 @@ fn a_recorder_dropped_without_finish_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("x.mcap");
     let info = RunInfo::from_scenario("x", &config).unwrap();
-    let recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+    let recorder = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         1,
@@ -155,7 +155,7 @@ fn a_failed_run_is_recorded_with_its_error() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("f.mcap");
     let info = RunInfo::from_scenario("f", &config).unwrap();
-    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
     let summary = run(
         &sc.model,
         &sc.world,
@@ -181,8 +181,7 @@ fn recorders_of_one_process_writing_one_path_do_not_share_a_temporary_file() {
         for _ in 0..4 {
             scope.spawn(|| {
                 let info = RunInfo::from_scenario("same", &config).unwrap();
-                let mut recorder =
-                    McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+                let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
                 let input = sc.torque_input();
                 let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
                 recorder.finish(&summary).unwrap();
@@ -206,7 +205,7 @@ fn a_final_name_of_250_characters_is_accepted() {
     assert_eq!(name.len(), 250);
     let path = dir.path().join(&name);
     let info = RunInfo::from_scenario("long", &config).unwrap();
-    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
     let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();
@@ -298,7 +297,7 @@ fn an_interrupted_paced_recording_finishes_without_playing_out_its_queue() {
         ..RecordOptions::default()
     };
     let mut recorder =
-        McapRecorder::create_with(&path, &sc.model, &sc.world.terrain, info, options).unwrap();
+        McapRecorder::create_with(&path, &sc.model, &sc.world, info, options).unwrap();
     let start = std::time::Instant::now();
     let summary = run(
         &sc.model,

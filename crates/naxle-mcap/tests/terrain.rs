@@ -52,7 +52,7 @@ fn record(
     sc: &naxle_core::Scenario,
 ) -> (Trajectory, naxle_core::RunSummary) {
     let info = RunInfo::from_scenario("test", config).unwrap();
-    let mut recorder = McapRecorder::create(path, &sc.model, &sc.world.terrain, info).unwrap();
+    let mut recorder = McapRecorder::create(path, &sc.model, &sc.world, info).unwrap();
     let mut trajectory = Trajectory::new(&sc.model);
     let summary = run(
         &sc.model,
@@ -338,7 +338,7 @@ fn a_run_without_samples_still_gets_its_terrain_and_malformed_samples_are_refuse
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("empty.mcap");
     let info = RunInfo::from_scenario("empty", &config).unwrap();
-    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world.terrain, info).unwrap();
+    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
     // A sample whose per-wheel outputs lack the terrain height.
     let column = vec![0.0; w];
     let mut wheels = naxle_core::WheelOutputs::zeros(w);

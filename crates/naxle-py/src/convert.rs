@@ -88,6 +88,24 @@ pub(crate) fn to_json(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<serde_json
         what,
         path: String::new(),
         open: Vec::new(),
+        finite: false,
+    };
+    reader.value(obj)
+}
+
+/// [`to_json`] of a value found at `path` (`patches`), whose floats must be finite (a NaN or an
+/// infinity is a `ConfigError` here, not a JSON `null` that the schema would reject without
+/// naming the field); its errors name the items under `path` (`patches[1].region.points`).
+pub(crate) fn to_json_finite_at(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    path: &str,
+) -> PyResult<serde_json::Value> {
+    let mut reader = JsonReader {
+        what,
+        path: path.to_owned(),
+        open: Vec::new(),
+        finite: true,
     };
     reader.value(obj)
 }
@@ -97,6 +115,8 @@ struct JsonReader<'a> {
     what: &'a str,
     path: String,
     open: Vec<*mut pyo3::ffi::PyObject>,
+    /// Whether a non-finite float is an error (else it becomes `null`).
+    finite: bool,
 }
 
 impl JsonReader<'_> {
@@ -158,6 +178,9 @@ impl JsonReader<'_> {
             )));
         }
         if let Ok(x) = obj.cast::<PyFloat>() {
+            if self.finite && !x.value().is_finite() {
+                return Err(self.fail(format!("= {}: must be finite", x.value())));
+            }
             return Ok(serde_json::Number::from_f64(x.value()).map_or(Value::Null, Value::Number));
         }
         if let Ok(s) = obj.cast::<PyString>() {

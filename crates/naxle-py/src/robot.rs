@@ -14,7 +14,7 @@ use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 
 use crate::convert::{array2, from_json, matrix, robot_config, surface_config, vec1};
 use crate::errors::{config_error, core_err, guarded};
-use crate::terrain::{terrain_arg, world};
+use crate::terrain::{terrain_arg, world_arg};
 
 /// A validated, immutable robot model (MODEL.md §1–3).
 ///
@@ -150,9 +150,11 @@ impl Robot {
     }
 
     /// The acceleration ``v'`` (nv,) for ``q`` (nq,), ``v`` (nv,) and motor torques
-    /// ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7). ``tau`` is the
-    /// delivered torque: no motor model (``motor.limits``, ``motor.dc``) is applied here.
-    #[pyo3(signature = (q, v, tau, surface, terrain = None))]
+    /// ``tau`` (W,) on ``surface`` over ``terrain`` (default flat; MODEL.md §7), with the surface
+    /// ``patches`` (default none; as for ``simulate``). ``tau`` is the delivered torque: no motor
+    /// model (``motor.limits``, ``motor.dc``) is applied here.
+    #[pyo3(signature = (q, v, tau, surface, terrain = None, *, patches = None))]
+    #[allow(clippy::too_many_arguments)] // Python arguments
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
@@ -161,10 +163,11 @@ impl Robot {
         tau: &Bound<'py, PyAny>,
         surface: &Bound<'py, PyAny>,
         terrain: Option<&Bound<'py, PyAny>>,
+        patches: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (q, v) = self.state(q, v)?;
         let tau = vec1(tau, "tau")?;
-        let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
+        let world = world_arg(surface, terrain, patches)?;
         let mut data = Data::new(&self.model);
         let vdot = guarded(|| {
             forward_dynamics(&self.model, &mut data, &q, &v, &tau, &world).map(|x| x.to_vec())
@@ -173,10 +176,11 @@ impl Robot {
     }
 
     /// The linearization ``(A, B)`` of the continuous dynamics ``x' = f(x, tau)`` at
-    /// ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat):
-    /// ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau`` (nq+nv, W); ``tau`` is the commanded torque,
-    /// taken through the robot's ``motor.limits`` (a saturated wheel's column is ~0), or the
-    /// armature voltage [V] with ``motor.dc`` (then ``B`` is per volt).
+    /// ``x = (q, v)`` and torques ``tau`` on ``surface`` over ``terrain`` (default flat) with the
+    /// surface ``patches`` (default none): ``A = df/dx`` (nq+nv, nq+nv), ``B = df/dtau``
+    /// (nq+nv, W); ``tau`` is the commanded torque, taken through the robot's ``motor.limits``
+    /// (a saturated wheel's column is ~0), or the armature voltage [V] with ``motor.dc`` (then
+    /// ``B`` is per volt).
     ///
     /// The state ``x`` is ``q`` (nq,) followed by ``v`` (nv,), in the order of ``q_names()`` and
     /// ``v_names()``: the pose ``x, y, z, roll, pitch, yaw``; the lateral and longitudinal
@@ -189,8 +193,8 @@ impl Robot {
     /// the dynamics (traction table saturation, backlash dead zone) they average the one-sided
     /// slopes. ``ConfigError`` naming ``q``, ``v`` or ``tau`` for a wrong size or a non-finite
     /// entry.
-    #[pyo3(signature = (q, v, tau, surface, terrain = None))]
-    #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (q, v, tau, surface, terrain = None, *, patches = None))]
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
     fn linearize<'py>(
         &self,
         py: Python<'py>,
@@ -199,11 +203,12 @@ impl Robot {
         tau: &Bound<'py, PyAny>,
         surface: &Bound<'py, PyAny>,
         terrain: Option<&Bound<'py, PyAny>>,
+        patches: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
         let q = vec1(q, "q")?;
         let v = vec1(v, "v")?;
         let tau = vec1(tau, "tau")?;
-        let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
+        let world = world_arg(surface, terrain, patches)?;
         let lin = guarded(|| linearize(&self.model, &world, &q, &v, &tau))?;
         // The core's matrices are column-major: their transposes' storage is row-major.
         let a = array2(
@@ -306,9 +311,10 @@ impl Robot {
         Ok(d)
     }
 
-    /// ``dE/dt`` of MODEL.md §10 (``E = T + U``) at ``(q, v)`` with torques ``tau``:
+    /// ``dE/dt`` of MODEL.md §10 (``E = T + U``) at ``(q, v)`` with torques ``tau`` (on
+    /// ``surface`` over ``terrain`` with the surface ``patches``, defaults flat and none):
     /// ``input + traction + rolling - damping``. The terms are in ``power_terms``.
-    #[pyo3(signature = (q, v, tau, surface, terrain = None))]
+    #[pyo3(signature = (q, v, tau, surface, terrain = None, *, patches = None))]
     fn power(
         &self,
         q: &Bound<'_, PyAny>,
@@ -316,14 +322,18 @@ impl Robot {
         tau: &Bound<'_, PyAny>,
         surface: &Bound<'_, PyAny>,
         terrain: Option<&Bound<'_, PyAny>>,
+        patches: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<f64> {
-        Ok(self.power_struct(q, v, tau, surface, terrain)?.total)
+        Ok(self
+            .power_struct(q, v, tau, surface, terrain, patches)?
+            .total)
     }
 
     /// The power balance terms as floats [W]: ``input`` (``Σ τ θm'``), ``traction``
     /// (``≤ 0``), ``rolling`` (rolling resistance), ``damping`` (``2D``) and ``total``
     /// (``= power(...)``).
-    #[pyo3(signature = (q, v, tau, surface, terrain = None))]
+    #[pyo3(signature = (q, v, tau, surface, terrain = None, *, patches = None))]
+    #[allow(clippy::too_many_arguments)] // Python arguments
     fn power_terms<'py>(
         &self,
         py: Python<'py>,
@@ -332,8 +342,9 @@ impl Robot {
         tau: &Bound<'py, PyAny>,
         surface: &Bound<'py, PyAny>,
         terrain: Option<&Bound<'py, PyAny>>,
+        patches: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let p = self.power_struct(q, v, tau, surface, terrain)?;
+        let p = self.power_struct(q, v, tau, surface, terrain, patches)?;
         let d = PyDict::new(py);
         d.set_item("input", p.input)?;
         d.set_item("traction", p.traction)?;
@@ -348,8 +359,10 @@ impl Robot {
     /// ``slip_angle`` [rad], ``slip_velocity`` [m/s], ``longitudinal_slip`` (``r θw − ρ`` [m]),
     /// ``lateral_slip`` (``η`` [m]), ``force_x``, ``force_y`` [N], ``rolling_moment`` [N·m],
     /// ``rho_dot``, ``eta_dot`` [m/s], ``upper_compression``, ``lower_compression`` [m],
-    /// ``terrain_height`` (the terrain under the contact point [m]).
-    #[pyo3(signature = (q, v, surface, terrain = None))]
+    /// ``terrain_height`` (the terrain under the contact point [m]), ``surface`` (the index of
+    /// the surface of largest weight under it: 0 ``surface``, then those of ``patches`` in
+    /// order, as ``Trajectory.surface_labels`` lists them).
+    #[pyo3(signature = (q, v, surface, terrain = None, *, patches = None))]
     fn wheel_state<'py>(
         &self,
         py: Python<'py>,
@@ -357,9 +370,10 @@ impl Robot {
         v: &Bound<'py, PyAny>,
         surface: &Bound<'py, PyAny>,
         terrain: Option<&Bound<'py, PyAny>>,
+        patches: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (q, v) = self.state(q, v)?;
-        let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
+        let world = world_arg(surface, terrain, patches)?;
         let mut data = Data::new(&self.model);
         let wheels = guarded(|| wheel_state(&self.model, &mut data, &q, &v, &world).cloned())?;
         wheel_dict(py, self.model.n_wheels, &wheels, None)
@@ -394,10 +408,11 @@ impl Robot {
         tau: &Bound<'_, PyAny>,
         surface: &Bound<'_, PyAny>,
         terrain: Option<&Bound<'_, PyAny>>,
+        patches: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<naxle_core::Power> {
         let (q, v) = self.state(q, v)?;
         let tau = vec1(tau, "tau")?;
-        let world = world(&*surface_arg(surface)?, &*terrain_arg(terrain)?);
+        let world = world_arg(surface, terrain, patches)?;
         let mut data = Data::new(&self.model);
         guarded(|| power(&self.model, &mut data, &q, &v, &tau, &world))
     }

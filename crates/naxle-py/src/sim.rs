@@ -23,8 +23,8 @@ use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use crate::convert::{array2, from_json, vec1};
 use crate::errors::{config_error, core_err, guarded, new_err, panic_err, Kind};
 use crate::interrupt::run_interruptible;
-use crate::robot::{surface_arg, wheel_dict, Robot, Surface, TorqueSchedule};
-use crate::terrain::{terrain_arg, world, Terrain};
+use crate::robot::{wheel_dict, Robot, Surface, TorqueSchedule};
+use crate::terrain::{patches_list, world_arg, Terrain};
 
 /// The torque input of a prepared run.
 enum Torque {
@@ -54,6 +54,7 @@ const RUN_KEYS: &[&str] = &[
     "robot",
     "surface",
     "terrain",
+    "patches",
     "torque",
     "t_end",
     "q0",
@@ -109,6 +110,7 @@ struct Args<'a, 'py> {
     robot: &'a Robot,
     surface: &'a Bound<'py, PyAny>,
     terrain: Option<&'a Bound<'py, PyAny>>,
+    patches: Option<&'a Bound<'py, PyAny>>,
     torque: &'a Bound<'py, PyAny>,
     t_end: f64,
     q0: Option<&'a Bound<'py, PyAny>>,
@@ -178,7 +180,7 @@ fn parse_torque(
 
 fn prepare(a: &Args<'_, '_>) -> PyResult<Job> {
     let model = a.robot.model.clone();
-    let world = Arc::new(world(&*surface_arg(a.surface)?, &*terrain_arg(a.terrain)?));
+    let world = Arc::new(world_arg(a.surface, a.terrain, a.patches)?);
     let torque = parse_torque(a.torque, &model, a.control_period)?;
     let mut options = SimOptions::new(a.t_end);
     options.solver = a.solver.clone();
@@ -403,6 +405,19 @@ fn is_short(job: &Job) -> bool {
 /// Simulates ``robot`` on ``surface`` over ``terrain`` (a ``Terrain``, a component dict or
 /// list of them; default flat) from ``t = 0`` to ``t_end`` [s].
 ///
+/// ``patches``: surface patches (friction zones; docs/terrain.md, "Surface patches"), a patch
+/// dict or a list of them (later ones on top; default none: ``surface`` everywhere). A patch is
+/// ``{"surface": "ice" or a surface dict, "region": {...}, "blend": 0.05}`` with a region
+/// ``{"kind": "rectangle", "corners": [x0, y0, x1, y1], "angle_deg": 0}``, ``{"kind": "circle",
+/// "center": [x, y], "radius": r}``, ``{"kind": "polygon", "points": [[x, y], ...]}``,
+/// ``{"kind": "half_plane", "point": [x, y], "normal": [nx, ny]}`` (the side the normal points
+/// to) or a friction map ``{"kind": "grid", "origin": [x0, y0], "spacing": [dx, dy],
+/// "surfaces": [...], "index": [[...], ...]}`` (rows along y of indices into ``surfaces``, -1
+/// for none; a grid patch has no ``surface``); NumPy arrays are accepted for the lists. The
+/// traction blends across a boundary over ``blend`` metres (0: a switch). A bad patch raises
+/// ``ConfigError`` naming ``patches[k].<field>``. The per-wheel output ``surface`` is the index
+/// of the surface under each wheel (``Trajectory.surface_labels``).
+///
 /// ``torque``: ``"paper"`` (the paper's schedule), a ``TorqueSchedule``, a list of
 /// ``(t_start, tau)`` pairs, a drive controller run in Rust, or a controller: a callable
 /// ``(t, q, v) -> tau`` (W,) called every ``control_period`` seconds from ``t = 0`` and held in
@@ -445,7 +460,8 @@ fn is_short(job: &Job) -> bool {
 /// integrator step and raises ``KeyboardInterrupt`` with the samples so far as
 /// ``.trajectory``.
 #[pyfunction]
-#[pyo3(signature = (robot, surface, torque, t_end, *, terrain = None, q0 = None, v0 = None,
+#[pyo3(signature = (robot, surface, torque, t_end, *, terrain = None, patches = None,
+                    q0 = None, v0 = None,
                     method = None, rtol = None, atol = None, h0 = None, h_max = None, dt = None,
                     max_steps = None, dt_out = None, control_period = None, live = None,
                     live_host = "127.0.0.1", realtime = None))]
@@ -457,6 +473,7 @@ pub(crate) fn simulate<'py>(
     torque: &Bound<'py, PyAny>,
     t_end: f64,
     terrain: Option<&Bound<'py, PyAny>>,
+    patches: Option<&Bound<'py, PyAny>>,
     q0: Option<&Bound<'py, PyAny>>,
     v0: Option<&Bound<'py, PyAny>>,
     method: Option<Bound<'py, PyAny>>,
@@ -488,6 +505,7 @@ pub(crate) fn simulate<'py>(
         robot: &robot,
         surface,
         terrain,
+        patches,
         torque,
         t_end,
         q0,
@@ -498,7 +516,7 @@ pub(crate) fn simulate<'py>(
     match (live, realtime) {
         (Some(port), _) => {
             let options = live_options(Some(port), live_host, realtime, false, "sim")?;
-            let view = naxle_mcap::McapRecorder::live_only(&job.model, &job.world.terrain, options)
+            let view = naxle_mcap::McapRecorder::live_only(&job.model, &job.world, options)
                 .map_err(crate::mcap::mcap_err)?;
             job.live = Some(std::sync::Mutex::new(Some(view)));
         }
@@ -593,6 +611,7 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
         .map_err(|_| config_error(format!("jobs[{index}]: `robot` must be a naxle.Robot")))?;
     let surface = required("surface")?;
     let terrain = get("terrain")?;
+    let patches = get("patches")?;
     let torque = required("torque")?;
     let number = |k: &str, x: Bound<'_, PyAny>| -> PyResult<f64> {
         x.extract().map_err(|_| {
@@ -623,6 +642,7 @@ fn job_from_dict(index: usize, d: &Bound<'_, PyAny>) -> PyResult<Job> {
         robot: robot.get(),
         surface: &surface,
         terrain: terrain.as_ref(),
+        patches: patches.as_ref(),
         torque: &torque,
         t_end,
         q0: q0.as_ref(),
@@ -731,8 +751,8 @@ pub(crate) fn simulate_many<'py>(
 }
 
 /// A scenario preset: unpacks as ``robot, surface, torque, t_end =
-/// naxle.scenario(name)`` (as in naxle 0.1), and also carries its ``terrain`` and solver
-/// ``options``; ``scenario.run()`` simulates all of it.
+/// naxle.scenario(name)`` (as in naxle 0.1), and also carries its ``terrain``, surface
+/// ``patches`` and solver ``options``; ``scenario.run()`` simulates all of it.
 #[pyclass(module = "naxle._naxle", frozen, sequence)]
 pub struct Scenario {
     name: String,
@@ -742,6 +762,8 @@ pub struct Scenario {
     torque: Py<PyAny>,
     t_end: f64,
     terrain: Py<Terrain>,
+    /// The surface patches (`[[surface_patch]]`).
+    patches: naxle_core::SurfacePatches,
     solver: SolverSettings,
 }
 
@@ -797,12 +819,20 @@ impl Scenario {
         self.terrain.clone_ref(py)
     }
 
-    /// The keyword arguments of ``simulate`` the scenario sets: ``terrain`` and every solver
-    /// option of ``solver_options()`` (``None`` for one the scenario leaves unset).
+    /// The surface patches (the scenario's ``[[surface_patch]]`` tables) as a list of dicts, the
+    /// schema of ``simulate``'s ``patches`` (empty for none).
+    #[getter]
+    fn patches<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        patches_list(py, &self.patches)
+    }
+
+    /// The keyword arguments of ``simulate`` the scenario sets: ``terrain``, ``patches`` and
+    /// every solver option of ``solver_options()`` (``None`` for one the scenario leaves unset).
     #[getter]
     fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("terrain", self.terrain.clone_ref(py))?;
+        d.set_item("patches", self.patches(py)?)?;
         for o in SOLVER_OPTIONS {
             d.set_item(o.name, from_json(py, &self.solver.get(o.name))?)?;
         }
@@ -810,7 +840,8 @@ impl Scenario {
     }
 
     /// ``simulate(robot, surface, torque, t_end, **options)``; keyword arguments given here
-    /// (``t_end=1.0``, ``rtol=1e-8``, ``terrain=...``) replace those of the scenario.
+    /// (``t_end=1.0``, ``rtol=1e-8``, ``terrain=...``, ``patches=...``) replace those of the
+    /// scenario.
     #[pyo3(signature = (**kwargs))]
     fn run<'py>(
         &self,
@@ -903,6 +934,7 @@ pub(crate) fn scenario(py: Python<'_>, name: &str) -> PyResult<Scenario> {
                 terrain: Arc::new(s.world.terrain),
             },
         )?,
+        patches: s.world.patches,
         solver: s.options.solver,
     })
 }
@@ -929,7 +961,8 @@ pub(crate) fn solver_options(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 
 /// Names of the scenario presets (``paper-case1`` … ``paper-case4``, the terrain presets
 /// ``ridge``, ``grade``, ``washboard``, ``uneven-turn``, and the twist-driven squares
-/// ``square-gravel``, ``square-ice``).
+/// ``square-gravel``, ``square-ice``, and the surface-patch presets ``split-mu``,
+/// ``gravel-ice-turn``).
 #[pyfunction]
 pub(crate) fn scenarios() -> Vec<String> {
     naxle_core::SCENARIO_PRESETS
@@ -1054,6 +1087,21 @@ impl Trajectory {
         Terrain {
             terrain: Arc::new(self.world.terrain.clone()),
         }
+    }
+
+    /// The surface patches simulated, as a list of dicts (the schema of ``simulate``'s
+    /// ``patches``; empty for none).
+    #[getter]
+    fn patches<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        patches_list(py, &self.world.patches)
+    }
+
+    /// Labels of the surfaces by the index of the per-wheel output ``surface``: 0 the base
+    /// ``surface``, then the surfaces of ``patches`` in order (a preset name, ``table``, or
+    /// ``<preset> (modified)``).
+    #[getter]
+    fn surface_labels(&self) -> Vec<String> {
+        self.world.surface_labels()
     }
 
     /// Names of the columns of ``q``.

@@ -14,9 +14,9 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::convert::{array2, vec1};
 use crate::errors::{config_error, guarded};
-use crate::robot::{surface_arg, wheel_dict, Robot};
+use crate::robot::{wheel_dict, Robot};
 use crate::sim::solver_settings;
-use crate::terrain::{terrain_arg, world};
+use crate::terrain::world_arg;
 
 /// The solver settings of a `Sim`/`SimBatch`: the solver options of `simulate` but `dt`
 /// (the step period here; RK4's step is `rk4_dt`) and `dt_out` (no output grid).
@@ -83,14 +83,14 @@ fn optional<'a, 'py>(x: Option<&'a Bound<'py, PyAny>>) -> Option<&'a Bound<'py, 
 /// A stepping simulator of one robot: ``reset`` it, then ``step(tau)`` advances exactly ``dt``
 /// seconds with the torques ``tau`` (W,) held.
 ///
-/// ``Sim(robot, surface, *, terrain=None, dt, method=None, rtol=None, atol=None, h0=None,
-/// h_max=None, rk4_dt=None, max_steps=None)``: ``dt`` [s] is the step period; the solver options
-/// are those of ``simulate`` (``solver_options()``), except that RK4's fixed step is ``rk4_dt``
-/// (``simulate``'s ``dt``) and there is no ``dt_out``. The integrator restarts at every step
-/// boundary (adaptive inside with RK45), so ``N`` steps with torques ``tau_k`` give what
-/// ``simulate`` gives with the schedule ``[(k * dt, tau_k)]``. ``max_steps`` is a budget per
-/// step. Starts at the equilibrium (``reset()``). Bad arguments raise ``ConfigError`` naming
-/// the argument.
+/// ``Sim(robot, surface, *, terrain=None, patches=None, dt, method=None, rtol=None, atol=None,
+/// h0=None, h_max=None, rk4_dt=None, max_steps=None)``: ``patches`` as for ``simulate``; ``dt``
+/// [s] is the step period; the solver options are those of ``simulate``
+/// (``solver_options()``), except that RK4's fixed step is ``rk4_dt`` (``simulate``'s ``dt``)
+/// and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
+/// with RK45), so ``N`` steps with torques ``tau_k`` give what ``simulate`` gives with the
+/// schedule ``[(k * dt, tau_k)]``. ``max_steps`` is a budget per step. Starts at the equilibrium
+/// (``reset()``). Bad arguments raise ``ConfigError`` naming the argument.
 #[pyclass(module = "naxle._naxle")]
 pub struct Sim {
     sim: CoreSim,
@@ -99,13 +99,15 @@ pub struct Sim {
 #[pymethods]
 impl Sim {
     #[new]
-    #[pyo3(signature = (robot, surface, *, terrain = None, dt, method = None, rtol = None,
-                        atol = None, h0 = None, h_max = None, rk4_dt = None, max_steps = None))]
+    #[pyo3(signature = (robot, surface, *, terrain = None, patches = None, dt, method = None,
+                        rtol = None, atol = None, h0 = None, h_max = None, rk4_dt = None,
+                        max_steps = None))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
         robot: PyRef<'_, Robot>,
         surface: &Bound<'py, PyAny>,
         terrain: Option<&Bound<'py, PyAny>>,
+        patches: Option<&Bound<'py, PyAny>>,
         dt: f64,
         method: Option<Bound<'py, PyAny>>,
         rtol: Option<Bound<'py, PyAny>>,
@@ -117,7 +119,7 @@ impl Sim {
     ) -> PyResult<Sim> {
         let dt = dt_arg(dt)?;
         let solver = step_solver(method, rtol, atol, h0, h_max, rk4_dt, max_steps)?;
-        let world = Arc::new(world(&*surface_arg(surface)?, &*terrain_arg(terrain)?));
+        let world = Arc::new(world_arg(surface, terrain, patches)?);
         let model = robot.model.clone();
         let sim = guarded(|| CoreSim::new(model, world, solver, dt))?;
         Ok(Sim { sim })
@@ -292,10 +294,10 @@ fn rows_arg(obj: &Bound<'_, PyAny>, what: &str, n: usize, m: usize) -> PyResult<
 
 /// ``n`` independent stepping simulators stepped together in Rust threads (the GIL released).
 ///
-/// ``SimBatch(robots, n, surface, *, terrain=None, dt, threads=None, **solver)``: ``robots`` is
-/// one ``Robot`` (shared by all ``n``) or a list of ``n`` robots with the same ``nq``, ``nv``
-/// and ``W``; the other arguments as for ``Sim`` (``threads``: default the number of CPUs, at
-/// most ``n``). ``step(tau)`` takes ``(n, W)`` torques (or ``(W,)`` for all) and returns the
+/// ``SimBatch(robots, n, surface, *, terrain=None, patches=None, dt, threads=None, **solver)``:
+/// ``robots`` is one ``Robot`` (shared by all ``n``) or a list of ``n`` robots with the same
+/// ``nq``, ``nv`` and ``W``; the other arguments as for ``Sim`` (``threads``: default the number
+/// of CPUs, at most ``n``). ``step(tau)`` takes ``(n, W)`` torques (or ``(W,)`` for all) and returns the
 /// stacked ``(q (n, nq), v (n, nv))``. A robot whose step fails is marked (``failed``,
 /// ``errors``) and skipped until the next ``reset``; the others go on.
 #[pyclass(module = "naxle._naxle")]
@@ -318,9 +320,9 @@ impl SimBatch {
 #[pymethods]
 impl SimBatch {
     #[new]
-    #[pyo3(signature = (robots, n, surface, *, terrain = None, dt, threads = None, method = None,
-                        rtol = None, atol = None, h0 = None, h_max = None, rk4_dt = None,
-                        max_steps = None))]
+    #[pyo3(signature = (robots, n, surface, *, terrain = None, patches = None, dt,
+                        threads = None, method = None, rtol = None, atol = None, h0 = None,
+                        h_max = None, rk4_dt = None, max_steps = None))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
         py: Python<'py>,
@@ -328,6 +330,7 @@ impl SimBatch {
         n: usize,
         surface: &Bound<'py, PyAny>,
         terrain: Option<&Bound<'py, PyAny>>,
+        patches: Option<&Bound<'py, PyAny>>,
         dt: f64,
         threads: Option<usize>,
         method: Option<Bound<'py, PyAny>>,
@@ -372,7 +375,7 @@ impl SimBatch {
             ));
         };
         let solver = step_solver(method, rtol, atol, h0, h_max, rk4_dt, max_steps)?;
-        let world = Arc::new(world(&*surface_arg(surface)?, &*terrain_arg(terrain)?));
+        let world = Arc::new(world_arg(surface, terrain, patches)?);
         let batch = py.detach(|| build_batch(&models, &world, &solver, dt));
         let batch = batch.map_err(|(i, e)| {
             let err = crate::errors::core_err(e);

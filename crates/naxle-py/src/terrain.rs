@@ -3,17 +3,19 @@
 
 use std::sync::Arc;
 
+use naxle_core::patches::MAX_PATCHES;
 use naxle_core::terrain::MAX_GRID_POINTS;
-use naxle_core::{Surface as CoreSurface, Terrain as CoreTerrain, World};
+use naxle_core::{Surface as CoreSurface, SurfacePatches, Terrain as CoreTerrain, World};
 use numpy::ndarray::{ArrayD, Zip};
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLike2, PyArrayLikeDyn, PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
-use pyo3::types::{PyList, PyType};
+use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 
-use crate::convert::{from_json, to_json};
+use crate::convert::{from_json, to_json, to_json_finite_at};
 use crate::errors::{config_error, guarded};
+use crate::robot::surface_arg;
 
 /// The ground's shape ``z = f(x, y)`` (MODEL.md v2 §3.1): the sum of terrain components
 /// (none: flat ground).
@@ -69,6 +71,59 @@ pub(crate) fn terrain_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Arc<CoreTe
 /// The world of `surface` over `terrain` (cheap: grids are shared, not copied).
 pub(crate) fn world(surface: &CoreSurface, terrain: &CoreTerrain) -> World {
     World::new(surface.clone(), terrain.clone())
+}
+
+/// Surface patches over `base` from `None` (none), a patch dict or a list (tuple) of them
+/// (`docs/terrain.md`, "Surface patches"); NumPy arrays inside are read as lists. Errors are
+/// `ConfigError`s naming `patches[k].<field>`.
+pub(crate) fn patches_arg(
+    obj: Option<&Bound<'_, PyAny>>,
+    base: &CoreSurface,
+) -> PyResult<SurfacePatches> {
+    let Some(o) = obj.filter(|o| !o.is_none()) else {
+        return Ok(SurfacePatches::none());
+    };
+    let value = if o.is_instance_of::<PyDict>() {
+        // One patch: `patches[0]`.
+        serde_json::Value::Array(vec![to_json_finite_at(o, "the patches", "patches[0]")?])
+    } else if o.is_instance_of::<PyList>() || o.is_instance_of::<PyTuple>() {
+        // The count is checked before anything is converted.
+        if o.len()? > MAX_PATCHES {
+            return Err(config_error(format!(
+                "invalid parameter `patches` = {} patches: at most {MAX_PATCHES} patches",
+                o.len()?
+            )));
+        }
+        to_json_finite_at(o, "the patches", "patches")?
+    } else {
+        return Err(config_error(format!(
+            "`patches` must be a patch dict, a list of them or None; got {}",
+            o.get_type().name()?
+        )));
+    };
+    guarded(|| SurfacePatches::from_json_value(&value, base, "patches"))
+}
+
+/// The world of the Python arguments `surface`, `terrain` and `patches` (each converted and
+/// validated by the core).
+pub(crate) fn world_arg(
+    surface: &Bound<'_, PyAny>,
+    terrain: Option<&Bound<'_, PyAny>>,
+    patches: Option<&Bound<'_, PyAny>>,
+) -> PyResult<World> {
+    let surface = surface_arg(surface)?;
+    let terrain = terrain_arg(terrain)?;
+    let patches = patches_arg(patches, &surface)?;
+    Ok(world(&surface, &terrain).with_patches(patches))
+}
+
+/// The patches of a world as a list of dicts (the schema of `patches=`).
+pub(crate) fn patches_list<'py>(
+    py: Python<'py>,
+    patches: &SurfacePatches,
+) -> PyResult<Bound<'py, PyAny>> {
+    let value = serde_json::to_value(patches.config()).map_err(|e| config_error(e.to_string()))?;
+    from_json(py, &value)
 }
 
 fn pair(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 2]> {

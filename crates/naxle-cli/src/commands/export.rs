@@ -29,6 +29,22 @@ struct Table {
     rows: u64,
 }
 
+/// A `/scene` update without the triangles and lines of its surface patches' entities
+/// (`patch_<k>`).
+fn without_patch_meshes(scene: &Value) -> Value {
+    let mut scene = scene.clone();
+    if let Some(entities) = scene.get_mut("entities").and_then(Value::as_array_mut) {
+        for e in entities {
+            let patch = e["id"].as_str().is_some_and(|id| id.starts_with("patch_"));
+            if let (true, Some(e)) = (patch, e.as_object_mut()) {
+                e.remove("triangles");
+                e.remove("lines");
+            }
+        }
+    }
+    scene
+}
+
 /// `naxle export`.
 pub fn run(args: ExportArgs) -> Result<Outcome> {
     // Read the file once before creating anything, so a bad file leaves no directory behind.
@@ -56,7 +72,15 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
             path: path.display().to_string(),
             source: e,
         };
-        let value: &Value = data;
+        // The meshes of the surface patches in `/scene` (up to 65 536 triangles each) are no
+        // table either: their entities keep their ids and metadata (kind, surfaces).
+        let stripped;
+        let value: &Value = if topic == "/scene" {
+            stripped = without_patch_meshes(data);
+            &stripped
+        } else {
+            data
+        };
         let mut cells = Vec::new();
         flatten("", value, &mut cells);
         if !tables.contains_key(topic) {
@@ -209,6 +233,21 @@ fn csv_row(log_time: u64, columns: &[String], cells: Vec<(String, String)>) -> S
 mod tests {
     use super::*;
     use serde_json::json;
+
+    #[test]
+    fn the_scene_table_has_no_patch_meshes() {
+        let scene = json!({"entities": [
+            {"id": "body", "cubes": [{"size": {"x": 1.0}}]},
+            {"id": "patch_0", "metadata": [{"key": "kind", "value": "grid"}],
+             "triangles": [{"points": [{"x": 1.0}]}], "lines": []},
+        ]});
+        let kept = without_patch_meshes(&scene);
+        assert_eq!(kept["entities"][0], scene["entities"][0]);
+        assert_eq!(
+            kept["entities"][1],
+            json!({"id": "patch_0", "metadata": [{"key": "kind", "value": "grid"}]})
+        );
+    }
 
     #[test]
     fn flattens_objects_and_arrays() {

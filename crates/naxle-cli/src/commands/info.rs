@@ -77,6 +77,26 @@ pub fn render_info(rec: &Recording) -> String {
         }
     ));
     s.push_str(&format!("surface    {}\n", compact(&m["surface"])));
+    // Surface patches: how many, and the surfaces the wheels' `surface` index names.
+    let patches = m
+        .get("surface_patches")
+        .and_then(Value::as_u64)
+        .unwrap_or(0);
+    if patches > 0 {
+        let labels: Vec<String> = m["surface_labels"]
+            .as_array()
+            .map(|list| {
+                list.iter()
+                    .enumerate()
+                    .map(|(k, l)| format!("{k} {}", compact(l)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        s.push_str(&format!(
+            "patches    {patches} (surfaces: {})\n",
+            labels.join(", ")
+        ));
+    }
     let terrain = m.get("terrain").and_then(|t| t.as_array());
     s.push_str(&format!(
         "terrain    {}\n",
@@ -160,7 +180,8 @@ mod tests {
             metadata: json!({
                 "scenario": "paper-case1", "version": "0.1.0", "status": "ok",
                 "robot": {"preset": "paper", "axles": [0.24, -0.24], "suspension": "two_stage"},
-                "surface": "ice", "torque": "paper", "solver": {"method": "rk45"}, "t_end": 4.0,
+                "surface": "ice", "surface_patches": 2,
+                "surface_labels": ["ice", "dry_asphalt", "table"], "torque": "paper", "solver": {"method": "rk45"}, "t_end": 4.0,
                 "stats": {"accepted_steps": 10, "rejected_steps": 1, "rhs_evaluations": 70},
                 "figures": {"final_pose": [1.0, 2.0, 0.1, 0.0, 0.0, 0.0], "distance": 2.5,
                             "heading_change": 0.0, "max_abs_slip_ratio": 0.1,
@@ -193,6 +214,10 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("surface    ice"), "{text}");
+        assert!(
+            text.contains("patches    2 (surfaces: 0 ice, 1 dry_asphalt, 2 table)"),
+            "{text}"
+        );
         assert!(
             text.contains("duration   0 s → 4 s of t_end = 4 s, 2 samples"),
             "{text}"

@@ -33,6 +33,10 @@ pub struct RunArgs {
     /// Terrain file (TOML `[[terrain]]` tables, or JSON), replacing the scenario's terrain.
     #[arg(long, value_name = "FILE")]
     pub terrain: Option<PathBuf>,
+    /// Surface patches file (TOML `[[surface_patch]]` tables, or JSON), replacing the scenario's
+    /// patches.
+    #[arg(long, value_name = "FILE")]
+    pub patches: Option<PathBuf>,
     /// End time [s].
     #[arg(long, value_name = "SECONDS", value_parser = scenario::positive_f64)]
     pub t_end: Option<f64>,
@@ -82,6 +86,7 @@ impl RunArgs {
         Overrides {
             surface: self.surface.clone(),
             terrain: self.terrain.clone(),
+            patches: self.patches.clone(),
             t_end: self.t_end,
             solver: self.solver.clone(),
         }
@@ -130,6 +135,9 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
     if let Some(terrain) = &args.terrain {
         inputs.push(("terrain file", terrain));
     }
+    if let Some(patches) = &args.patches {
+        inputs.push(("patches file", patches));
+    }
     check_output_not_input(&output, &inputs)?;
 
     let mut info = RunInfo::from_scenario(&name, &loaded.config)
@@ -175,9 +183,8 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
         }),
         realtime: args.realtime,
     };
-    let mut recorder =
-        McapRecorder::create_with(&output, &sc.model, &sc.world.terrain, info, options)
-            .with_context(|| format!("cannot create {}", output.display()))?;
+    let mut recorder = McapRecorder::create_with(&output, &sc.model, &sc.world, info, options)
+        .with_context(|| format!("cannot create {}", output.display()))?;
     if let Some(port) = recorder.live_port() {
         // Always shown (also with --quiet): a client needs the address.
         eprintln!(

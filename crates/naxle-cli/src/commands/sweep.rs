@@ -455,7 +455,7 @@ pub fn run(args: SweepArgs) -> Result<Outcome> {
         let file = dir.join(format!("run-{i:0digits$}.mcap"));
         let info = naxle_mcap::RunInfo::from_scenario(&format!("{name} run {i}"), config)
             .map_err(|e| format!("recording: {e}"))?;
-        let recorder = naxle_mcap::McapRecorder::create(&file, &sc.model, &sc.world.terrain, info)
+        let recorder = naxle_mcap::McapRecorder::create(&file, &sc.model, &sc.world, info)
             .map_err(|e| format!("recording: {e}"))?;
         Ok(Box::new(recorder))
     };

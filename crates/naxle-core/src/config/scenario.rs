@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize, Serializer};
 use crate::config::{unknown, RobotConfig, StageConfig, SurfaceConfig, SuspensionKind};
 use crate::error::{check_vec, NaxleError, Result};
 use crate::model::Model;
+use crate::patches::{PatchConfig, RegionConfig, SurfacePatches};
 use crate::simulate::{
     Drive, DriveConfig, SimOptions, SolverSettings, TorqueConfig, TorqueInput, TorqueSchedule,
     TwistConfig,
@@ -100,6 +101,14 @@ pub struct ScenarioConfig {
     /// The terrain components (`[[terrain]]` tables; none: flat ground).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub terrain: Vec<TerrainConfig>,
+    /// The surface patches (`[[surface_patch]]` tables; none: the surface everywhere), later
+    /// ones on top.
+    #[serde(
+        default,
+        rename = "surface_patch",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub patches: Vec<PatchConfig>,
     /// The torque schedule (give this or `drive`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque: Option<TorqueConfig>,
@@ -221,6 +230,14 @@ pub const SCENARIO_PRESETS: &[(&str, &str)] = &[
         "square-ice",
         "the twist-driven square of square-gravel on ice: the robot hardly turns and slides on, 11.68 s",
     ),
+    (
+        "split-mu",
+        "split-µ straight-line acceleration: paper_stiff robot, left wheels on ice (half-plane y > 0), right wheels on dry asphalt, equal torques of 0.5 N·m from rest; the gripping side pushes harder and the robot yaws to the left, 1 s",
+    ),
+    (
+        "gravel-ice-turn",
+        "gravel-to-ice transition during a turn: paper robot driven by the twist controller on an arc (0.3 m/s, 0.6 rad/s) on loose gravel into ice beyond x = 0.6 m (blend 0.1 m): the front wheels reach it after a 30° turn, and on the ice the robot stops turning and slides on, 4 s",
+    ),
 ];
 
 /// Duration [s] of each quarter turn (at 1 rad/s) of the square presets.
@@ -262,6 +279,7 @@ impl ScenarioConfig {
         let mut robot = RobotConfig::preset("paper")?;
         let mut surface = "loose_gravel";
         let mut terrain = Vec::new();
+        let mut patches = Vec::new();
         let mut torque = Some(TorqueConfig::Preset("paper".into()));
         let mut drive = None;
         let mut t_end = 4.0;
@@ -287,6 +305,45 @@ impl ScenarioConfig {
                 drive = Some(square_drive());
                 t_end = 4.0 * (1.0 + SQUARE_TURN) + 1.0;
                 solver.dt_out = 0.01;
+            }
+            "split-mu" => {
+                robot = RobotConfig::preset("paper_stiff")?;
+                surface = "dry_asphalt";
+                t_end = 1.0;
+                solver.dt_out = 0.002;
+                patches.push(PatchConfig {
+                    surface: Some(SurfaceConfig::Preset("ice".into())),
+                    region: RegionConfig::HalfPlane {
+                        point: [0.0, 0.0],
+                        normal: [0.0, 1.0],
+                    },
+                    blend: crate::patches::DEFAULT_BLEND,
+                });
+                torque = Some(TorqueConfig::Table(crate::simulate::TorqueTable {
+                    preset: None,
+                    schedule: Some(vec![(0.0, vec![0.5; 4])]),
+                }));
+            }
+            "gravel-ice-turn" => {
+                t_end = 4.0;
+                solver.dt_out = 0.005;
+                patches.push(PatchConfig {
+                    surface: Some(SurfaceConfig::Preset("ice".into())),
+                    region: RegionConfig::HalfPlane {
+                        point: [0.6, 0.0],
+                        normal: [1.0, 0.0],
+                    },
+                    blend: 0.1,
+                });
+                torque = None;
+                drive = Some(DriveConfig::Twist(TwistConfig {
+                    kp: 0.05,
+                    ki: 1.0,
+                    tau_max: 1.5,
+                    chi: 1.0,
+                    period: 0.001,
+                    schedule: vec![(0.0, 0.3, 0.6)],
+                }));
             }
             "ridge" | "grade" | "washboard" | "uneven-turn" => {
                 robot = RobotConfig::preset("paper_stiff")?;
@@ -358,6 +415,7 @@ impl ScenarioConfig {
             robot: RobotSpec::Config(Box::new(robot)),
             surface: SurfaceConfig::Preset(surface.into()),
             terrain,
+            patches,
             torque,
             drive,
             solver,
@@ -389,7 +447,8 @@ impl ScenarioConfig {
         let model = Model::new(&self.robot.resolve()?)?;
         let surface = Surface::new(&self.surface)?;
         let terrain = Terrain::new(&self.terrain, self.base_dir.as_deref())?;
-        let world = World::new(surface, terrain);
+        let patches = SurfacePatches::new(&self.patches, &surface, "surface_patch")?;
+        let world = World::new(surface, terrain).with_patches(patches);
         world.check_model(&model)?;
         let input = match (&self.torque, &self.drive) {
             (Some(torque), None) => ScenarioInput::Schedule(torque.resolve(model.n_wheels)?),

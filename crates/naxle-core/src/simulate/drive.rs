@@ -12,7 +12,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::input::{Controller, SetpointSchedule};
-use crate::error::{invalid, NaxleError, Result};
+use crate::error::{invalid, Result};
 use crate::model::Model;
 
 fn check_gains(kp: f64, ki: f64, tau_max: f64) -> Result<()> {
@@ -397,39 +397,6 @@ pub enum DriveConfig {
     Twist(TwistConfig),
 }
 
-/// Prefixes the field named by a validation error with `prefix` (`kp` → `drive.kp`).
-fn prefixed(e: NaxleError, prefix: &str) -> NaxleError {
-    if prefix.is_empty() {
-        return e;
-    }
-    match e {
-        NaxleError::InvalidParameter {
-            name,
-            value,
-            reason,
-        } => NaxleError::InvalidParameter {
-            name: format!("{prefix}.{name}"),
-            value,
-            reason,
-        },
-        NaxleError::DimensionMismatch {
-            what,
-            expected,
-            found,
-        } => NaxleError::DimensionMismatch {
-            what: format!("{prefix}.{what}"),
-            expected,
-            found,
-        },
-        NaxleError::NonFiniteInput { what, index, value } => NaxleError::NonFiniteInput {
-            what: format!("{prefix}.{what}"),
-            index,
-            value,
-        },
-        other => other,
-    }
-}
-
 impl DriveConfig {
     /// The control period [s].
     pub fn period(&self) -> f64 {
@@ -452,7 +419,7 @@ impl DriveConfig {
                 DriveConfig::Twist(c) => DriveController::Twist(c.build(model)?),
             })
         })()
-        .map_err(|e| prefixed(e, prefix))?;
+        .map_err(|e| e.prefixed(prefix))?;
         Ok(Drive {
             config: self.clone(),
             controller,
