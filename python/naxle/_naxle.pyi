@@ -1035,8 +1035,8 @@ class Scenario:
 
 def scenario(name: str) -> Scenario:
     """A scenario preset (``scenarios()``): unpacks as ``(robot, surface, torque, t_end)``,
-    ready for ``simulate(*naxle.scenario("paper-case1"))``; a terrain preset runs with its
-    terrain by ``naxle.scenario("ridge").run()``."""
+    ready for ``simulate(*naxle.scenario("paper-case1"))``; a terrain or surface-patch preset
+    runs with its terrain and patches by ``naxle.scenario("ridge").run()``."""
 
 def solver_options() -> dict[str, _SolverOption]:
     """The solver options, in documentation order: ``{name: {"default", "kind", "unit", "unset",

@@ -393,11 +393,14 @@ fn evaluate_impl<const FULL: bool>(
             let (mk, ck, springs) = (&geo.mount, &geo.contact, &geo.springs);
             let load = normal_load(model, j, springs);
             let spin_rate = v_spin[j];
-            let of = |s: &Surface| {
+            // The closure takes copies: a reference into `ck` would keep the kinematics in
+            // memory instead of registers.
+            let (rho_dot, eta_dot) = (ck.rho_dot, ck.eta_dot);
+            let of = move |s: &Surface| {
                 if FULL {
-                    s.contact(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
+                    s.contact(rho_dot, eta_dot, spin_rate, r, load)
                 } else {
-                    s.contact_rhs(ck.rho_dot, ck.eta_dot, spin_rate, r, load)
+                    s.contact_rhs(rho_dot, eta_dot, spin_rate, r, load)
                 }
             };
             let (contact, surface_index) = match surface {

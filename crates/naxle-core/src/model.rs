@@ -585,6 +585,21 @@ impl Model {
         names
     }
 
+    /// Name of entry `index` of the integrated state `y = (q, v, W_in, W_diss)` (`theta_m_3`,
+    /// `yaw_dot`, `input_work`, `dissipated`), as solver errors name it; `None` beyond it.
+    pub fn state_name(&self, index: usize) -> Option<String> {
+        let (nq, nv) = (self.nq, self.nv);
+        if index < nq {
+            self.q_names().into_iter().nth(index)
+        } else if index < nq + nv {
+            self.v_names().into_iter().nth(index - nq)
+        } else {
+            ["input_work", "dissipated"]
+                .get(index - nq - nv)
+                .map(|s| s.to_string())
+        }
+    }
+
     /// Names of the entries of `v`.
     pub fn v_names(&self) -> Vec<String> {
         let body: &[&str] = if self.rigid {

@@ -879,59 +879,13 @@ impl SurfacePatches {
 /// name the file and the field (`surface_patch[1].region.radius`); the patches are validated when
 /// the scenario is built.
 pub fn read_patches_file(path: &std::path::Path) -> Result<Vec<PatchConfig>> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct File {
-        #[serde(default)]
-        surface_patch: Vec<PatchConfig>,
-    }
-    let name = path.display().to_string();
-    let text = crate::config::read_bounded(path, crate::config::MAX_CONFIG_FILE_BYTES)
-        .and_then(|b| {
-            String::from_utf8(b)
-                .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
-        })
-        .map_err(|e| NaxleError::Parse {
-            source_name: name.clone(),
-            message: format!("cannot read the patches file: {e}"),
-        })?;
-    let parse_err = |message: String| NaxleError::Parse {
-        source_name: name.clone(),
-        message,
-    };
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
-    {
-        let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| parse_err(e.to_string()))?;
-        let list = match value {
-            serde_json::Value::Object(mut m) if m.contains_key("surface_patch") => {
-                m.remove("surface_patch").unwrap_or_default()
-            }
-            other => other,
-        };
-        let items = match list {
-            serde_json::Value::Array(items) => items,
-            other => vec![other],
-        };
-        if items.len() > MAX_PATCHES {
-            return Err(invalid(
-                "surface_patch",
-                format!("{} patches", items.len()),
-                format!("at most {MAX_PATCHES} patches"),
-            ));
-        }
-        items
-            .iter()
-            .enumerate()
-            .map(|(k, item)| crate::config::from_json(item, &name, &format!("surface_patch[{k}]")))
-            .collect()
-    } else {
-        Ok(toml::from_str::<File>(&text)
-            .map_err(|e| parse_err(crate::config::toml_message(&e)))?
-            .surface_patch)
-    }
+    crate::config::read_list_file(
+        path,
+        "surface_patch",
+        crate::config::MAX_CONFIG_FILE_BYTES,
+        "patches",
+        "",
+    )
 }
 
 /// Whether `(x, y)` lies in the box `[x_min, y_min, x_max, y_max]` (false for NaN).

@@ -829,53 +829,14 @@ impl HeightGrid {
 /// components, or an object with a `terrain` list). Relative grid files in it are relative to
 /// the file's folder: the returned folder is the one to pass to [`Terrain::new`].
 pub fn read_terrain_file(path: &Path) -> Result<(Vec<TerrainConfig>, PathBuf)> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct File {
-        #[serde(default)]
-        terrain: Vec<TerrainConfig>,
-    }
-    let name = path.display().to_string();
     // A terrain file may hold inline grids: up to 256 MiB (larger grids go in an .npy file).
-    let text = crate::config::read_bounded(path, 256 << 20)
-        .and_then(|b| {
-            String::from_utf8(b)
-                .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
-        })
-        .map_err(|e| NaxleError::Parse {
-            source_name: name.clone(),
-            message: format!("cannot read the terrain file: {e} (put large grids in an .npy file)"),
-        })?;
-    let parse_err = |message: String| NaxleError::Parse {
-        source_name: name.clone(),
-        message,
-    };
-    let configs = if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
-    {
-        let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| parse_err(e.to_string()))?;
-        let list = match value {
-            serde_json::Value::Object(mut m) if m.contains_key("terrain") => {
-                m.remove("terrain").unwrap_or_default()
-            }
-            other => other,
-        };
-        let items = match list {
-            serde_json::Value::Array(items) => items,
-            other => vec![other],
-        };
-        items
-            .into_iter()
-            .enumerate()
-            .map(|(k, item)| crate::config::from_json(&item, &name, &format!("terrain[{k}]")))
-            .collect::<Result<Vec<_>>>()?
-    } else {
-        toml::from_str::<File>(&text)
-            .map_err(|e| parse_err(crate::config::toml_message(&e)))?
-            .terrain
-    };
+    let configs = crate::config::read_list_file(
+        path,
+        "terrain",
+        256 << 20,
+        "terrain",
+        " (put large grids in an .npy file)",
+    )?;
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())

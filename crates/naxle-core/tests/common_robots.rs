@@ -452,3 +452,20 @@ pub fn rk4_step(f: &mut dyn FnMut(&[f64], &mut [f64]), y: &mut [f64], h: f64) {
         y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
 }
+
+/// The field an error names: an invalid parameter's name, or the field path a parse error starts
+/// with (`terrain[0].slope`: …), else the source name. Panics on other errors.
+pub fn invalid_name(e: &naxle_core::NaxleError) -> String {
+    use naxle_core::NaxleError;
+    match e {
+        NaxleError::InvalidParameter { name, .. } => name.clone(),
+        NaxleError::Parse {
+            source_name,
+            message,
+        } => message
+            .strip_prefix('`')
+            .and_then(|m| m.split_once("`: "))
+            .map_or_else(|| source_name.clone(), |(path, _)| path.to_owned()),
+        other => panic!("expected an invalid parameter, got {other:?}"),
+    }
+}

@@ -714,7 +714,7 @@ fn non_finite_derivative_is_reported_with_its_index() {
     let err = solver
         .integrate(&mut NanAfterHalf, 0.0, 1.0, &mut y, &mut ())
         .expect_err("NaN");
-    let SolverError::NonFinite { t, index } = err else {
+    let SolverError::NonFinite { t, index, .. } = err else {
         panic!("unexpected error {err:?}");
     };
     assert_eq!(index, 1);
@@ -739,7 +739,7 @@ fn non_finite_derivative_is_reported_with_its_index() {
     let err = rk4
         .integrate(&mut NanAfterHalf, 0.0, 1.0, &mut y, &mut ())
         .expect_err("NaN");
-    let SolverError::NonFinite { t, index } = err else {
+    let SolverError::NonFinite { t, index, .. } = err else {
         panic!("unexpected error {err:?}");
     };
     assert_eq!(index, 1);
@@ -756,19 +756,31 @@ fn non_finite_initial_data_is_rejected() {
     let mut y = [1.0, 1.0, f64::INFINITY];
     assert_eq!(
         solver.integrate(&mut NanAfterHalf, 0.0, 1.0, &mut y, &mut ()),
-        Err(SolverError::NonFinite { t: 0.0, index: 2 })
+        Err(SolverError::NonFinite {
+            t: 0.0,
+            index: 2,
+            name: None
+        })
     );
     // f(t0, y0) is NaN in component 1.
     let mut y = [1.0, 1.0, 1.0];
     assert_eq!(
         solver.integrate(&mut NanAfterHalf, 0.75, 1.0, &mut y, &mut ()),
-        Err(SolverError::NonFinite { t: 0.75, index: 1 })
+        Err(SolverError::NonFinite {
+            t: 0.75,
+            index: 1,
+            name: None
+        })
     );
     assert_eq!(y, [1.0, 1.0, 1.0]);
     let mut rk4 = Rk4::new(3, 0.1).expect("valid dt");
     assert_eq!(
         rk4.integrate(&mut NanAfterHalf, 0.75, 1.0, &mut y, &mut ()),
-        Err(SolverError::NonFinite { t: 0.75, index: 1 })
+        Err(SolverError::NonFinite {
+            t: 0.75,
+            index: 1,
+            name: None
+        })
     );
 }
 

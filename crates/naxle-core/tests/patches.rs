@@ -3,10 +3,13 @@
 //! holds across boundaries, split-µ acceleration yaws the robot towards the icy side, and bad
 //! patch input is a typed error naming the field.
 
+mod common_robots;
+use common_robots::invalid_name;
+
 use naxle_core::sweep::apply_override;
 use naxle_core::{
-    equilibrium, forward_dynamics, simulate, Data, Model, NaxleError, RegionConfig, ScenarioConfig,
-    Surface, SurfacePatches, Terrain, World,
+    equilibrium, forward_dynamics, simulate, Data, Model, RegionConfig, ScenarioConfig, Surface,
+    SurfacePatches, Terrain, World,
 };
 
 fn patches(v: serde_json::Value, base: &Surface) -> SurfacePatches {
@@ -231,20 +234,6 @@ fn split_mu_yaws_towards_the_icy_side() {
     uniform.patches.clear();
     let tr = run(&uniform);
     assert!(tr.q_at(tr.len() - 1)[5].abs() < 1e-6);
-}
-
-fn invalid_name(e: &NaxleError) -> String {
-    match e {
-        NaxleError::InvalidParameter { name, .. } => name.clone(),
-        NaxleError::Parse {
-            source_name,
-            message,
-        } => message
-            .strip_prefix('`')
-            .and_then(|m| m.split_once("`: "))
-            .map_or_else(|| source_name.clone(), |(path, _)| path.to_owned()),
-        other => panic!("expected an invalid parameter, got {other:?}"),
-    }
 }
 
 #[test]

@@ -428,3 +428,36 @@ fn a_replayed_trajectory_gives_the_samples_of_the_live_run_bit_for_bit() {
     let err = naxle_core::replay(&sc.model, &sc.world, &broken, &mut replayed).unwrap_err();
     assert!(err.to_string().contains("wheels.force_y"), "{err}");
 }
+
+/// A run that blows up names the state component that went non-finite (`theta_m_3`, not "state
+/// component 21"): fixed-step RK4 at 1 ms on ice is beyond its stability limit.
+#[test]
+fn a_blown_up_run_names_the_state_component() {
+    let mut config = ScenarioConfig::preset("paper-case2").unwrap();
+    config.solver.method = naxle_core::Method::Rk4;
+    config.solver.dt = 1e-3;
+    config.t_end = 1.0;
+    let sc = config.build().unwrap();
+    let out = simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options).unwrap();
+    let e = out.summary.error.expect("RK4 at 1 ms on ice diverges");
+    let naxle_core::NaxleError::Solver(naxle_core::integrate::SolverError::NonFinite {
+        index,
+        name,
+        ..
+    }) = &e
+    else {
+        panic!("{e}");
+    };
+    let nq = sc.model.nq;
+    let expected = if *index < nq {
+        sc.model.q_names()[*index].clone()
+    } else {
+        sc.model.v_names()[*index - nq].clone()
+    };
+    assert_eq!(name.as_deref(), Some(expected.as_str()));
+    let message = e.to_string();
+    assert!(
+        message.contains(&format!("`{expected}` (state component {index})")),
+        "{message}"
+    );
+}

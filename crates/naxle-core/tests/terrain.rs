@@ -2,10 +2,13 @@
 //! sampled from a plane drives like the plane, the suspension works on terrain presets, and bad
 //! terrain input gets a typed error naming the field.
 
+mod common_robots;
+use common_robots::invalid_name;
+
 use naxle_core::config::PerWheel;
 use naxle_core::{
-    equilibrium, forward_dynamics, simulate, Data, Model, NaxleError, RobotConfig, ScenarioConfig,
-    SimOptions, Surface, Terrain, TerrainConfig, TorqueInput, TorqueSchedule, TractionPoint, World,
+    equilibrium, forward_dynamics, simulate, Data, Model, RobotConfig, ScenarioConfig, SimOptions,
+    Surface, Terrain, TerrainConfig, TorqueInput, TorqueSchedule, TractionPoint, World,
 };
 
 fn stiff() -> RobotConfig {
@@ -154,21 +157,6 @@ fn terrain_presets_move_the_suspension() {
             residual < 1e-3,
             "{name}: energy balance residual {residual}"
         );
-    }
-}
-
-fn invalid_name(e: &NaxleError) -> String {
-    match e {
-        NaxleError::InvalidParameter { name, .. } => name.clone(),
-        // A parse error names the field path first (`terrain[0].slope`: …), when it has one.
-        NaxleError::Parse {
-            source_name,
-            message,
-        } => message
-            .strip_prefix('`')
-            .and_then(|m| m.split_once("`: "))
-            .map_or_else(|| source_name.clone(), |(path, _)| path.to_owned()),
-        other => panic!("expected an invalid parameter, got {other:?}"),
     }
 }
 

@@ -895,17 +895,18 @@ impl Scenario {
 
     fn __repr__(&self) -> String {
         format!(
-            "Scenario({:?}, t_end={}, terrain={})",
+            "Scenario({:?}, t_end={}, terrain={}, patches={})",
             self.name,
             self.t_end,
-            self.terrain.get().__repr__()
+            self.terrain.get().__repr__(),
+            self.patches.len()
         )
     }
 }
 
 /// A scenario preset (``scenarios()``): unpacks as ``(robot, surface, torque, t_end)``,
-/// ready for ``simulate(*naxle.scenario("paper-case1"))``; a terrain preset runs with its
-/// terrain by ``naxle.scenario("ridge").run()``.
+/// ready for ``simulate(*naxle.scenario("paper-case1"))``; a terrain or surface-patch preset
+/// runs with its terrain and patches by ``naxle.scenario("ridge").run()``.
 #[pyfunction]
 pub(crate) fn scenario(py: Python<'_>, name: &str) -> PyResult<Scenario> {
     let s = guarded(|| ScenarioConfig::preset(name)?.build())?;

@@ -423,6 +423,63 @@ pub fn read_bounded(path: &std::path::Path, limit: u64) -> std::io::Result<Vec<u
     Ok(bytes)
 }
 
+/// Reads a file of a list of tables named `key`, of at most `limit` bytes: TOML `[[key]]` tables
+/// (no other key), or JSON (a list of objects, one object, or an object with a `key` list). The
+/// items' errors name `key[k]` and the file; `what` (`"terrain"`) and `hint` go into the message
+/// of a file that cannot be read.
+pub(crate) fn read_list_file<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    key: &str,
+    limit: u64,
+    what: &str,
+    hint: &str,
+) -> Result<Vec<T>> {
+    let name = path.display().to_string();
+    let text = read_bounded(path, limit)
+        .and_then(|b| {
+            String::from_utf8(b)
+                .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
+        })
+        .map_err(|e| NaxleError::Parse {
+            source_name: name.clone(),
+            message: format!("cannot read the {what} file: {e}{hint}"),
+        })?;
+    let parse_err = |message: String| NaxleError::Parse {
+        source_name: name.clone(),
+        message,
+    };
+    if !path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
+        let mut tables = toml::from_str::<std::collections::BTreeMap<String, Vec<T>>>(&text)
+            .map_err(|e| parse_err(toml_message(&e)))?;
+        if let Some(other) = tables.keys().find(|k| k.as_str() != key) {
+            return Err(parse_err(format!(
+                "unknown key `{other}`: a {what} file holds only `[[{key}]]` tables"
+            )));
+        }
+        return Ok(tables.remove(key).unwrap_or_default());
+    }
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| parse_err(e.to_string()))?;
+    let list = match value {
+        serde_json::Value::Object(mut m) if m.contains_key(key) => {
+            m.remove(key).unwrap_or_default()
+        }
+        other => other,
+    };
+    let items = match list {
+        serde_json::Value::Array(items) => items,
+        other => vec![other],
+    };
+    items
+        .iter()
+        .enumerate()
+        .map(|(k, item)| from_json(item, &name, &format!("{key}[{k}]")))
+        .collect()
+}
+
 /// [`read_bounded`] for a UTF-8 text file of at most [`MAX_CONFIG_FILE_BYTES`].
 pub fn read_config_text(path: &std::path::Path) -> std::io::Result<String> {
     String::from_utf8(read_bounded(path, MAX_CONFIG_FILE_BYTES)?)

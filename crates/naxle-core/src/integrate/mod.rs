@@ -230,13 +230,16 @@ pub enum SolverError {
         steps: u64,
     },
     /// A state component (or its derivative) became NaN or infinite and shrinking the step did not
-    /// help; `index` is the first offending component.
-    #[error("non-finite value in state component {index} at t = {t}")]
+    /// help; `index` is the first offending component, `name` its name where the system has
+    /// names (the robot's: `theta_m_3`, `yaw_dot`, …; `None` from the generic integrators).
+    #[error("non-finite value in {} at t = {t}", component(*index, name.as_deref()))]
     NonFinite {
         /// Time of the last accepted (finite) state.
         t: f64,
         /// First non-finite component.
         index: usize,
+        /// Its name, where known.
+        name: Option<String>,
     },
     /// A setting or an argument is out of range.
     #[error("invalid solver setting `{name}` = {value}: {reason}")]
@@ -254,6 +257,14 @@ pub enum SolverError {
         /// End time of the step whose observer stopped the integration.
         t: f64,
     },
+}
+
+/// `` `theta_m_3` (state component 21)`` or `state component 21`.
+fn component(index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(n) => format!("`{n}` (state component {index})"),
+        None => format!("state component {index}"),
+    }
 }
 
 /// One accepted step `[t_old, t]`, handed to observers, with its continuous extension.

@@ -97,12 +97,20 @@ impl Rk4 {
         }
         self.fsal_valid = false;
         if let Some(index) = first_non_finite(y) {
-            return Err(SolverError::NonFinite { t, index });
+            return Err(SolverError::NonFinite {
+                t,
+                index,
+                name: None,
+            });
         }
         sys.rhs(t, y, &mut self.k[0]);
         self.stats.rhs_evaluations += 1;
         if let Some(index) = first_non_finite(&self.k[0]) {
-            return Err(SolverError::NonFinite { t, index });
+            return Err(SolverError::NonFinite {
+                t,
+                index,
+                name: None,
+            });
         }
         Ok(())
     }
@@ -197,7 +205,11 @@ impl Integrator for Rk4 {
                 break Err(SolverError::StepSizeTooSmall { t, h });
             }
             if let Err(index) = self.step(sys, t, h, t_new, y) {
-                break Err(SolverError::NonFinite { t, index });
+                break Err(SolverError::NonFinite {
+                    t,
+                    index,
+                    name: None,
+                });
             }
             self.accept(h, y);
             self.stats.accepted_steps += 1;

@@ -209,7 +209,11 @@ impl Dopri5 {
         self.stages(sys, t, h, t_new, y);
         self.stats.rhs_evaluations += 6;
         let result = match self.error_norm(y) {
-            Err(index) => Err(SolverError::NonFinite { t, index }),
+            Err(index) => Err(SolverError::NonFinite {
+                t,
+                index,
+                name: None,
+            }),
             Ok(err) => {
                 self.accept(h, y);
                 self.stats.accepted_steps += 1;
@@ -234,12 +238,20 @@ impl Dopri5 {
         }
         self.fsal_valid = false;
         if let Some(index) = first_non_finite(y) {
-            return Err(SolverError::NonFinite { t, index });
+            return Err(SolverError::NonFinite {
+                t,
+                index,
+                name: None,
+            });
         }
         sys.rhs(t, y, &mut self.k[0]);
         self.stats.rhs_evaluations += 1;
         if let Some(index) = first_non_finite(&self.k[0]) {
-            return Err(SolverError::NonFinite { t, index });
+            return Err(SolverError::NonFinite {
+                t,
+                index,
+                name: None,
+            });
         }
         Ok(())
     }
@@ -465,7 +477,11 @@ impl Integrator for Dopri5 {
             }
             if h.is_nan() || h <= 0.0 || h < h_min.max(10.0 * f64::EPSILON * t.abs()) {
                 break Err(match pending_non_finite {
-                    Some(index) => SolverError::NonFinite { t, index },
+                    Some(index) => SolverError::NonFinite {
+                        t,
+                        index,
+                        name: None,
+                    },
                     None => SolverError::StepSizeTooSmall { t, h },
                 });
             }
@@ -484,7 +500,11 @@ impl Integrator for Dopri5 {
                     self.stats.rejected_steps += 1;
                     non_finite_retries += 1;
                     if non_finite_retries > MAX_NON_FINITE_RETRIES {
-                        break Err(SolverError::NonFinite { t, index });
+                        break Err(SolverError::NonFinite {
+                            t,
+                            index,
+                            name: None,
+                        });
                     }
                     pending_non_finite = Some(index);
                     self.reject = true;

@@ -126,6 +126,19 @@ pub struct RunSummary {
     pub error: Option<NaxleError>,
 }
 
+/// A solver error with the failing state component named (`theta_m_3` rather than component 21;
+/// `y = (q, v, W_in, W_diss)`, [`Model::state_name`]).
+pub(crate) fn named(e: SolverError, model: &Model) -> SolverError {
+    match e {
+        SolverError::NonFinite { t, index, name: _ } => SolverError::NonFinite {
+            t,
+            index,
+            name: model.state_name(index),
+        },
+        other => other,
+    }
+}
+
 /// The ODE of the robot, `y = (q, v, W_in, W_diss)` with the torques held: the right-hand side
 /// [`run`] and [`Sim::step`] integrate (no per-wheel outputs, no sampling). Public so that the
 /// bare integration work of a step can be measured on its own (`benches/benches/step.rs`): an
@@ -501,6 +514,7 @@ fn integrate_segments<I: Integrator>(
                 | SolverError::Interrupted { t } => t,
                 SolverError::InvalidConfig { .. } => t,
             };
+            let e = named(e, model);
             // Deliver the last accepted state so that a recording ends where the run did.
             if t_fail > sampler.last_t
                 && y.iter().all(|x| x.is_finite())

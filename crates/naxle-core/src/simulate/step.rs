@@ -256,7 +256,7 @@ impl Sim {
                 self.y.copy_from_slice(&self.y_start);
                 // The step-size proposal of the failed attempt is of no use to a retry.
                 self.integrator.restart();
-                Err(NaxleError::Solver(e))
+                Err(NaxleError::Solver(super::named(e, &self.model)))
             }
         }
     }
