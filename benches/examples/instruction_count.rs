@@ -1,6 +1,7 @@
 //! Fixed work for counting instructions with valgrind, which repeats exactly where wall time on a
 //! shared machine does not (docs/performance.md): `instruction_count fd` runs 100 000 forward-dynamics
-//! evaluations of the paper robot, `instruction_count case` one second of paper case 1 without recording.
+//! evaluations of the paper robot, `instruction_count case [METHOD [DT]]` one second of paper case 1
+//! without recording (RK45, or the method and fixed step given).
 //! `instruction_count sim N` and `instruction_count bare N`: the stepping benchmark of
 //! `benches/benches/step.rs` (paper robot, loose gravel, `dt = 10 ms`, constant torques), `N`
 //! rounds of a reset and 200 `Sim::step`s, or of the bare integration of the same 200 steps;
@@ -100,8 +101,15 @@ fn main() {
         }
         println!("{acc}");
     } else {
+        // `case [METHOD [DT]]`: one second of paper case 1 (RK45 by default).
         let mut config = ScenarioConfig::preset("paper-case1").unwrap();
         config.t_end = 1.0;
+        if let Some(method) = std::env::args().nth(2) {
+            config.solver.method = method.parse().unwrap();
+        }
+        if let Some(dt) = std::env::args().nth(3) {
+            config.solver.dt = dt.parse().unwrap();
+        }
         let sc = config.build().unwrap();
         let mut traj = naxle_core::Trajectory::new(&sc.model);
         let s = naxle_core::run(

@@ -475,6 +475,12 @@ class Trajectory:
         (``E(t) − E(0) − (input_work − dissipated)``, zero up to the solver tolerance)."""
 
     @property
+    def sensors(self) -> dict[str, dict[str, Any]]:
+        """The sensor logs of a run with ``sensors=``: a dict name → ``{"t": (K,), channel: (K,
+        width), ..., "truth": {channel: (K, width), ...}}`` (channels per kind: docs/sensors.md);
+        empty without sensors."""
+
+    @property
     def stats(self) -> dict[str, int]:
         """Solver statistics: ``rhs_evaluations``, ``accepted_steps``, ``rejected_steps``."""
 
@@ -698,11 +704,16 @@ class Sim:
 
     ``patches`` as for ``simulate``; ``dt`` [s] is the step period; the solver options are those
     of ``simulate``
-    (``solver_options()``), except that RK4's fixed step is ``rk4_dt`` (``simulate``'s ``dt``)
-    and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
+    (``solver_options()``), except that the fixed step of ``rk4``/``implicit``/``implicit_euler``
+    is ``rk4_dt`` (``simulate``'s ``dt``) and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
     with RK45), so ``N`` steps with torques ``tau_k`` give what ``simulate`` gives with the
     schedule ``[(k * dt, tau_k)]``. ``max_steps`` is a budget per step. Starts at the
     equilibrium (``reset()``). Bad arguments raise ``ConfigError`` naming the argument.
+
+    ``sensors``: a list of sensor dicts (the ``[[sensor]]`` tables of a scenario file,
+    docs/sensors.md), measured after every reset and step on the step grid (each period an
+    integer multiple of ``dt``); ``seed`` (int) seeds their noise; ``measurements`` holds the
+    latest.
     """
 
     def __new__(
@@ -720,12 +731,28 @@ class Sim:
         h_max: float | None = None,
         rk4_dt: float | None = None,
         max_steps: int | None = None,
+        sensors: Sequence[Mapping[str, Any]] | None = None,
+        seed: int = 0,
     ) -> Sim: ...
-    def reset(self, q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None) -> None:
+    def reset(
+        self,
+        q0: npt.ArrayLike | None = None,
+        v0: npt.ArrayLike | None = None,
+        seed: int | None = None,
+    ) -> None:
         """Resets to ``t = 0`` at ``q0`` (nq,) (default: the equilibrium at the origin on the
         terrain) and ``v0`` (nv,) (default zero); the energy integrals and statistics restart.
 
+        ``seed`` (int): restarts the sensors' noise streams from it first (Gymnasium's
+        ``reset(seed=...)``); without it they go on. The sensors measure the new state.
+
         ``ConfigError`` naming ``q0``/``v0`` for a wrong size or a non-finite value."""
+
+    @property
+    def measurements(self) -> dict[str, dict[str, Any] | None]:
+        """The latest measurement of each sensor: a dict name → ``{"t": float, channel: (width,),
+        ..., "truth": {channel: (width,), ...}}``, or ``None`` for a sensor that has not measured
+        yet; empty without sensors."""
 
     def step(self, tau: npt.ArrayLike) -> tuple[_Array, _Array]:
         """Advances exactly ``dt`` with the torques ``tau`` (W,) [N·m] held (armature voltages [V]
@@ -801,6 +828,9 @@ class SimBatch:
     of CPUs, at most ``n``). ``step(tau)`` takes ``(n, W)`` torques (or ``(W,)`` for all) and
     returns the stacked ``(q (n, nq), v (n, nv))``. A robot whose step fails is marked
     (``failed``, ``errors``) and skipped until the next ``reset``; the others go on.
+
+    ``sensors`` and ``seed`` as for ``Sim``; robot ``i``'s noise is seeded with ``seed + i``;
+    ``measurements`` is a list of ``n`` dicts.
     """
 
     def __new__(
@@ -820,11 +850,25 @@ class SimBatch:
         h_max: float | None = None,
         rk4_dt: float | None = None,
         max_steps: int | None = None,
+        sensors: Sequence[Mapping[str, Any]] | None = None,
+        seed: int = 0,
     ) -> SimBatch: ...
-    def reset(self, q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None) -> None:
+    def reset(
+        self,
+        q0: npt.ArrayLike | None = None,
+        v0: npt.ArrayLike | None = None,
+        seed: int | None = None,
+    ) -> None:
         """Resets every robot to ``t = 0`` and clears the failure marks: ``q0`` (nq,) for all or
         (n, nq) per robot (default: each robot's equilibrium), ``v0`` (nv,) or (n, nv) (default
-        zero). ``ConfigError`` naming ``q0``/``v0`` for other shapes or non-finite values."""
+        zero). ``ConfigError`` naming ``q0``/``v0`` for other shapes or non-finite values.
+
+        ``seed`` (int): restarts the sensors' noise streams first, robot ``i``'s from ``seed + i``."""
+
+    @property
+    def measurements(self) -> list[dict[str, dict[str, Any] | None]]:
+        """The latest measurement of each sensor of each robot: a list of ``n`` dicts as
+        ``Sim.measurements``."""
 
     def step(self, tau: npt.ArrayLike) -> tuple[_Array, _Array]:
         """Steps every robot that has not failed by ``dt`` with its row of ``tau`` ((n, W), or
@@ -893,6 +937,8 @@ def simulate(
     live: int | None = None,
     live_host: str = "127.0.0.1",
     realtime: float | None = None,
+    sensors: Sequence[Mapping[str, Any]] | None = None,
+    seed: int = 0,
 ) -> Trajectory:
     """Simulates ``robot`` on ``surface`` over ``terrain`` (a ``Terrain``, a component dict or
     list of them; default flat) from ``t = 0`` to ``t_end`` [s].
@@ -935,7 +981,7 @@ def simulate(
     The solver options are those of a scenario's ``[solver]`` table (``solver_options()``
     lists them with their defaults): ``method`` (``"rk45"``, adaptive Dormand–Prince with
     tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
-    fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
+    ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
     output). ``None`` (the default of each) means the core's default.
 
     ``live=PORT`` serves the run on a Foxglove WebSocket while it is simulated (on
@@ -943,6 +989,12 @@ def simulate(
     time (``None``: as fast as possible): open ``ws://localhost:PORT`` in Foxglove. The call
     returns when the live view has shown the whole run. A port in use raises ``RecordingError``;
     ``realtime`` without ``live`` or not finite and > 0 raises ``ValueError``.
+
+    ``sensors``: a list of sensor dicts, the ``[[sensor]]`` tables of a scenario file
+    (docs/sensors.md: ``imu``, ``encoders``, ``motor_torque``, ``gnss``, ``odometry``), each
+    period an integer multiple of ``dt_out``; their noise is seeded by ``seed`` (int, default 0;
+    the same seed gives the same measurements). ``Trajectory.sensors`` holds their logs. A bad
+    sensor raises ``ConfigError`` naming ``sensors[i].<field>``.
 
     The GIL is released while the simulation runs; a controller takes it back for each call.
     Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/

@@ -215,7 +215,7 @@ def test_bad_values_name_the_option() -> None:
         ({"dt": 0.0}, r"`solver\.dt` = 0: must be finite and > 0"),
         ({"max_steps": 0}, r"`solver\.max_steps` = 0: must be >= 1"),
         ({"dt_out": -1.0}, r"`solver\.dt_out` = -1: must be finite and > 0"),
-        ({"method": "euler"}, "unknown method `euler`; expected one of: rk45, rk4"),
+        ({"method": "euler"}, "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler"),
         ({"rtol": "small"}, "`rtol` must be a number, not str"),
         ({"max_steps": 2.5}, "`max_steps` must be an integer, not float"),
         ({"method": 4}, "`method` must be a string, not int"),

@@ -338,7 +338,7 @@ fn invalid_solver_values_are_rejected_by_the_one_check() {
         (
             "--method",
             "euler",
-            "unknown method `euler`; expected one of: rk45, rk4",
+            "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler",
         ),
     ] {
         let arg = format!("{flag}={value}");

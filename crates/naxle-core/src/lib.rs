@@ -42,6 +42,7 @@ mod linearize;
 mod model;
 mod outputs;
 pub mod patches;
+pub mod sensors;
 pub mod simulate;
 /// The scenario: the schema of a scenario file and the runnable scenario built from it (lives in
 /// [`config::scenario`]).
@@ -63,10 +64,14 @@ pub use model::{DcMotor, Model, MotorLimits, QLayout, VLayout, WheelParams};
 pub use outputs::{Quantity, WheelOutputs, WHEEL_QUANTITY_COUNT};
 pub use patches::{PatchConfig, RegionConfig, SurfacePatches};
 pub use scenario::{RobotSpec, Scenario, ScenarioConfig, ScenarioInput, SCENARIO_PRESETS};
+pub use sensors::{
+    Channel, ChannelWidth, EncodersConfig, GnssConfig, ImuConfig, MotorTorqueConfig,
+    OdometryConfig, SensorConfig, SensorKind, SensorLog, SensorSuite, MAX_SENSORS,
+};
 pub use simulate::{
-    replay, run, simulate, Controller, Figures, Method, RunSummary, Sample, SampleObserver, Sim,
-    SimBatch, SimEnergy, SimOptions, SimOutput, SolverSettings, StopFlag, TorqueConfig,
-    TorqueInput, TorqueSchedule, Trajectory,
+    replay, run, simulate, simulate_with_sensors, Controller, Figures, Method, RunSummary, Sample,
+    SampleObserver, Sim, SimBatch, SimEnergy, SimOptions, SimOutput, SolverSettings, StopFlag,
+    TorqueConfig, TorqueInput, TorqueSchedule, Trajectory,
 };
 pub use simulate::{
     Drive, DriveConfig, DriveController, SetpointSchedule, TwistConfig, TwistController,

@@ -153,7 +153,7 @@ fn other_evaluations_allocate_nothing() {
 #[test]
 fn sim_step_allocates_nothing() {
     use naxle_core::{Method, Sim, SolverSettings, Surface, World};
-    for method in [Method::Rk45, Method::Rk4] {
+    for method in Method::ALL {
         for name in [
             "paper",
             "paper_rigid",
@@ -187,7 +187,11 @@ fn sim_step_allocates_nothing() {
             let world = World::flat(Surface::preset("loose_gravel").unwrap());
             let solver = SolverSettings {
                 method,
-                dt: 1e-4,
+                dt: if method == Method::Implicit {
+                    1e-3
+                } else {
+                    1e-4
+                },
                 ..SolverSettings::default()
             };
             let mut sim = Sim::new(model.clone(), world, solver, 0.01).unwrap();

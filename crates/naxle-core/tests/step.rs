@@ -41,7 +41,7 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn stepping_equals_simulate_with_breakpoints_at_the_step_boundaries() {
-    for method in [Method::Rk45, Method::Rk4] {
+    for method in Method::ALL {
         let model = paper();
         let world = gravel();
         let dt = 0.01;
@@ -88,7 +88,18 @@ fn stepping_equals_simulate_with_breakpoints_at_the_step_boundaries() {
         let e = sim.energy();
         let residual =
             e.kinetic + e.potential - sim.initial_energy() - (e.input_work - e.dissipated);
-        assert!(residual.abs() < 1e-3, "energy residual {residual:e}");
+        // The implicit methods damp the stiff torsion mode numerically (see
+        // `the_implicit_methods_balance_residual_shrinks_with_its_step`): -4.5e-3 J here with
+        // ROS2, -2.1e-2 J with the first-order Euler method, of 55 J of input work.
+        let bound = match method {
+            Method::Implicit => 1e-2,
+            Method::ImplicitEuler => 5e-2,
+            _ => 1e-3,
+        };
+        assert!(
+            residual.abs() < bound,
+            "{method:?}: energy residual {residual:e}"
+        );
         let stats = sim.stats();
         assert!(stats.accepted_steps >= n as u64 && stats.rhs_evaluations > 0);
     }
@@ -195,7 +206,7 @@ fn bad_inputs_are_typed_errors_naming_the_field() {
 
 #[test]
 fn a_failing_step_returns_the_solver_error_and_keeps_the_last_state() {
-    for method in [Method::Rk45, Method::Rk4] {
+    for method in Method::ALL {
         let model = paper();
         let solver = SolverSettings {
             max_steps: 3,
@@ -227,7 +238,7 @@ fn a_failing_step_returns_the_solver_error_and_keeps_the_last_state() {
             2e-4,
         )
         .unwrap();
-        if method == Method::Rk4 {
+        if method.is_fixed_step() {
             for _ in 0..5 {
                 short.step(&vec![1.0; model.n_wheels]).unwrap();
             }
@@ -379,4 +390,36 @@ fn a_batch_equals_single_simulators_and_isolates_a_failure() {
     assert_eq!(batch.q(), q0);
     batch.reset(Some(&q_eq), None).unwrap();
     assert_eq!(batch.q()[nq..2 * nq], q_eq[..]);
+}
+
+/// The implicit method's energy balance: its L-stable damping of the motor-joint torsion mode
+/// (≈ 3300 rad/s, excited at every torque change) is numerical dissipation that the balance
+/// shows; it vanishes as the step resolves the mode.
+#[test]
+fn the_implicit_methods_balance_residual_shrinks_with_its_step() {
+    let model = paper();
+    let w = model.n_wheels;
+    let residual = |dt: f64| {
+        let solver = SolverSettings {
+            dt,
+            ..settings(Method::Implicit)
+        };
+        let mut sim = Sim::new(model.clone(), gravel(), solver, 0.01).unwrap();
+        for k in 0..30 {
+            sim.step(&torques(k, w)).unwrap();
+        }
+        let e = sim.energy();
+        (
+            e.kinetic + e.potential - sim.initial_energy() - (e.input_work - e.dissipated),
+            e.input_work,
+        )
+    };
+    let (r3, input) = residual(1e-3);
+    let (r4, _) = residual(1e-4);
+    let (r5, _) = residual(1e-5);
+    // Measured: -1.5e-2, -4.5e-3 and -2.9e-5 J of 55 J of input work: energy is lost, never
+    // gained, and the loss falls with the step faster than h² once h ω < 1.
+    assert!(input > 50.0, "{input}");
+    assert!(r3 < r4 && r4 < r5 && r5 < 0.0, "{r3:e} {r4:e} {r5:e}");
+    assert!(r5.abs() < 1e-4 && r4 / r5 > 20.0, "{r4:e} {r5:e}");
 }

@@ -12,6 +12,7 @@ mod errors;
 mod interrupt;
 mod mcap;
 mod robot;
+mod sensors;
 mod sim;
 mod step;
 mod sweep;

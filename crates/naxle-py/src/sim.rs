@@ -46,6 +46,8 @@ struct Job {
     options: SimOptions,
     /// The live view of `simulate(..., live=PORT)`: it observes the run beside the trajectory.
     live: Option<std::sync::Mutex<Option<naxle_mcap::McapRecorder>>>,
+    /// The sensors of `simulate(..., sensors=...)`, checked against the output grid.
+    sensors: Option<naxle_core::SensorSuite>,
 }
 
 /// The arguments of `simulate` (and keys of a `simulate_many` job) other than the solver
@@ -194,6 +196,7 @@ fn prepare(a: &Args<'_, '_>) -> PyResult<Job> {
             .transpose()?;
     Ok(Job {
         live: None,
+        sensors: None,
         model,
         world,
         torque,
@@ -266,23 +269,34 @@ fn execute(job: &Job) -> Outcome {
                              input: TorqueInput<'_>,
                              options: &SimOptions|
      -> Result<SimOutput, CoreError> {
-        match live.take() {
-            None => core_simulate(model, world, input, options),
-            Some(mut view) => {
+        match (live.take(), job.sensors.clone()) {
+            (None, None) => core_simulate(model, world, input, options),
+            (None, Some(suite)) => {
+                naxle_core::simulate_with_sensors(model, world, input, options, suite)
+            }
+            (Some(mut view), mut suite) => {
                 let mut trajectory =
                     naxle_core::Trajectory::with_capacity(model, options.expected_samples());
-                let summary = naxle_core::run(
-                    model,
-                    world,
-                    input,
-                    options,
-                    &mut naxle_core::simulate::Tee(&mut trajectory, &mut view),
-                )?;
+                if let Some(suite) = &mut suite {
+                    suite.reserve(options.t_end);
+                }
+                let mut tee = naxle_core::simulate::Tee(&mut trajectory, &mut view);
+                let summary = match &mut suite {
+                    None => naxle_core::run(model, world, input, options, &mut tee)?,
+                    Some(suite) => naxle_core::run(
+                        model,
+                        world,
+                        input,
+                        options,
+                        &mut naxle_core::simulate::Tee(&mut tee, suite),
+                    )?,
+                };
                 // A failure of the live view (a client gone) does not fail the run.
                 let _ = view.finish(&summary);
                 Ok(SimOutput {
                     trajectory,
                     summary,
+                    sensors: suite.map(naxle_core::SensorSuite::into_logs),
                 })
             }
         }
@@ -366,6 +380,7 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
             world: job.world.clone(),
             trajectory: out.trajectory,
             summary: out.summary,
+            sensors: out.sensors,
             torque,
             // The stop flag belongs to the call that ran, not to the trajectory.
             options: SimOptions {
@@ -391,12 +406,17 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
 fn is_short(job: &Job) -> bool {
     let settings = &job.options.solver;
     let t_end = job.options.t_end;
-    let step = match settings.method {
-        Method::Rk4 => settings.dt,
-        Method::Rk45 => settings.h_max.unwrap_or(f64::INFINITY).min(5e-4),
+    // Right-hand-side evaluations per step: RK45's 6 (and rejections), RK4's 4, and the
+    // implicit method's Jacobian columns plus 2.
+    let (step, stages) = match settings.method {
+        Method::Rk4 => (settings.dt, 7.0),
+        Method::Rk45 => (settings.h_max.unwrap_or(f64::INFINITY).min(5e-4), 7.0),
+        Method::Implicit | Method::ImplicitEuler => {
+            (settings.dt, (job.model.nq + job.model.nv + 2) as f64)
+        }
     };
     let wheels = job.model.n_wheels as f64;
-    let micros = (t_end / step) * 7.0 * (0.1 * wheels + 0.1)
+    let micros = (t_end / step) * stages * (0.1 * wheels + 0.1)
         + (t_end / settings.dt_out) * (0.2 * wheels + 0.5);
     let controller = matches!(job.torque, Torque::Callable { .. });
     micros.is_finite() && micros < 1000.0 && !controller
@@ -443,7 +463,7 @@ fn is_short(job: &Job) -> bool {
 /// The solver options are those of a scenario's ``[solver]`` table (``solver_options()``
 /// lists them with their defaults): ``method`` (``"rk45"``, adaptive Dormand–Prince with
 /// tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
-/// fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
+/// ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
 /// output). ``None`` (the default of each) means the core's default.
 ///
 /// ``live=PORT`` serves the run on a Foxglove WebSocket while it is simulated (on
@@ -451,6 +471,12 @@ fn is_short(job: &Job) -> bool {
 /// time (``None``: as fast as possible): open ``ws://localhost:PORT`` in Foxglove. The call
 /// returns when the live view has shown the whole run. A port in use raises ``RecordingError``;
 /// ``realtime`` without ``live`` or not finite and > 0 raises ``ValueError``.
+///
+/// ``sensors``: a list of sensor dicts, the ``[[sensor]]`` tables of a scenario file
+/// (docs/sensors.md: ``imu``, ``encoders``, ``motor_torque``, ``gnss``, ``odometry``), each
+/// period an integer multiple of ``dt_out``; their noise is seeded by ``seed`` (int, default 0;
+/// the same seed gives the same measurements). ``Trajectory.sensors`` holds their logs. A bad
+/// sensor raises ``ConfigError`` naming ``sensors[i].<field>``.
 ///
 /// The GIL is released while the simulation runs; a controller takes it back for each call.
 /// Raises ``ConfigError`` for bad arguments, ``StepSizeTooSmall``/``TooManySteps``/
@@ -464,7 +490,7 @@ fn is_short(job: &Job) -> bool {
                     q0 = None, v0 = None,
                     method = None, rtol = None, atol = None, h0 = None, h_max = None, dt = None,
                     max_steps = None, dt_out = None, control_period = None, live = None,
-                    live_host = "127.0.0.1", realtime = None))]
+                    live_host = "127.0.0.1", realtime = None, sensors = None, seed = 0))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn simulate<'py>(
     py: Python<'py>,
@@ -488,6 +514,8 @@ pub(crate) fn simulate<'py>(
     live: Option<u16>,
     live_host: &str,
     realtime: Option<f64>,
+    sensors: Option<&Bound<'py, PyAny>>,
+    seed: u64,
 ) -> PyResult<Py<Trajectory>> {
     // The names are the core's (`SOLVER_OPTIONS`); python/tests/test_solver_options.py checks
     // that this signature has every one of them.
@@ -513,6 +541,14 @@ pub(crate) fn simulate<'py>(
         solver,
         control_period,
     })?;
+    job.sensors = crate::sensors::sensors_arg(sensors, &job.model, seed)?;
+    if let Some(suite) = &job.sensors {
+        crate::errors::guarded(|| {
+            suite
+                .check_grid(job.options.solver.dt_out, "dt_out")
+                .map_err(|e| e.renamed(crate::sensors::rename))
+        })?;
+    }
     match (live, realtime) {
         (Some(port), _) => {
             let options = live_options(Some(port), live_host, realtime, false, "sim")?;
@@ -984,6 +1020,8 @@ pub struct Trajectory {
     pub(crate) trajectory: CoreTrajectory,
     /// Solver statistics, final time, and the error that ended the run early.
     pub(crate) summary: RunSummary,
+    /// The sensor logs of a run with `sensors=`.
+    pub(crate) sensors: Option<Vec<naxle_core::SensorLog>>,
     /// The torque input as JSON (for the metadata of a recording).
     pub(crate) torque: serde_json::Value,
     /// The options of the run (end time, solver settings, initial state).
@@ -1042,6 +1080,14 @@ impl Trajectory {
         d.set_item("dissipated", tr.dissipated.clone().into_pyarray(py))?;
         d.set_item("balance_residual", tr.balance_residual().into_pyarray(py))?;
         Ok(d)
+    }
+
+    /// The sensor logs of a run with ``sensors=``: a dict name → ``{"t": (K,), channel: (K,
+    /// width), ..., "truth": {channel: (K, width), ...}}`` (channels per kind: docs/sensors.md);
+    /// empty without sensors.
+    #[getter]
+    fn sensors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        crate::sensors::logs_dict(py, self.sensors.iter().flatten())
     }
 
     /// Solver statistics: ``rhs_evaluations``, ``accepted_steps``, ``rejected_steps``.

@@ -19,7 +19,7 @@ use crate::sim::solver_settings;
 use crate::terrain::world_arg;
 
 /// The solver settings of a `Sim`/`SimBatch`: the solver options of `simulate` but `dt`
-/// (the step period here; RK4's step is `rk4_dt`) and `dt_out` (no output grid).
+/// (the step period here; the fixed-step methods' step is `rk4_dt`) and `dt_out` (no output grid).
 #[allow(clippy::too_many_arguments)]
 fn step_solver<'py>(
     method: Option<Bound<'py, PyAny>>,
@@ -40,7 +40,7 @@ fn step_solver<'py>(
         ("max_steps", max_steps),
     ])
     .map_err(|e| {
-        // The core names RK4's step `solver.dt`; here that keyword is `rk4_dt`.
+        // The core names the fixed step `solver.dt`; here that keyword is `rk4_dt`.
         Python::attach(|py| {
             let msg = e.value(py).to_string();
             if msg.contains("solver.dt`") {
@@ -86,11 +86,15 @@ fn optional<'a, 'py>(x: Option<&'a Bound<'py, PyAny>>) -> Option<&'a Bound<'py, 
 /// ``Sim(robot, surface, *, terrain=None, patches=None, dt, method=None, rtol=None, atol=None,
 /// h0=None, h_max=None, rk4_dt=None, max_steps=None)``: ``patches`` as for ``simulate``; ``dt``
 /// [s] is the step period; the solver options are those of ``simulate``
-/// (``solver_options()``), except that RK4's fixed step is ``rk4_dt`` (``simulate``'s ``dt``)
-/// and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
+/// (``solver_options()``), except that the fixed step of ``rk4``/``implicit``/``implicit_euler``
+/// is ``rk4_dt`` (``simulate``'s ``dt``) and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
 /// with RK45), so ``N`` steps with torques ``tau_k`` give what ``simulate`` gives with the
 /// schedule ``[(k * dt, tau_k)]``. ``max_steps`` is a budget per step. Starts at the equilibrium
 /// (``reset()``). Bad arguments raise ``ConfigError`` naming the argument.
+///
+/// ``sensors``: a list of sensor dicts (the ``[[sensor]]`` tables of a scenario file,
+/// docs/sensors.md), measured after every reset and step on the step grid (each period an integer
+/// multiple of ``dt``); ``seed`` (int) seeds their noise; ``measurements`` holds the latest.
 #[pyclass(module = "naxle._naxle")]
 pub struct Sim {
     sim: CoreSim,
@@ -101,7 +105,7 @@ impl Sim {
     #[new]
     #[pyo3(signature = (robot, surface, *, terrain = None, patches = None, dt, method = None,
                         rtol = None, atol = None, h0 = None, h_max = None, rk4_dt = None,
-                        max_steps = None))]
+                        max_steps = None, sensors = None, seed = 0))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
         robot: PyRef<'_, Robot>,
@@ -116,28 +120,52 @@ impl Sim {
         h_max: Option<Bound<'py, PyAny>>,
         rk4_dt: Option<Bound<'py, PyAny>>,
         max_steps: Option<Bound<'py, PyAny>>,
+        sensors: Option<&Bound<'py, PyAny>>,
+        seed: u64,
     ) -> PyResult<Sim> {
         let dt = dt_arg(dt)?;
         let solver = step_solver(method, rtol, atol, h0, h_max, rk4_dt, max_steps)?;
         let world = Arc::new(world_arg(surface, terrain, patches)?);
         let model = robot.model.clone();
-        let sim = guarded(|| CoreSim::new(model, world, solver, dt))?;
+        let suite = crate::sensors::sensors_arg(sensors, &model, seed)?;
+        let mut sim = guarded(|| CoreSim::new(model, world, solver, dt))?;
+        if suite.is_some() {
+            guarded(|| {
+                sim.set_sensors(suite)
+                    .map_err(|e| e.renamed(crate::sensors::rename))
+            })?;
+        }
         Ok(Sim { sim })
     }
 
     /// Resets to ``t = 0`` at ``q0`` (nq,) (default: the equilibrium at the origin on the
     /// terrain) and ``v0`` (nv,) (default zero); the energy integrals and statistics restart.
     ///
+    /// ``seed`` (int): restarts the sensors' noise streams from it first (Gymnasium's
+    /// ``reset(seed=...)``); without it they go on. The sensors measure the new state.
+    ///
     /// ``ConfigError`` naming ``q0``/``v0`` for a wrong size or a non-finite value.
-    #[pyo3(signature = (q0 = None, v0 = None))]
+    #[pyo3(signature = (q0 = None, v0 = None, seed = None))]
     fn reset(
         &mut self,
         q0: Option<&Bound<'_, PyAny>>,
         v0: Option<&Bound<'_, PyAny>>,
+        seed: Option<u64>,
     ) -> PyResult<()> {
         let q0 = optional(q0).map(|x| vec1(x, "q0")).transpose()?;
         let v0 = optional(v0).map(|x| vec1(x, "v0")).transpose()?;
+        if let Some(seed) = seed {
+            self.sim.reseed(seed);
+        }
         guarded(|| self.sim.reset(q0.as_deref(), v0.as_deref()))
+    }
+
+    /// The latest measurement of each sensor: a dict name → ``{"t": float, channel: (width,),
+    /// ..., "truth": {channel: (width,), ...}}``, or ``None`` for a sensor that has not measured
+    /// yet; empty without sensors.
+    #[getter]
+    fn measurements<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        crate::sensors::measurements_dict(py, self.sim.sensors())
     }
 
     /// Advances exactly ``dt`` with the torques ``tau`` (W,) [N·m] held (armature voltages [V]
@@ -300,6 +328,9 @@ fn rows_arg(obj: &Bound<'_, PyAny>, what: &str, n: usize, m: usize) -> PyResult<
 /// of CPUs, at most ``n``). ``step(tau)`` takes ``(n, W)`` torques (or ``(W,)`` for all) and returns the
 /// stacked ``(q (n, nq), v (n, nv))``. A robot whose step fails is marked (``failed``,
 /// ``errors``) and skipped until the next ``reset``; the others go on.
+///
+/// ``sensors`` and ``seed`` as for ``Sim``; robot ``i``'s noise is seeded with ``seed + i``;
+/// ``measurements`` is a list of ``n`` dicts.
 #[pyclass(module = "naxle._naxle")]
 pub struct SimBatch {
     batch: CoreBatch,
@@ -322,7 +353,8 @@ impl SimBatch {
     #[new]
     #[pyo3(signature = (robots, n, surface, *, terrain = None, patches = None, dt,
                         threads = None, method = None, rtol = None, atol = None, h0 = None,
-                        h_max = None, rk4_dt = None, max_steps = None))]
+                        h_max = None, rk4_dt = None, max_steps = None, sensors = None,
+                        seed = 0))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
         py: Python<'py>,
@@ -340,6 +372,8 @@ impl SimBatch {
         h_max: Option<Bound<'py, PyAny>>,
         rk4_dt: Option<Bound<'py, PyAny>>,
         max_steps: Option<Bound<'py, PyAny>>,
+        sensors: Option<&Bound<'py, PyAny>>,
+        seed: u64,
     ) -> PyResult<SimBatch> {
         if n == 0 {
             return Err(config_error("`n` (the number of robots) must be >= 1"));
@@ -388,6 +422,15 @@ impl SimBatch {
             }
             err
         })?;
+        let mut batch = batch;
+        // Validated once, for the first robot's model, to name `sensors[i]…`.
+        if let Some(suite) = crate::sensors::sensors_arg(sensors, &models[0], seed)? {
+            guarded(|| {
+                batch
+                    .set_sensors(suite.configs(), seed)
+                    .map_err(|e| e.renamed(crate::sensors::rename))
+            })?;
+        }
         let threads = threads.unwrap_or_else(default_threads).clamp(1, n);
         Ok(SimBatch { batch, threads })
     }
@@ -395,17 +438,34 @@ impl SimBatch {
     /// Resets every robot to ``t = 0`` and clears the failure marks: ``q0`` (nq,) for all or
     /// (n, nq) per robot (default: each robot's equilibrium), ``v0`` (nv,) or (n, nv) (default
     /// zero). ``ConfigError`` naming ``q0``/``v0`` for other shapes or non-finite values.
-    #[pyo3(signature = (q0 = None, v0 = None))]
+    ///
+    /// ``seed`` (int): restarts the sensors' noise streams first, robot ``i``'s from ``seed + i``.
+    #[pyo3(signature = (q0 = None, v0 = None, seed = None))]
     fn reset(
         &mut self,
         q0: Option<&Bound<'_, PyAny>>,
         v0: Option<&Bound<'_, PyAny>>,
+        seed: Option<u64>,
     ) -> PyResult<()> {
         let (nq, nv, _) = self.batch.dims();
         let n = self.batch.len();
         let q0 = optional(q0).map(|x| rows_arg(x, "q0", n, nq)).transpose()?;
         let v0 = optional(v0).map(|x| rows_arg(x, "v0", n, nv)).transpose()?;
+        if let Some(seed) = seed {
+            self.batch.reseed(seed);
+        }
         guarded(|| self.batch.reset(q0.as_deref(), v0.as_deref()))
+    }
+
+    /// The latest measurement of each sensor of each robot: a list of ``n`` dicts as
+    /// ``Sim.measurements``.
+    #[getter]
+    fn measurements<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.batch
+            .sims()
+            .iter()
+            .map(|sim| crate::sensors::measurements_dict(py, sim.sensors()))
+            .collect()
     }
 
     /// Steps every robot that has not failed by ``dt`` with its row of ``tau`` ((n, W), or

@@ -109,6 +109,7 @@ pub(crate) fn _sweep_run<'py>(
                         world: Arc::new(run.world),
                         trajectory: run.trajectory,
                         summary: run.summary,
+                        sensors: None,
                         torque: naxle_mcap::input_json(&run.input),
                         options: run.options,
                     },

@@ -123,6 +123,10 @@ pub struct ScenarioConfig {
     /// Initial state (default: equilibrium at the origin, at rest).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial: Option<InitialState>,
+    /// The sensors (`[[sensor]]` tables, tagged by `kind`; docs/sensors.md); none: no sensor
+    /// logs.
+    #[serde(default, rename = "sensor", skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<crate::sensors::SensorConfig>,
     /// The folder relative grid files are read from (the scenario file's folder; not part of the
     /// file format).
     #[serde(skip)]
@@ -185,6 +189,18 @@ impl Scenario {
     /// place where runs of a scenario get their input.
     pub fn torque_input(&self) -> TorqueInput<'_> {
         self.input.torque_input()
+    }
+
+    /// The sensors of the scenario (`[[sensor]]`, validated by [`ScenarioConfig::build`]) with
+    /// their noise streams seeded from `seed`; `None` when it has none.
+    ///
+    /// # Errors
+    /// Those of [`crate::SensorSuite::new`] (not after a successful `build`).
+    pub fn sensor_suite(&self, seed: u64) -> Result<Option<crate::sensors::SensorSuite>> {
+        if self.config.sensors.is_empty() {
+            return Ok(None);
+        }
+        crate::sensors::SensorSuite::new(&self.config.sensors, self.model.clone(), seed).map(Some)
     }
 }
 
@@ -421,6 +437,7 @@ impl ScenarioConfig {
             solver,
             t_end,
             initial: None,
+            sensors: Vec::new(),
             base_dir: None,
         })
     }
@@ -506,6 +523,10 @@ impl ScenarioConfig {
         }
         // The limit `run` applies, so that `naxle check` refuses what `naxle run` would.
         crate::simulate::check_sample_count(self.t_end, self.solver.dt_out)?;
+        if !self.sensors.is_empty() {
+            crate::sensors::SensorSuite::new(&self.sensors, model.clone(), 0)?
+                .check_grid(self.solver.dt_out, "solver.dt_out")?;
+        }
         Ok(Scenario {
             config: self.clone(),
             model,

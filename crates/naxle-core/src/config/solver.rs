@@ -16,7 +16,8 @@ use serde_json::Value;
 
 use crate::error::{invalid, NaxleError, Result};
 use crate::integrate::{
-    Dopri5, Integrator, Observer, OdeSystem, Rk4, SolverConfig, SolverError, Stats, Tolerance,
+    Dopri5, Integrator, Observer, OdeSystem, Rk4, Rosenbrock, Scheme, SolverConfig, SolverError,
+    Stats, Tolerance,
 };
 
 /// Integration method.
@@ -28,18 +29,37 @@ pub enum Method {
     Rk45,
     /// Fixed-step classical Runge–Kutta 4 (step `dt`), for real-time loops.
     Rk4,
+    /// Fixed-step, L-stable, linearly implicit Rosenbrock method ROS2 of order 2 (step `dt`),
+    /// for stiff runs at a fixed step of milliseconds (real-time and reinforcement learning).
+    Implicit,
+    /// Fixed-step linearly implicit Euler method, order 1, L-stable and strongly damping (step
+    /// `dt`): the robust choice at steps of 5–20 ms (reinforcement learning).
+    ImplicitEuler,
 }
 
 impl Method {
     /// Every method, in the order the error messages list them.
-    pub const ALL: [Method; 2] = [Method::Rk45, Method::Rk4];
+    pub const ALL: [Method; 4] = [
+        Method::Rk45,
+        Method::Rk4,
+        Method::Implicit,
+        Method::ImplicitEuler,
+    ];
 
-    /// The name in configurations, on the command line and in Python (`rk45`, `rk4`).
+    /// The name in configurations, on the command line and in Python (`rk45`, `rk4`,
+    /// `implicit`, `implicit_euler`).
     pub fn name(self) -> &'static str {
         match self {
             Method::Rk45 => "rk45",
             Method::Rk4 => "rk4",
+            Method::Implicit => "implicit",
+            Method::ImplicitEuler => "implicit_euler",
         }
+    }
+
+    /// Whether the method steps with the fixed step `dt` (all but RK45) rather than adaptively.
+    pub fn is_fixed_step(self) -> bool {
+        !matches!(self, Method::Rk45)
     }
 }
 
@@ -85,13 +105,13 @@ impl Serialize for Method {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolverSettings {
-    /// `rk45` (default) or `rk4`.
+    /// `rk45` (default), `rk4`, `implicit` or `implicit_euler`.
     pub method: Method,
     /// Relative tolerance of RK45 (default 1e-6).
     pub rtol: f64,
     /// Absolute tolerance of RK45 (default 1e-9).
     pub atol: f64,
-    /// Step of RK4 [s] (default 1e-4).
+    /// Step of the fixed-step methods (`rk4`, `implicit`, `implicit_euler`) [s] (default 1e-4).
     pub dt: f64,
     /// Output period [s] (default 1e-3); the end time is always included.
     pub dt_out: f64,
@@ -158,22 +178,26 @@ pub const SOLVER_OPTIONS: &[SolverOption] = &[
         kind: "string",
         unit: "",
         unset: "",
-        doc: "integration method: `rk45` (adaptive Dormand–Prince 5(4), error-controlled) or \
-              `rk4` (fixed-step classical Runge–Kutta 4, for real-time loops)",
+        doc: "integration method: `rk45` (adaptive Dormand–Prince 5(4), error-controlled), \
+              `rk4` (fixed-step classical Runge–Kutta 4; stable for `dt` up to about 0.5 ms on \
+              the paper robot), `implicit` (fixed-step L-stable Rosenbrock ROS2 of order 2, \
+              accurate at steps up to about 2 ms) or `implicit_euler` (fixed-step linearly \
+              implicit Euler, order 1, strongly damping: robust at steps of 5–20 ms, for \
+              reinforcement learning)",
     },
     SolverOption {
         name: "rtol",
         kind: "number",
         unit: "",
         unset: "",
-        doc: "relative tolerance of RK45; finite, > 0 (ignored by RK4)",
+        doc: "relative tolerance of RK45; finite, > 0 (ignored by the fixed-step methods)",
     },
     SolverOption {
         name: "atol",
         kind: "number",
         unit: "",
         unset: "",
-        doc: "absolute tolerance of RK45; finite, ≥ 0 (ignored by RK4)",
+        doc: "absolute tolerance of RK45; finite, ≥ 0 (ignored by the fixed-step methods)",
     },
     SolverOption {
         name: "h0",
@@ -181,21 +205,22 @@ pub const SOLVER_OPTIONS: &[SolverOption] = &[
         unit: "s",
         unset: "automatic",
         doc: "first step of RK45; finite, > 0, capped by `h_max`. Omit it for Hairer's automatic \
-              initial step (ignored by RK4)",
+              initial step (ignored by the fixed-step methods)",
     },
     SolverOption {
         name: "h_max",
         kind: "number",
         unit: "s",
         unset: "unbounded",
-        doc: "largest RK45 step; > 0. Omit it for no limit (ignored by RK4)",
+        doc: "largest RK45 step; > 0. Omit it for no limit (ignored by the fixed-step methods)",
     },
     SolverOption {
         name: "dt",
         kind: "number",
         unit: "s",
         unset: "",
-        doc: "step of RK4; finite, > 0 (ignored by RK45)",
+        doc: "step of the fixed-step methods `rk4`, `implicit` and `implicit_euler`; finite, > 0 \
+              (ignored by RK45)",
     },
     SolverOption {
         name: "max_steps",
@@ -338,7 +363,7 @@ impl SolverSettings {
     }
 
     /// The integrator these settings select, for a system of dimension `dim`: the one mapping
-    /// from settings to an integrator. RK4 uses `dt` and `max_steps`; RK45 uses
+    /// from settings to an integrator. The fixed-step methods use `dt` and `max_steps`; RK45 uses
     /// [`SolverSettings::dopri5_config`].
     ///
     /// # Errors
@@ -350,6 +375,18 @@ impl SolverSettings {
             Method::Rk4 => {
                 MethodIntegrator::Rk4(Rk4::with_max_steps(dim, self.dt, self.max_steps)?)
             }
+            Method::Implicit => MethodIntegrator::Implicit(Rosenbrock::with_max_steps(
+                Scheme::Ros2,
+                dim,
+                self.dt,
+                self.max_steps,
+            )?),
+            Method::ImplicitEuler => MethodIntegrator::Implicit(Rosenbrock::with_max_steps(
+                Scheme::Euler,
+                dim,
+                self.dt,
+                self.max_steps,
+            )?),
         })
     }
 }
@@ -364,6 +401,19 @@ pub enum MethodIntegrator {
     Rk45(Dopri5),
     /// Fixed-step Runge–Kutta 4.
     Rk4(Rk4),
+    /// Fixed-step linearly implicit: ROS2 or Euler.
+    Implicit(Rosenbrock),
+}
+
+impl MethodIntegrator {
+    /// Resets the statistics, and with them the step budget.
+    pub fn reset_stats(&mut self) {
+        match self {
+            MethodIntegrator::Rk45(i) => i.reset_stats(),
+            MethodIntegrator::Rk4(i) => i.reset_stats(),
+            MethodIntegrator::Implicit(i) => i.reset_stats(),
+        }
+    }
 }
 
 impl Integrator for MethodIntegrator {
@@ -378,6 +428,7 @@ impl Integrator for MethodIntegrator {
         match self {
             MethodIntegrator::Rk45(i) => i.integrate(sys, t0, t1, y, obs),
             MethodIntegrator::Rk4(i) => i.integrate(sys, t0, t1, y, obs),
+            MethodIntegrator::Implicit(i) => i.integrate(sys, t0, t1, y, obs),
         }
     }
 
@@ -385,6 +436,7 @@ impl Integrator for MethodIntegrator {
         match self {
             MethodIntegrator::Rk45(i) => i.restart(),
             MethodIntegrator::Rk4(i) => i.restart(),
+            MethodIntegrator::Implicit(i) => i.restart(),
         }
     }
 
@@ -392,6 +444,7 @@ impl Integrator for MethodIntegrator {
         match self {
             MethodIntegrator::Rk45(i) => i.stats(),
             MethodIntegrator::Rk4(i) => i.stats(),
+            MethodIntegrator::Implicit(i) => i.stats(),
         }
     }
 
@@ -399,6 +452,7 @@ impl Integrator for MethodIntegrator {
         match self {
             MethodIntegrator::Rk45(i) => i.dim(),
             MethodIntegrator::Rk4(i) => i.dim(),
+            MethodIntegrator::Implicit(i) => i.dim(),
         }
     }
 }
@@ -487,12 +541,13 @@ mod tests {
         let e = "euler".parse::<Method>().unwrap_err();
         assert_eq!(
             e.to_string(),
-            "unknown method `euler`; expected one of: rk45, rk4"
+            "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler"
         );
         let e = SolverSettings::from_json_value(json!({"method": "euler"}), "test").unwrap_err();
         assert!(
-            e.to_string()
-                .contains("unknown method `euler`; expected one of: rk45, rk4"),
+            e.to_string().contains(
+                "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler"
+            ),
             "{e}"
         );
         for m in Method::ALL {
@@ -535,7 +590,9 @@ mod tests {
             .to_string();
         assert!(
             e.starts_with("invalid parameter `solver.method` = \"euler\"")
-                && e.contains("unknown method `euler`; expected one of: rk45, rk4"),
+                && e.contains(
+                    "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler"
+                ),
             "{e}"
         );
         let e = s.set("max_steps", OptionValue::Integer(-1)).unwrap_err();

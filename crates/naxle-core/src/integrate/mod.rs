@@ -1,14 +1,18 @@
 //! Generic explicit integrators for first-order ODE systems `y' = f(t, y)`.
 //!
-//! Two methods share one interface, [`Integrator`]:
+//! Three methods share one interface, [`Integrator`]:
 //!
 //! * [`Dopri5`]: the adaptive Dormand–Prince 5(4) pair with FSAL, PI step-size control, Hairer's
 //!   automatic initial step and the 4th-order continuous extension (dense output). It follows the
 //!   Fortran code `DOPRI5` of Hairer & Wanner step by step.
 //! * [`Rk4`]: the classical fixed-step Runge–Kutta method of order 4 with a cubic Hermite dense
 //!   output.
+//! * [`Rosenbrock`]: fixed-step, L-stable, linearly implicit methods with a finite-difference
+//!   Jacobian, the two-stage ROS2 of order 2 or the linearly implicit Euler method
+//!   ([`rosenbrock::Scheme`]), for stiff systems at a fixed step (real-time and
+//!   reinforcement-learning loops).
 //!
-//! Both integrate in place, allocate all their work space in their constructors and allocate
+//! All integrate in place, allocate all their work space in their constructors and allocate
 //! nothing while integrating. An [`Observer`] sees every accepted step ([`AcceptedStep`]) and can
 //! evaluate the continuous extension on it or stop the integration.
 //!
@@ -32,9 +36,11 @@ use std::ops::ControlFlow;
 
 pub mod rk4;
 pub mod rk45;
+pub mod rosenbrock;
 
 pub use rk4::Rk4;
 pub use rk45::Dopri5;
+pub use rosenbrock::{Rosenbrock, Scheme};
 
 /// A first-order ODE system `y' = f(t, y)`.
 ///
@@ -45,6 +51,17 @@ pub trait OdeSystem {
     fn dim(&self) -> usize;
     /// Evaluate `dy = f(t, y)`; `y.len() == dy.len() == dim()`.
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]);
+    /// Whether component `j` of `y` may enter `f` (default: every component). Implicit methods
+    /// skip the Jacobian columns of components that do not (an accumulated integral, a
+    /// coordinate nothing depends on); a wrong `false` makes their Jacobian wrong.
+    fn enters_rhs(&self, _j: usize) -> bool {
+        true
+    }
+    /// Whether `f` does not depend on `t` (default `false`). Implicit methods then skip the time
+    /// derivative `∂f/∂t`; a wrong `true` costs them accuracy on forced problems.
+    fn is_autonomous(&self) -> bool {
+        false
+    }
 }
 
 /// Absolute tolerance: one value for all components or one per component.

@@ -185,6 +185,23 @@ impl OdeSystem for RobotOde<'_> {
             dy,
         );
     }
+
+    fn enters_rhs(&self, j: usize) -> bool {
+        enters_rhs(self.model, j)
+    }
+
+    fn is_autonomous(&self) -> bool {
+        true
+    }
+}
+
+/// Whether component `j` of `y = (q, v, W_in, W_diss)` enters the right-hand side: all but the
+/// travels `η_j, ρ_j` (integrated constraint coordinates nothing depends on) and the two energy
+/// integrals. The implicit method skips their Jacobian columns.
+pub(crate) fn enters_rhs(model: &Model, j: usize) -> bool {
+    let (l, w) = (&model.q_layout, model.n_wheels);
+    let travel = |first: usize| (first..first + w).contains(&j);
+    !(travel(l.eta) || travel(l.rho) || j >= model.nq + model.nv)
 }
 
 /// The right-hand side of the simulation state `y = (q, v, W_in, W_diss)` with the commanded
@@ -558,5 +575,41 @@ pub fn simulate(
     Ok(SimOutput {
         trajectory,
         summary,
+        sensors: None,
+    })
+}
+
+/// Runs a simulation into memory with the sensors of `sensors` observing every sample (see
+/// [`run`]): the output's [`SimOutput::sensors`] holds their logs. The suite is reset first (its
+/// noise streams go on; [`SensorSuite::reseed`](crate::SensorSuite::reseed) restarts them) and
+/// keeps every measurement.
+///
+/// # Errors
+/// Those of [`run`]; [`NaxleError::InvalidParameter`] naming `sensor[i].rate` when a sensor's
+/// period is not an integer multiple of `solver.dt_out`
+/// ([`SensorSuite::check_grid`](crate::SensorSuite::check_grid)).
+pub fn simulate_with_sensors(
+    model: &Model,
+    world: &World,
+    input: TorqueInput<'_>,
+    options: &SimOptions,
+    mut sensors: crate::sensors::SensorSuite,
+) -> Result<SimOutput> {
+    sensors.check_grid(options.solver.dt_out, "solver.dt_out")?;
+    sensors.reset();
+    sensors.set_history(true);
+    sensors.reserve(options.t_end);
+    let mut trajectory = Trajectory::with_capacity(model, options.expected_samples());
+    let summary = run(
+        model,
+        world,
+        input,
+        options,
+        &mut Tee(&mut trajectory, &mut sensors),
+    )?;
+    Ok(SimOutput {
+        trajectory,
+        summary,
+        sensors: Some(sensors.into_logs()),
     })
 }

@@ -266,6 +266,9 @@ pub struct SimOutput {
     pub trajectory: Trajectory,
     /// How the run ended.
     pub summary: RunSummary,
+    /// The sensor logs, in the order of the configurations, when the run had sensors
+    /// ([`super::simulate_with_sensors`]; `None` from [`super::simulate`]).
+    pub sensors: Option<Vec<crate::sensors::SensorLog>>,
 }
 
 fn mismatch(what: &str, expected: usize, found: usize) -> NaxleError {

@@ -33,6 +33,7 @@ use crate::error::{check_vec, invalid, NaxleError, Result};
 use crate::integrate::{Integrator, OdeSystem, Stats};
 use crate::model::Model;
 use crate::outputs::WheelOutputs;
+use crate::sensors::SensorSuite;
 use crate::terrain::World;
 use crate::SolverSettings;
 
@@ -65,6 +66,14 @@ impl OdeSystem for StepOde<'_> {
 
     fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
         super::robot_rhs(self.model, self.world, self.tau, self.delivered, y, dy);
+    }
+
+    fn enters_rhs(&self, j: usize) -> bool {
+        super::enters_rhs(self.model, j)
+    }
+
+    fn is_autonomous(&self) -> bool {
+        true
     }
 }
 
@@ -109,6 +118,9 @@ pub struct Sim {
     kinetic: f64,
     potential: f64,
     stats: Stats,
+    /// The sensors observing the state after every reset and step (keeping the latest
+    /// measurement of each).
+    sensors: Option<Box<SensorSuite>>,
 }
 
 impl Sim {
@@ -149,6 +161,7 @@ impl Sim {
             kinetic: 0.0,
             potential: 0.0,
             stats: Stats::default(),
+            sensors: None,
         };
         sim.reset(None, None)?;
         Ok(sim)
@@ -157,6 +170,8 @@ impl Sim {
     /// Resets to `t = 0` at `q0` (size `nq`; default: the static equilibrium at the origin on the
     /// world's terrain) and `v0` (size `nv`; default zero); the torques, energy integrals and
     /// statistics restart at zero, the integrator anew (its first step chosen as in a new run).
+    /// The sensors, if any, are reset ([`SensorSuite::reset`]: their noise streams go on; see
+    /// [`Sim::reseed`]) and measure the new state.
     ///
     /// # Errors
     /// [`NaxleError::DimensionMismatch`] / [`NaxleError::NonFiniteInput`] naming `q0` or `v0`,
@@ -193,7 +208,81 @@ impl Sim {
         self.integrator = self.solver.integrator(self.y.len())?;
         self.evaluate_current();
         self.energy0 = self.kinetic + self.potential;
+        if let Some(sensors) = &mut self.sensors {
+            sensors.reset();
+        }
+        self.observe();
         Ok(())
+    }
+
+    /// The simulator with `sensors` observing the current state and the state after every
+    /// reset and step, each keeping its latest measurement ([`Sim::sensors`]); measurements
+    /// fall on the step grid `k dt`. The suite is reset first (its noise streams go on).
+    ///
+    /// # Errors
+    /// [`NaxleError::InvalidParameter`] naming `sensor[i].rate` when a sensor's period is not an
+    /// integer multiple of `dt` ([`SensorSuite::check_grid`]).
+    pub fn with_sensors(mut self, sensors: SensorSuite) -> Result<Sim> {
+        self.set_sensors(Some(sensors))?;
+        Ok(self)
+    }
+
+    /// Sets (or, with `None`, removes) the sensors, as [`Sim::with_sensors`]: the current state
+    /// is measured at once.
+    ///
+    /// # Errors
+    /// Those of [`Sim::with_sensors`]; the simulator is unchanged then.
+    pub fn set_sensors(&mut self, sensors: Option<SensorSuite>) -> Result<()> {
+        match sensors {
+            None => self.sensors = None,
+            Some(mut suite) => {
+                suite.check_grid(self.dt, "dt")?;
+                suite.set_history(false);
+                suite.reset();
+                self.sensors = Some(Box::new(suite));
+                self.observe();
+            }
+        }
+        Ok(())
+    }
+
+    /// Restarts the sensors' noise streams from `seed` ([`SensorSuite::reseed`]; nothing
+    /// without sensors). Call it before [`Sim::reset`] (Gymnasium's `reset(seed=…)`): the reset
+    /// then measures the initial state with the new streams.
+    pub fn reseed(&mut self, seed: u64) {
+        if let Some(sensors) = &mut self.sensors {
+            sensors.reseed(seed);
+        }
+    }
+
+    /// The sensors (their logs hold the latest measurement of each), if any.
+    pub fn sensors(&self) -> Option<&SensorSuite> {
+        self.sensors.as_deref()
+    }
+
+    /// Lets the sensors measure the current state (evaluated by `evaluate_current`).
+    fn observe(&mut self) {
+        let Some(sensors) = &mut self.sensors else {
+            return;
+        };
+        let (nq, nv) = (self.model.nq, self.model.nv);
+        let sample = super::Sample {
+            t: self.k as f64 * self.dt,
+            q: &self.y[..nq],
+            v: &self.y[nq..nq + nv],
+            vdot: &self.data.vdot,
+            tau: &self.data.tau_delivered,
+            wheels: &self.data.wheels,
+            energy: crate::energy::Energy {
+                kinetic: self.kinetic,
+                potential: self.potential,
+                dissipation: 0.5 * self.data.power.damping,
+            },
+            power: self.data.power,
+            input_work: self.y[nq + nv],
+            dissipated: self.y[nq + nv + 1],
+        };
+        sensors.observe(&sample);
     }
 
     /// Per-wheel outputs and energies at the current state with the current torques.
@@ -242,14 +331,12 @@ impl Sim {
         self.stats.rhs_evaluations += s.rhs_evaluations;
         self.stats.accepted_steps += s.accepted_steps;
         self.stats.rejected_steps += s.rejected_steps;
-        match &mut self.integrator {
-            MethodIntegrator::Rk45(i) => i.reset_stats(),
-            MethodIntegrator::Rk4(i) => i.reset_stats(),
-        }
+        self.integrator.reset_stats();
         match result {
             Ok(()) => {
                 self.k += 1;
                 self.evaluate_current();
+                self.observe();
                 Ok(())
             }
             Err(e) => {
@@ -381,6 +468,8 @@ impl Sim {
         let mut a = DMatrix::zeros(n, n);
         let mut b = DMatrix::zeros(n, w);
         let mut work = self.clone();
+        // The perturbed steps are no measurements.
+        work.sensors = None;
         let mut x = x0.clone();
         let mut tau_p = tau.to_vec();
         let mut plus = vec![0.0; n];
@@ -604,6 +693,38 @@ impl SimBatch {
                 .sum()
         });
         Ok(failed)
+    }
+
+    /// Gives every robot the sensors `configs` (each validated for its robot's model, as
+    /// [`Sim::with_sensors`]), robot `i`'s noise streams seeded with `seed + i` (the seeding of
+    /// Gymnasium's vector environments); an empty list removes them.
+    ///
+    /// # Errors
+    /// Those of [`SensorSuite::new`] and [`Sim::set_sensors`] (naming `sensor[k].field`); the
+    /// robots before the failing one have their sensors then.
+    pub fn set_sensors(
+        &mut self,
+        configs: &[crate::sensors::SensorConfig],
+        seed: u64,
+    ) -> Result<()> {
+        for (i, sim) in self.sims.iter_mut().enumerate() {
+            if configs.is_empty() {
+                sim.set_sensors(None)?;
+                continue;
+            }
+            let seed = seed.wrapping_add(i as u64);
+            let suite = SensorSuite::new(configs, sim.model.clone(), seed)?;
+            sim.set_sensors(Some(suite))?;
+        }
+        Ok(())
+    }
+
+    /// Restarts the sensors' noise streams, robot `i`'s from `seed + i` ([`Sim::reseed`]); call
+    /// it before [`SimBatch::reset`].
+    pub fn reseed(&mut self, seed: u64) {
+        for (i, sim) in self.sims.iter_mut().enumerate() {
+            sim.reseed(seed.wrapping_add(i as u64));
+        }
     }
 
     /// The error of robot `i` if its step failed since the last reset.
