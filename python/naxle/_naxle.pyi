@@ -705,7 +705,8 @@ class Sim:
     ``patches`` as for ``simulate``; ``dt`` [s] is the step period; the solver options are those
     of ``simulate``
     (``solver_options()``), except that the fixed step of ``rk4``/``implicit``/``implicit_euler``
-    is ``rk4_dt`` (``simulate``'s ``dt``) and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
+    is ``rk4_dt`` (``simulate``'s ``dt``) and there is no ``dt_out``; an RK4 step beyond its
+    stability limit gives a ``RuntimeWarning`` as in ``simulate``. The integrator restarts at every step boundary (adaptive inside
     with RK45), so ``N`` steps with torques ``tau_k`` give what ``simulate`` gives with the
     schedule ``[(k * dt, tau_k)]``. ``max_steps`` is a budget per step. Starts at the
     equilibrium (``reset()``). Bad arguments raise ``ConfigError`` naming the argument.
@@ -981,8 +982,11 @@ def simulate(
     The solver options are those of a scenario's ``[solver]`` table (``solver_options()``
     lists them with their defaults): ``method`` (``"rk45"``, adaptive Dormand–Prince with
     tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
-    ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
-    output). ``None`` (the default of each) means the core's default.
+    ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step
+    budget) and ``dt_out`` (output period, dense output). ``None`` (the default of each) means
+    the core's default. An RK4 ``dt`` beyond RK4's linear stability limit for the robot and
+    surface at standstill (0.1–0.8 ms for the paper robot, by surface) gives a
+    ``RuntimeWarning``.
 
     ``live=PORT`` serves the run on a Foxglove WebSocket while it is simulated (on
     ``live_host``, default ``127.0.0.1``; docs/recording.md), paced at ``realtime`` times real

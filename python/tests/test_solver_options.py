@@ -229,3 +229,19 @@ def test_bad_values_name_the_option() -> None:
         assert "in simulate_many jobs[0]" in str(getattr(info.value, "__notes__", [])), kwargs
     with pytest.raises(naxle.ConfigError, match="unknown key `h_min`; expected one of: .*h0, h_max"):
         naxle.simulate_many([dict(robot=robot, surface="ice", torque="paper", t_end=1.0, h_min=1.0)])
+
+
+def test_an_rk4_step_beyond_the_stability_limit_warns() -> None:
+    robot = naxle.Robot()
+    # On ice the limit is 0.81 ms (the motor torsion mode at standstill).
+    with pytest.warns(RuntimeWarning, match="exceeds its linear stability limit of 0.81 ms"):
+        naxle.Sim(robot, "ice", dt=0.01, method="rk4", rk4_dt=1e-3)
+    with pytest.warns(RuntimeWarning, match="RK4 step dt = 1 ms"):
+        naxle.simulate(robot, "ice", "paper", 0.002, method="rk4", dt=1e-3)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        naxle.Sim(robot, "ice", dt=0.01, method="rk4", rk4_dt=1e-4)
+        naxle.Sim(robot, "ice", dt=0.01, method="implicit", rk4_dt=1e-2)
+        naxle.simulate(robot, "ice", "paper", 0.002, method="rk4", dt=1e-4)

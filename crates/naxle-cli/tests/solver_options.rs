@@ -357,3 +357,40 @@ fn invalid_solver_values_are_rejected_by_the_one_check() {
         assert!(err.contains(needle), "{flag} in a file: {err}");
     }
 }
+
+#[test]
+fn an_rk4_step_beyond_the_stability_limit_is_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |dt: &str| {
+        let o = naxle(
+            d,
+            &[
+                "run",
+                "--preset",
+                "paper-case2",
+                "--t-end",
+                "0.01",
+                "--method",
+                "rk4",
+                "--dt",
+                dt,
+                "-o",
+                "x.mcap",
+            ],
+        );
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        (o.status.code(), err)
+    };
+    // Ice: the limit is 0.81 ms (the motor torsion).
+    let (code, err) = run("0.001");
+    assert!(
+        err.contains(
+            "warning: the RK4 step dt = 1 ms exceeds its linear stability limit of 0.81 ms"
+        ),
+        "{code:?} {err}"
+    );
+    let (code, err) = run("0.0001");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("warning"), "{err}");
+}

@@ -180,3 +180,138 @@ pub fn linearize(
     }
     Ok(Linearization { a, b })
 }
+
+/// The linear stability limit of classical RK4 for a robot: the largest step with which RK4
+/// damps every stable mode of the linearized dynamics at the standstill equilibrium on the
+/// world's terrain (zero velocity and torque), and the eigenvalue that sets it. At standstill the
+/// slip modes are at their stiffest (≈ −5 800 s⁻¹ for the paper robot, from the regularization
+/// `v_ε` of the slip ratio), with the motor-joint torsion (≈ ±3 300j s⁻¹), so for the paper robot
+/// the limit is about 0.5 ms: a run with a larger RK4 step may diverge (it does at 1 ms on ice).
+/// Moving states have other eigenvalues; the limit is a guide, not a guarantee.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StabilityLimit {
+    /// The largest stable RK4 step [s].
+    pub dt_max: f64,
+    /// The eigenvalue `(re, im)` [1/s] that sets it.
+    pub eigenvalue: (f64, f64),
+}
+
+/// `|R(z)|` of RK4, `R(z) = 1 + z + z²/2 + z³/6 + z⁴/24`.
+fn rk4_amplification(re: f64, im: f64) -> f64 {
+    let z = nalgebra::Complex::new(re, im);
+    let r = nalgebra::Complex::new(1.0, 0.0) + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)));
+    r.norm()
+}
+
+/// The largest `s` with `|R(s λ)| ≤ 1` on `(0, s]` for one eigenvalue `λ` (`None` for a mode RK4
+/// damps at no step: an unstable or neutral one).
+fn rk4_limit_for(re: f64, im: f64) -> Option<f64> {
+    let norm = re.hypot(im);
+    if !(norm > 0.0 && re.is_finite() && im.is_finite()) {
+        return None;
+    }
+    // RK4's region lies within |z| < 3; scan the ray for the first step out of it, then bisect.
+    let hi = 3.5 / norm;
+    let n = 700;
+    let mut lo = 0.0;
+    let mut out = None;
+    for k in 1..=n {
+        let s = hi * k as f64 / n as f64;
+        if rk4_amplification(s * re, s * im) > 1.0 + 1e-12 {
+            out = Some(s);
+            break;
+        }
+        lo = s;
+    }
+    let mut hi = out?;
+    if lo == 0.0 {
+        return None; // outside the region at once: an unstable (or neutral) mode
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if rk4_amplification(mid * re, mid * im) > 1.0 + 1e-12 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(lo)
+}
+
+/// RK4's linear stability limit for `model` in `world` ([`StabilityLimit`]): the eigenvalues of
+/// [`linearize`]'s `A` at the standstill equilibrium at the origin, zero torque.
+///
+/// # Errors
+/// Those of [`crate::equilibrium`] and [`linearize`]; [`NaxleError::Numerical`] when the
+/// eigenvalues cannot be computed.
+pub fn rk4_stability_limit(model: &Model, world: &World) -> Result<StabilityLimit> {
+    let q = crate::equilibrium::equilibrium(model, &world.terrain, 0.0, 0.0, 0.0)?;
+    let v = vec![0.0; model.nv];
+    let tau = vec![0.0; model.n_wheels];
+    let a = linearize(model, world, &q, &v, &tau)?.a;
+    let schur =
+        nalgebra::Schur::try_new(a, f64::EPSILON, 10_000).ok_or_else(|| NaxleError::Numerical {
+            what: "the eigenvalues of the linearization (RK4 stability limit)".into(),
+            reason: "the Schur iteration did not converge".into(),
+        })?;
+    let mut best = StabilityLimit {
+        dt_max: f64::INFINITY,
+        eigenvalue: (0.0, 0.0),
+    };
+    for l in schur.complex_eigenvalues().iter() {
+        if let Some(s) = rk4_limit_for(l.re, l.im) {
+            if s < best.dt_max {
+                best = StabilityLimit {
+                    dt_max: s,
+                    eigenvalue: (l.re, l.im),
+                };
+            }
+        }
+    }
+    Ok(best)
+}
+
+/// The warning of a run with RK4 whose step exceeds [`rk4_stability_limit`] (`None` for another
+/// method or a step within the limit): the one text the CLI prints and Python warns with.
+///
+/// # Errors
+/// Those of [`rk4_stability_limit`].
+pub fn rk4_warning(
+    model: &Model,
+    world: &World,
+    settings: &crate::SolverSettings,
+) -> Result<Option<String>> {
+    if settings.method != crate::Method::Rk4 {
+        return Ok(None);
+    }
+    let limit = rk4_stability_limit(model, world)?;
+    if settings.dt <= limit.dt_max {
+        return Ok(None);
+    }
+    let (re, im) = limit.eigenvalue;
+    Ok(Some(format!(
+        "the RK4 step dt = {} ms exceeds its linear stability limit of {:.2} ms for this robot \
+         and surface at standstill (eigenvalue {:.0}{:+.0}j 1/s); the run may diverge while the \
+         robot is at or near rest: use a smaller dt, or method \"implicit\" or \"rk45\"",
+        settings.dt * 1e3,
+        limit.dt_max * 1e3,
+        re,
+        im
+    )))
+}
+
+#[cfg(test)]
+mod stability_tests {
+    use super::*;
+
+    #[test]
+    fn rk4_limits_on_the_axes_are_the_textbook_values() {
+        // Negative real axis: 2.785; imaginary axis: 2√2.
+        let real = rk4_limit_for(-1.0, 0.0).unwrap();
+        assert!((real - 2.785).abs() < 1e-3, "{real}");
+        let imag = rk4_limit_for(-1e-9, 1.0).unwrap();
+        assert!((imag - 8f64.sqrt()).abs() < 1e-3, "{imag}");
+        assert_eq!(rk4_limit_for(1.0, 0.0), None);
+        assert_eq!(rk4_limit_for(0.0, 0.0), None);
+    }
+}

@@ -423,3 +423,52 @@ fn the_implicit_methods_balance_residual_shrinks_with_its_step() {
     assert!(r3 < r4 && r4 < r5 && r5 < 0.0, "{r3:e} {r4:e} {r5:e}");
     assert!(r5.abs() < 1e-4 && r4 / r5 > 20.0, "{r4:e} {r5:e}");
 }
+
+/// RK4's stability limit (0.1–0.8 ms for the paper robot, by surface) predicts the blow-up: a
+/// step above it diverges on ice, a step below it does not; the warning names it.
+#[test]
+fn the_rk4_stability_limit_predicts_the_blow_up() {
+    let model = paper();
+    let ice = World::flat(Surface::preset("ice").unwrap());
+    let limit = naxle_core::rk4_stability_limit(&model, &ice).unwrap();
+    let on = |s: &str| {
+        let world = World::flat(Surface::preset(s).unwrap());
+        naxle_core::rk4_stability_limit(&model, &world).unwrap()
+    };
+    // Measured: 0.81 ms on ice (the motor torsion, -49 ± 3530j /s), 0.47 ms on gravel and
+    // 0.11 ms on dry asphalt (the slip modes at standstill, -5954 and -24955 /s).
+    let (gravel, asphalt) = (on("loose_gravel"), on("dry_asphalt"));
+    assert!(asphalt.dt_max < gravel.dt_max && gravel.dt_max < limit.dt_max);
+    assert!(gravel.eigenvalue.1 == 0.0 && limit.eigenvalue.1.abs() > 3000.0);
+    let warning = naxle_core::rk4_warning(&model, &ice, &settings(Method::Rk4)).unwrap();
+    assert!(warning.is_none(), "{warning:?}");
+    let coarse = SolverSettings {
+        dt: 1e-3,
+        ..settings(Method::Rk4)
+    };
+    let warning = naxle_core::rk4_warning(&model, &ice, &coarse)
+        .unwrap()
+        .unwrap();
+    assert!(warning.contains("0.81 ms"), "{warning}");
+    assert!(
+        naxle_core::rk4_warning(&model, &ice, &settings(Method::Rk45))
+            .unwrap()
+            .is_none()
+    );
+    assert!(
+        (3e-4..1e-3).contains(&limit.dt_max),
+        "{} s at {:?}",
+        limit.dt_max,
+        limit.eigenvalue
+    );
+    let run = |dt: f64| {
+        let solver = SolverSettings {
+            dt,
+            ..settings(Method::Rk4)
+        };
+        let mut sim = Sim::new(model.clone(), ice.clone(), solver, 0.01).unwrap();
+        (0..30).try_for_each(|_| sim.step(&vec![1.0; model.n_wheels]).map(|_| ()))
+    };
+    assert!(run(2.0 * limit.dt_max).is_err());
+    assert!(run(0.9 * limit.dt_max).is_ok());
+}

@@ -248,3 +248,23 @@ pub(crate) fn guarded<T>(f: impl FnOnce() -> naxle_core::Result<T>) -> PyResult<
         Err(p) => Err(panic_err(p)),
     }
 }
+
+/// Issues the core's RK4 stability warning ([`naxle_core::rk4_warning`]) as a Python
+/// `RuntimeWarning` when the settings' RK4 step exceeds the limit. A failure to compute the
+/// limit is no error of the run: it only leaves the warning out.
+pub(crate) fn warn_rk4(
+    py: pyo3::Python<'_>,
+    model: &naxle_core::Model,
+    world: &naxle_core::World,
+    settings: &naxle_core::SolverSettings,
+) -> PyResult<()> {
+    let warning = catch_unwind(AssertUnwindSafe(|| {
+        naxle_core::rk4_warning(model, world, settings)
+    }));
+    if let Ok(Ok(Some(message))) = warning {
+        let category = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+        py.import("warnings")?
+            .call_method1("warn", (message, category, 2))?;
+    }
+    Ok(())
+}

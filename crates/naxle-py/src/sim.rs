@@ -463,8 +463,11 @@ fn is_short(job: &Job) -> bool {
 /// The solver options are those of a scenario's ``[solver]`` table (``solver_options()``
 /// lists them with their defaults): ``method`` (``"rk45"``, adaptive Dormand–Prince with
 /// tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
-/// ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step budget) and ``dt_out`` (output period, dense
-/// output). ``None`` (the default of each) means the core's default.
+/// ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step
+/// budget) and ``dt_out`` (output period, dense output). ``None`` (the default of each) means
+/// the core's default. An RK4 ``dt`` beyond RK4's linear stability limit for the robot and
+/// surface at standstill (0.1–0.8 ms for the paper robot, by surface) gives a
+/// ``RuntimeWarning``.
 ///
 /// ``live=PORT`` serves the run on a Foxglove WebSocket while it is simulated (on
 /// ``live_host``, default ``127.0.0.1``; docs/recording.md), paced at ``realtime`` times real
@@ -541,6 +544,7 @@ pub(crate) fn simulate<'py>(
         solver,
         control_period,
     })?;
+    crate::errors::warn_rk4(py, &job.model, &job.world, &job.options.solver)?;
     job.sensors = crate::sensors::sensors_arg(sensors, &job.model, seed)?;
     if let Some(suite) = &job.sensors {
         crate::errors::guarded(|| {

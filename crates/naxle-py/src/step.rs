@@ -87,7 +87,8 @@ fn optional<'a, 'py>(x: Option<&'a Bound<'py, PyAny>>) -> Option<&'a Bound<'py, 
 /// h0=None, h_max=None, rk4_dt=None, max_steps=None)``: ``patches`` as for ``simulate``; ``dt``
 /// [s] is the step period; the solver options are those of ``simulate``
 /// (``solver_options()``), except that the fixed step of ``rk4``/``implicit``/``implicit_euler``
-/// is ``rk4_dt`` (``simulate``'s ``dt``) and there is no ``dt_out``. The integrator restarts at every step boundary (adaptive inside
+/// is ``rk4_dt`` (``simulate``'s ``dt``) and there is no ``dt_out``; an RK4 step beyond its
+/// stability limit gives a ``RuntimeWarning`` as in ``simulate``. The integrator restarts at every step boundary (adaptive inside
 /// with RK45), so ``N`` steps with torques ``tau_k`` give what ``simulate`` gives with the
 /// schedule ``[(k * dt, tau_k)]``. ``max_steps`` is a budget per step. Starts at the equilibrium
 /// (``reset()``). Bad arguments raise ``ConfigError`` naming the argument.
@@ -108,6 +109,7 @@ impl Sim {
                         max_steps = None, sensors = None, seed = 0))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
+        py: Python<'py>,
         robot: PyRef<'_, Robot>,
         surface: &Bound<'py, PyAny>,
         terrain: Option<&Bound<'py, PyAny>>,
@@ -128,6 +130,7 @@ impl Sim {
         let world = Arc::new(world_arg(surface, terrain, patches)?);
         let model = robot.model.clone();
         let suite = crate::sensors::sensors_arg(sensors, &model, seed)?;
+        crate::errors::warn_rk4(py, &model, &world, &solver)?;
         let mut sim = guarded(|| CoreSim::new(model, world, solver, dt))?;
         if suite.is_some() {
             guarded(|| {

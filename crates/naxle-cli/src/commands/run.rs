@@ -122,6 +122,10 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
     let mut loaded = scenario::load(source)?;
     args.overrides().apply(&mut loaded.config)?;
     let mut sc = loaded.build()?;
+    // A warning, not an error: the limit is a linear estimate at standstill.
+    if let Ok(Some(warning)) = naxle_core::rk4_warning(&sc.model, &sc.world, &sc.options.solver) {
+        eprintln!("warning: {warning}");
+    }
     let name = loaded.source.name();
     let output = args
         .output

@@ -179,8 +179,8 @@ pub const SOLVER_OPTIONS: &[SolverOption] = &[
         unit: "",
         unset: "",
         doc: "integration method: `rk45` (adaptive Dormand–Prince 5(4), error-controlled), \
-              `rk4` (fixed-step classical Runge–Kutta 4; stable for `dt` up to about 0.5 ms on \
-              the paper robot), `implicit` (fixed-step L-stable Rosenbrock ROS2 of order 2, \
+              `rk4` (fixed-step classical Runge–Kutta 4; its stability limit is 0.1–0.8 ms on \
+              the paper robot, by surface, and a larger `dt` is warned about), `implicit` (fixed-step L-stable Rosenbrock ROS2 of order 2, \
               accurate at steps up to about 2 ms) or `implicit_euler` (fixed-step linearly \
               implicit Euler, order 1, strongly damping: robust at steps of 5–20 ms, for \
               reinforcement learning)",

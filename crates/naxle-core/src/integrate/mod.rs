@@ -414,7 +414,82 @@ pub trait Integrator {
     fn dim(&self) -> usize;
 }
 
-/// Checks shared by both integrators at the start of a call.
+/// A remainder `t1 - (t0 + k dt)` below this fraction of `dt` is merged into the previous step of
+/// a fixed-step method instead of becoming a step of round-off size.
+const MERGE_FRACTION: f64 = 1e-9;
+
+/// A fixed-step method as the shared grid loop [`fixed_grid`] drives it.
+pub(crate) trait FixedStep {
+    /// The step `dt` and the step budget `max_steps`.
+    fn grid(&self) -> (f64, u64);
+    /// The counters (the loop counts accepted steps).
+    fn stats_mut(&mut self) -> &mut Stats;
+    /// One step of size `h` from `(t, y)` to `t_new`: on success `y` holds the new state and
+    /// [`FixedStep::dense`] the step's dense-output data; otherwise `y` is unchanged and the
+    /// error is the first non-finite component.
+    fn advance<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        t_new: f64,
+        y: &mut [f64],
+    ) -> Result<(), usize>;
+    /// The dense-output data of the last accepted step ([`AcceptedStep`]'s layout).
+    fn dense(&self) -> &[f64];
+}
+
+/// The grid loop of the fixed-step methods: steps `t0 + k dt`, the last one shortened to end at
+/// `t1` (merged with a round-off remainder), the step budget, the observer. Returns the result
+/// and the time reached.
+pub(crate) fn fixed_grid<M: FixedStep, S: OdeSystem + ?Sized, O: Observer + ?Sized>(
+    m: &mut M,
+    sys: &mut S,
+    t0: f64,
+    t1: f64,
+    y: &mut [f64],
+    obs: &mut O,
+) -> (Result<(), SolverError>, f64) {
+    let (dt, max_steps) = m.grid();
+    let mut t = t0;
+    let mut k: u64 = 0;
+    let result = loop {
+        let steps = m.stats_mut().accepted_steps;
+        if steps >= max_steps {
+            break Err(SolverError::TooManySteps { t, steps });
+        }
+        let mut t_new = t0 + (k + 1) as f64 * dt;
+        let last = t1 - t_new <= MERGE_FRACTION * dt;
+        if last {
+            t_new = t1;
+        }
+        let h = t_new - t;
+        if h.is_nan() || h <= 0.0 {
+            break Err(SolverError::StepSizeTooSmall { t, h });
+        }
+        if let Err(index) = m.advance(sys, t, h, t_new, y) {
+            break Err(SolverError::NonFinite {
+                t,
+                index,
+                name: None,
+            });
+        }
+        m.stats_mut().accepted_steps += 1;
+        let t_old = t;
+        t = t_new;
+        let step = AcceptedStep::new(t_old, t, y, m.dense());
+        if let ControlFlow::Break(()) = obs.on_step(&step) {
+            break Err(SolverError::Interrupted { t });
+        }
+        if last {
+            break Ok(());
+        }
+        k += 1;
+    };
+    (result, t)
+}
+
+/// Checks shared by the integrators at the start of a call.
 pub(crate) fn check_call(dim: usize, t0: f64, t1: f64, y: &[f64]) -> Result<(), SolverError> {
     if y.len() != dim {
         return Err(invalid(

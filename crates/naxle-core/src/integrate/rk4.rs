@@ -1,14 +1,9 @@
 //! The classical fixed-step Runge–Kutta method of order 4 with a cubic Hermite dense output.
 
 use super::{
-    check_call, first_non_finite, invalid, AcceptedStep, Integrator, Observer, OdeSystem,
+    check_call, first_non_finite, fixed_grid, invalid, FixedStep, Integrator, Observer, OdeSystem,
     SolverError, Stats,
 };
-use std::ops::ControlFlow;
-
-/// A remainder `t1 - (t0 + k dt)` below this fraction of `dt` is merged into the previous step
-/// instead of becoming a step of round-off size.
-const MERGE_FRACTION: f64 = 1e-9;
 
 /// Classical 4-stage Runge–Kutta method of order 4 with a constant step `dt`.
 ///
@@ -176,6 +171,33 @@ impl Rk4 {
     }
 }
 
+impl FixedStep for Rk4 {
+    fn grid(&self) -> (f64, u64) {
+        (self.dt, self.max_steps)
+    }
+
+    fn stats_mut(&mut self) -> &mut Stats {
+        &mut self.stats
+    }
+
+    fn advance<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        t_new: f64,
+        y: &mut [f64],
+    ) -> Result<(), usize> {
+        self.step(sys, t, h, t_new, y)?;
+        self.accept(h, y);
+        Ok(())
+    }
+
+    fn dense(&self) -> &[f64] {
+        &self.cont
+    }
+}
+
 impl Integrator for Rk4 {
     fn integrate<S: OdeSystem + ?Sized, O: Observer + ?Sized>(
         &mut self,
@@ -187,43 +209,7 @@ impl Integrator for Rk4 {
     ) -> Result<(), SolverError> {
         check_call(self.dim, t0, t1, y)?;
         self.prepare_fsal(sys, t0, y)?;
-        let dt = self.dt;
-        let mut t = t0;
-        let mut k: u64 = 0;
-        let result = loop {
-            let steps = self.stats.accepted_steps;
-            if steps >= self.max_steps {
-                break Err(SolverError::TooManySteps { t, steps });
-            }
-            let mut t_new = t0 + (k + 1) as f64 * dt;
-            let last = t1 - t_new <= MERGE_FRACTION * dt;
-            if last {
-                t_new = t1;
-            }
-            let h = t_new - t;
-            if h.is_nan() || h <= 0.0 {
-                break Err(SolverError::StepSizeTooSmall { t, h });
-            }
-            if let Err(index) = self.step(sys, t, h, t_new, y) {
-                break Err(SolverError::NonFinite {
-                    t,
-                    index,
-                    name: None,
-                });
-            }
-            self.accept(h, y);
-            self.stats.accepted_steps += 1;
-            let t_old = t;
-            t = t_new;
-            let step = AcceptedStep::new(t_old, t, y, &self.cont);
-            if let ControlFlow::Break(()) = obs.on_step(&step) {
-                break Err(SolverError::Interrupted { t });
-            }
-            if last {
-                break Ok(());
-            }
-            k += 1;
-        };
+        let (result, t) = fixed_grid(self, sys, t0, t1, y, obs);
         self.y_last.copy_from_slice(y);
         self.t_last = t;
         self.fsal_valid = true;
