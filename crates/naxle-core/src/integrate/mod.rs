@@ -489,6 +489,49 @@ pub(crate) fn fixed_grid<M: FixedStep, S: OdeSystem + ?Sized, O: Observer + ?Siz
     (result, t)
 }
 
+/// `f = f(t, y)` at the start of a call of a fixed-step method (counted in `stats`), failing with
+/// [`SolverError::NonFinite`] when `y` or `f` is not finite.
+pub(crate) fn start_derivative<S: OdeSystem + ?Sized>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    f: &mut [f64],
+    stats: &mut Stats,
+) -> Result<(), SolverError> {
+    let non_finite = |index| SolverError::NonFinite {
+        t,
+        index,
+        name: None,
+    };
+    if let Some(index) = first_non_finite(y) {
+        return Err(non_finite(index));
+    }
+    sys.rhs(t, y, f);
+    stats.rhs_evaluations += 1;
+    match first_non_finite(f) {
+        Some(index) => Err(non_finite(index)),
+        None => Ok(()),
+    }
+}
+
+/// The cubic Hermite dense output of a step of size `h` from `y0` to `y1` with the end
+/// derivatives `f0`, `f1`, written into `cont` in [`AcceptedStep`]'s layout (`r0..r3`, each
+/// `y0.len()` long).
+pub(crate) fn hermite(cont: &mut [f64], h: f64, y0: &[f64], y1: &[f64], f0: &[f64], f1: &[f64]) {
+    let n = y0.len();
+    let (r0, rest) = cont.split_at_mut(n);
+    let (r1, rest) = rest.split_at_mut(n);
+    let (r2, r3) = rest.split_at_mut(n);
+    for i in 0..n {
+        let ydiff = y1[i] - y0[i];
+        let bspl = h * f0[i] - ydiff;
+        r0[i] = y0[i];
+        r1[i] = ydiff;
+        r2[i] = bspl;
+        r3[i] = -h * f1[i] + ydiff - bspl;
+    }
+}
+
 /// Checks shared by the integrators at the start of a call.
 pub(crate) fn check_call(dim: usize, t0: f64, t1: f64, y: &[f64]) -> Result<(), SolverError> {
     if y.len() != dim {

@@ -1,8 +1,8 @@
 //! The classical fixed-step Runge–Kutta method of order 4 with a cubic Hermite dense output.
 
 use super::{
-    check_call, first_non_finite, fixed_grid, invalid, FixedStep, Integrator, Observer, OdeSystem,
-    SolverError, Stats,
+    check_call, first_non_finite, fixed_grid, hermite, invalid, start_derivative, FixedStep,
+    Integrator, Observer, OdeSystem, SolverError, Stats,
 };
 
 /// Classical 4-stage Runge–Kutta method of order 4 with a constant step `dt`.
@@ -91,23 +91,7 @@ impl Rk4 {
             return Ok(());
         }
         self.fsal_valid = false;
-        if let Some(index) = first_non_finite(y) {
-            return Err(SolverError::NonFinite {
-                t,
-                index,
-                name: None,
-            });
-        }
-        sys.rhs(t, y, &mut self.k[0]);
-        self.stats.rhs_evaluations += 1;
-        if let Some(index) = first_non_finite(&self.k[0]) {
-            return Err(SolverError::NonFinite {
-                t,
-                index,
-                name: None,
-            });
-        }
-        Ok(())
+        start_derivative(sys, t, y, &mut self.k[0], &mut self.stats)
     }
 
     /// One step of size `h` from `(t, y)` to `t_new`; on success `y_new` and `k[4] =
@@ -153,19 +137,7 @@ impl Rk4 {
 
     /// Accept the step: Hermite coefficients, `y <- y_new`, `k[0] <- f(t_new, y_new)`.
     fn accept(&mut self, h: f64, y: &mut [f64]) {
-        let n = self.dim;
-        let (r0, rest) = self.cont.split_at_mut(n);
-        let (r1, rest) = rest.split_at_mut(n);
-        let (r2, r3) = rest.split_at_mut(n);
-        for i in 0..n {
-            let y0 = y[i];
-            let ydiff = self.y_new[i] - y0;
-            let bspl = h * self.k[0][i] - ydiff;
-            r0[i] = y0;
-            r1[i] = ydiff;
-            r2[i] = bspl;
-            r3[i] = -h * self.k[4][i] + ydiff - bspl;
-        }
+        hermite(&mut self.cont, h, y, &self.y_new, &self.k[0], &self.k[4]);
         y.copy_from_slice(&self.y_new);
         self.k.swap(0, 4);
     }

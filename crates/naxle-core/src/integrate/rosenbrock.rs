@@ -47,8 +47,8 @@
 //! Sec. 2 (the method, its W-method order and L-stability).
 
 use super::{
-    check_call, first_non_finite, fixed_grid, invalid, FixedStep, Integrator, Observer, OdeSystem,
-    SolverError, Stats,
+    check_call, first_non_finite, fixed_grid, hermite, invalid, start_derivative, FixedStep,
+    Integrator, Observer, OdeSystem, SolverError, Stats,
 };
 
 /// `γ = 1 + 1/√2`: ROS2's L-stable choice.
@@ -219,20 +219,7 @@ impl Rosenbrock {
             return Ok(());
         }
         self.fsal_valid = false;
-        let non_finite = |index| SolverError::NonFinite {
-            t,
-            index,
-            name: None,
-        };
-        if let Some(index) = first_non_finite(y) {
-            return Err(non_finite(index));
-        }
-        sys.rhs(t, y, &mut self.f0);
-        self.stats.rhs_evaluations += 1;
-        if let Some(index) = first_non_finite(&self.f0) {
-            return Err(non_finite(index));
-        }
-        Ok(())
+        start_derivative(sys, t, y, &mut self.f0, &mut self.stats)
     }
 
     /// Makes `lu` the factors of `I − γ h J` for this step: a new forward-difference `J` at
@@ -370,19 +357,7 @@ impl Rosenbrock {
 
     /// Accept the step: Hermite coefficients, `y <- y_new`, `f0 <- f(t_new, y_new)`.
     fn accept(&mut self, h: f64, y: &mut [f64]) {
-        let n = self.dim;
-        let (r0, rest) = self.cont.split_at_mut(n);
-        let (r1, rest) = rest.split_at_mut(n);
-        let (r2, r3) = rest.split_at_mut(n);
-        for i in 0..n {
-            let y0 = y[i];
-            let ydiff = self.y_new[i] - y0;
-            let bspl = h * self.f0[i] - ydiff;
-            r0[i] = y0;
-            r1[i] = ydiff;
-            r2[i] = bspl;
-            r3[i] = -h * self.f_new[i] + ydiff - bspl;
-        }
+        hermite(&mut self.cont, h, y, &self.y_new, &self.f0, &self.f_new);
         y.copy_from_slice(&self.y_new);
         std::mem::swap(&mut self.f0, &mut self.f_new);
     }
