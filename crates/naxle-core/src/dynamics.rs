@@ -10,6 +10,7 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
+use crate::dual::Real;
 use crate::error::{check_vec, NaxleError, Result};
 use crate::kinematics::{body_velocities, BodyKinematics, MountKinematics};
 use crate::model::Model;
@@ -76,39 +77,40 @@ impl Data {
 
 /// Spring state of one wheel's suspension (MODEL.md §3): compressions, rates, and the stage forces
 /// `f = K δ + C δ'` (compression positive).
+/// Generic over the scalar ([`Real`]) for the analytic Jacobians.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct SpringState {
-    pub upper_compression: f64,
-    pub upper_rate: f64,
-    pub lower_compression: f64,
-    pub lower_rate: f64,
-    pub upper_force: f64,
-    pub lower_force: f64,
+pub(crate) struct SpringState<T = f64> {
+    pub upper_compression: T,
+    pub upper_rate: T,
+    pub lower_compression: T,
+    pub lower_rate: T,
+    pub upper_force: T,
+    pub lower_force: T,
 }
 
 #[inline]
-pub(crate) fn spring_state(
+pub(crate) fn spring_state<T: Real>(
     model: &Model,
     j: usize,
-    mount: &MountKinematics,
-    h: f64,
-    h_dot: f64,
-    ground: f64,
-    ground_rate: f64,
-) -> SpringState {
+    mount: &MountKinematics<T>,
+    h: T,
+    h_dot: T,
+    ground: T,
+    ground_rate: T,
+) -> SpringState<T> {
     let p = &model.wheels[j];
-    let upper_compression = p.upper_free_length - (mount.height - h);
+    let upper_compression = T::cst(p.upper_free_length) - (mount.height - h);
     let upper_rate = -(mount.height_rate - h_dot);
     // l_l = h − r − f_j, δ_l' = −h' + ∇f(C_j) · C_j' (MODEL.md v2 §3).
-    let lower_compression = p.lower_free_length - (h - model.wheel_radius - ground);
+    let lower_compression = T::cst(p.lower_free_length) - (h - model.wheel_radius - ground);
     let lower_rate = -h_dot + ground_rate;
     SpringState {
         upper_compression,
         upper_rate,
         lower_compression,
         lower_rate,
-        upper_force: p.upper_stiffness * upper_compression + p.upper_damping * upper_rate,
-        lower_force: p.lower_stiffness * lower_compression + p.lower_damping * lower_rate,
+        upper_force: upper_compression * p.upper_stiffness + upper_rate * p.upper_damping,
+        lower_force: lower_compression * p.lower_stiffness + lower_rate * p.lower_damping,
     }
 }
 
@@ -343,8 +345,7 @@ fn evaluate_impl<const FULL: bool>(
     let tau = tau.map(|t| &t[..w]);
 
     // Body block (lower triangle): translation, rotation (Eᵀ I E), wheel yaw inertia.
-    let inertia = Matrix3::from_diagonal(&model.body_inertia);
-    let rot_block = bk.e.transpose() * inertia * bk.e;
+    let (rot_block, rot_bias) = body_terms(model, &bk);
     let mut m = [[0.0; 6]; 6];
     for k in 0..3 {
         m[k][k] = model.body_mass;
@@ -353,10 +354,6 @@ fn evaluate_impl<const FULL: bool>(
         }
     }
     m[5][5] += w as f64 * model.wheel_inertia_yaw;
-    // Rotational velocity-product terms: Eᵀ (I Ė Θ' + ω × I ω).
-    let iw = inertia * bk.omega_body;
-    let rot_bias: Vector3<f64> =
-        bk.e.transpose() * (inertia * bk.edot_rates + bk.omega_body.cross(&iw));
     let mut f = [
         0.0,
         0.0,
@@ -528,23 +525,37 @@ fn evaluate_impl<const FULL: bool>(
     })
 }
 
+/// The rotational terms of the body block: `Eᵀ I E` (of `H̄`) and the velocity-product terms
+/// `Eᵀ (I Ė Θ' + ω × I ω)` (of the right-hand side, with a minus sign).
+#[inline(always)]
+pub(crate) fn body_terms<T: Real>(
+    model: &Model,
+    bk: &BodyKinematics<T>,
+) -> (Matrix3<T>, Vector3<T>) {
+    let inertia = Matrix3::from_diagonal(&model.body_inertia.map(T::cst));
+    let rot_block = bk.e.transpose() * inertia * bk.e;
+    let iw = inertia * bk.omega_body;
+    let rot_bias = bk.e.transpose() * (inertia * bk.edot_rates + bk.omega_body.cross(&iw));
+    (rot_block, rot_bias)
+}
+
 /// Adds a horizontal point mass `mass` moving with `[I₂ 0 | jac]` to the body block (lower
 /// triangle, `Σ m J_hᵀ J_h`) and the world-frame horizontal force `(gx, gy)` at that point to the
 /// body right-hand side (`J_hᵀ g`).
 #[inline(always)]
-fn add_point(
-    m: &mut [[f64; 6]; 6],
-    f: &mut [f64; 6],
+pub(crate) fn add_point<T: Real>(
+    m: &mut [[T; 6]; 6],
+    f: &mut [T; 6],
     mass: f64,
-    jac: &[[f64; 3]; 2],
-    gx: f64,
-    gy: f64,
+    jac: &[[T; 3]; 2],
+    gx: T,
+    gy: T,
 ) {
     let [jx, jy] = jac;
-    let mjx = [mass * jx[0], mass * jx[1], mass * jx[2]];
-    let mjy = [mass * jy[0], mass * jy[1], mass * jy[2]];
-    m[0][0] += mass;
-    m[1][1] += mass;
+    let mjx = [jx[0] * mass, jx[1] * mass, jx[2] * mass];
+    let mjy = [jy[0] * mass, jy[1] * mass, jy[2] * mass];
+    m[0][0] += T::cst(mass);
+    m[1][1] += T::cst(mass);
     for k in 0..3 {
         m[3 + k][0] += mjx[k];
         m[3 + k][1] += mjy[k];
@@ -572,7 +583,7 @@ fn pivot_ok(d: f64) -> bool {
 /// with it to the last bit (up to the sign of zeros), with a pivot chain of three divisions
 /// instead of six.
 #[inline(always)]
-fn body_solve(m: &[[f64; 6]; 6], f: &[f64; 6]) -> Option<[f64; 6]> {
+pub(crate) fn body_solve(m: &[[f64; 6]; 6], f: &[f64; 6]) -> Option<[f64; 6]> {
     debug_assert!(m[1][0] == 0.0 && m[2][0] == 0.0 && m[2][1] == 0.0);
     debug_assert!(m[3][2] == 0.0 && m[4][2] == 0.0 && m[5][2] == 0.0);
     let (d0, d1, d2) = (m[0][0], m[1][1], m[2][2]);
@@ -618,7 +629,7 @@ fn body_solve(m: &[[f64; 6]; 6], f: &[f64; 6]) -> Option<[f64; 6]> {
 
 /// [`body_solve`] of the rigid variant: rows/columns `x, y, ψ` (0, 1, 5) of the body block.
 #[inline(always)]
-fn body_solve_rigid(m: &[[f64; 6]; 6], f: &[f64; 6]) -> Option<[f64; 3]> {
+pub(crate) fn body_solve_rigid(m: &[[f64; 6]; 6], f: &[f64; 6]) -> Option<[f64; 3]> {
     debug_assert!(m[1][0] == 0.0);
     let (d0, d1) = (m[0][0], m[1][1]);
     if !(pivot_ok(d0) && pivot_ok(d1)) {

@@ -3,38 +3,47 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::dual::Real;
 use crate::model::Model;
 
-/// Kinematics of the body for one state: everything the wheels share.
+/// Kinematics of the body for one state: everything the wheels share. Generic over the scalar
+/// ([`Real`]): `f64` for the right-hand side, a dual number for its Jacobian.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct BodyKinematics {
+pub(crate) struct BodyKinematics<T: Real = f64> {
     /// Body velocities `(x', y', z', φ', θ', ψ')` (zeros for the held rates of the rigid variant).
-    pub(crate) vb: [f64; 6],
+    pub(crate) vb: [T; 6],
     /// `cos ψ`, `sin ψ`.
-    pub(crate) cos_yaw: f64,
+    pub(crate) cos_yaw: T,
     /// `sin ψ`.
-    pub(crate) sin_yaw: f64,
+    pub(crate) sin_yaw: T,
     /// `sin φ, cos φ, sin θ, cos θ`.
-    pub(crate) trig: [f64; 4],
+    pub(crate) trig: [T; 4],
     /// Rotation body → world, `R = Rz(ψ) Ry(θ) Rx(φ)`.
-    pub(crate) rot: Matrix3<f64>,
+    pub(crate) rot: Matrix3<T>,
     /// Map of Euler rates to body angular velocity, `ω_B = E Θ'`.
-    pub(crate) e: Matrix3<f64>,
+    pub(crate) e: Matrix3<T>,
     /// Body angular velocity in body axes `ω_B`.
-    pub(crate) omega_body: Vector3<f64>,
+    pub(crate) omega_body: Vector3<T>,
     /// World angular velocity `R ω_B`.
-    pub(crate) omega_world: Vector3<f64>,
+    pub(crate) omega_world: Vector3<T>,
     /// `Ė Θ'` (body axes): the velocity-product part of the angular acceleration.
-    pub(crate) edot_rates: Vector3<f64>,
+    pub(crate) edot_rates: Vector3<T>,
     /// `R Ė Θ'`.
-    pub(crate) alpha_world: Vector3<f64>,
+    pub(crate) alpha_world: Vector3<T>,
 }
 
-impl BodyKinematics {
+impl BodyKinematics<f64> {
     /// Computes the body kinematics from `q` (size `nq`) and the body velocities `vb`.
     #[inline(always)]
     pub(crate) fn new(q: &[f64], vb: [f64; 6]) -> BodyKinematics {
-        let (phi, theta, psi) = (q[3], q[4], q[5]);
+        BodyKinematics::from_angles([q[3], q[4], q[5]], vb)
+    }
+}
+
+impl<T: Real> BodyKinematics<T> {
+    /// Computes the body kinematics from the Euler angles `(φ, θ, ψ)` and the body velocities.
+    #[inline(always)]
+    pub(crate) fn from_angles([phi, theta, psi]: [T; 3], vb: [T; 6]) -> BodyKinematics<T> {
         let (sf, cf) = phi.sin_cos();
         let (st, ct) = theta.sin_cos();
         let (sp, cp) = psi.sin_cos();
@@ -49,7 +58,8 @@ impl BodyKinematics {
             ct * sf,
             ct * cf,
         );
-        let e = Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct);
+        let (zero, one) = (T::zero(), T::one());
+        let e = Matrix3::new(one, zero, -st, zero, cf, sf * ct, zero, -sf, cf * ct);
         let rates = Vector3::new(vb[3], vb[4], vb[5]);
         let omega_body = e * rates;
         let (fd, td, pd) = (vb[3], vb[4], vb[5]);
@@ -76,31 +86,40 @@ impl BodyKinematics {
 /// Kinematics of a body-fixed point of one wheel: its suspension mount `P_j`, or its contact
 /// point `C_j` (MODEL.md v2 §3).
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct MountKinematics {
+pub(crate) struct MountKinematics<T: Real = f64> {
     /// World-frame offset `R a_j` of the mount from `G`.
-    pub(crate) offset: Vector3<f64>,
+    pub(crate) offset: Vector3<T>,
     /// Travel rate `ρ'_j` (MODEL.md §4).
-    pub(crate) rho_dot: f64,
+    pub(crate) rho_dot: T,
     /// Lateral rate `η'_j`.
-    pub(crate) eta_dot: f64,
+    pub(crate) eta_dot: T,
     /// Horizontal world velocity of the point `(x', y')`.
-    pub(crate) velocity: [f64; 2],
+    pub(crate) velocity: [T; 2],
     /// World height of the mount `P_j.z`.
-    pub(crate) height: f64,
+    pub(crate) height: T,
     /// Its rate `P_j.z'`.
-    pub(crate) height_rate: f64,
+    pub(crate) height_rate: T,
     /// `∂P_j.z/∂φ`, `∂P_j.z/∂θ`.
-    pub(crate) height_grad: [f64; 2],
+    pub(crate) height_grad: [T; 2],
     /// Horizontal world Jacobian of the mount w.r.t. the Euler rates: rows x, y; columns φ', θ', ψ'.
-    pub(crate) jac_angular: [[f64; 3]; 2],
+    pub(crate) jac_angular: [[T; 3]; 2],
     /// Horizontal world velocity-product acceleration of the mount.
-    pub(crate) accel_vp: [f64; 2],
+    pub(crate) accel_vp: [T; 2],
 }
 
-impl MountKinematics {
+impl MountKinematics<f64> {
     /// Kinematics of the mount at body-frame point `a`.
     #[inline(always)]
     pub(crate) fn new(q: &[f64], bk: &BodyKinematics, a: &Vector3<f64>) -> MountKinematics {
+        MountKinematics::at(q[2], bk, a)
+    }
+}
+
+impl<T: Real> MountKinematics<T> {
+    /// Kinematics of the body-frame point `a`, the body's centre at height `z`.
+    #[inline(always)]
+    pub(crate) fn at(z: T, bk: &BodyKinematics<T>, a: &Vector3<f64>) -> MountKinematics<T> {
+        let a = a.map(T::cst);
         let p = bk.rot * a;
         let w = bk.omega_world;
         let wxp = w.cross(&p);
@@ -123,7 +142,7 @@ impl MountKinematics {
             rho_dot: bk.cos_yaw * vx + bk.sin_yaw * vy,
             eta_dot: -bk.sin_yaw * vx + bk.cos_yaw * vy,
             velocity: [vx, vy],
-            height: q[2] + p.z,
+            height: z + p.z,
             height_rate: bk.vb[2] + dphi * bk.vb[3] + dtheta * bk.vb[4],
             height_grad: [dphi, dtheta],
             jac_angular: jac,
@@ -133,13 +152,13 @@ impl MountKinematics {
 
     /// Constraint rows `(gρ, gη)`: `ρ' = gρ · vb`, `η' = gη · vb` over the 6 body velocities.
     #[inline(always)]
-    pub(crate) fn constraint_rows(&self, bk: &BodyKinematics) -> ([f64; 6], [f64; 6]) {
+    pub(crate) fn constraint_rows(&self, bk: &BodyKinematics<T>) -> ([T; 6], [T; 6]) {
         let (c, s) = (bk.cos_yaw, bk.sin_yaw);
         let j = &self.jac_angular;
         let g_rho = [
             c,
             s,
-            0.0,
+            T::zero(),
             c * j[0][0] + s * j[1][0],
             c * j[0][1] + s * j[1][1],
             c * j[0][2] + s * j[1][2],
@@ -147,7 +166,7 @@ impl MountKinematics {
         let g_eta = [
             -s,
             c,
-            0.0,
+            T::zero(),
             -s * j[0][0] + c * j[1][0],
             -s * j[0][1] + c * j[1][1],
             -s * j[0][2] + c * j[1][2],
@@ -158,7 +177,7 @@ impl MountKinematics {
     /// `(ġρ · vb, ġη · vb)`: the rates of the constraint rows applied to the body velocities,
     /// i.e. `ρ''` and `η''` at zero body acceleration.
     #[inline]
-    pub(crate) fn constraint_bias(&self, bk: &BodyKinematics) -> (f64, f64) {
+    pub(crate) fn constraint_bias(&self, bk: &BodyKinematics<T>) -> (T, T) {
         let (c, s) = (bk.cos_yaw, bk.sin_yaw);
         let [ax, ay] = self.accel_vp;
         let yaw_rate = bk.vb[5];

@@ -32,11 +32,13 @@ pub struct ReadmeDoctests;
 // (docs/architecture.md lists where each concept lives).
 pub mod config;
 pub mod dense;
+mod dual;
 mod dynamics;
 mod energy;
 mod equilibrium;
 mod error;
 pub mod integrate;
+mod jacobian;
 mod kinematics;
 mod linearize;
 mod model;
@@ -59,6 +61,7 @@ pub use energy::{
 };
 pub use equilibrium::equilibrium;
 pub use error::{NaxleError, Result};
+pub use jacobian::{jacobians, Jacobians};
 pub use linearize::{linearize, rk4_stability_limit, rk4_warning, Linearization, StabilityLimit};
 pub use model::{DcMotor, Model, MotorLimits, QLayout, VLayout, WheelParams};
 pub use outputs::{Quantity, WheelOutputs, WHEEL_QUANTITY_COUNT};

@@ -3,6 +3,7 @@
 use nalgebra::Vector3;
 
 use crate::config::{PerWheel, RobotConfig, StageConfig, SuspensionKind, TractionPoint};
+use crate::dual::{Dual, Real};
 use crate::error::{invalid, NaxleError, Result};
 
 /// Offsets of the coordinate groups inside `q` (size `nq = 6 + 10n`, MODEL.md §2).
@@ -80,18 +81,24 @@ impl MotorLimits {
     /// Continuous in `(τ, ω)`, piecewise linear in `τ`.
     #[inline]
     pub fn delivered(&self, j: usize, tau: f64, omega: f64) -> f64 {
-        let stall = self.stall_torque[j];
+        self.delivered_generic(j, tau, omega)
+    }
+
+    /// [`MotorLimits::delivered`] over any scalar (its derivatives with dual numbers).
+    #[inline(always)]
+    fn delivered_generic<T: Real>(&self, j: usize, tau: T, omega: T) -> T {
+        let stall = T::cst(self.stall_torque[j]);
         let ratio = omega / self.no_load_speed[j];
         let p = self.power_limit[j];
         // Current (stall) and power limit: |τ| ≤ min(τ_s, P/|ω|) (P/0 = ∞).
         let c = if p.is_finite() {
-            stall.min(p / omega.abs())
+            stall.min(T::cst(p) / omega.abs())
         } else {
             stall
         };
-        let t = tau.clamp(-c, c);
+        let t = tau.clamp_by(-c, c);
         // Voltage band of the DC motor line (width 2 τ_s > 0, so the clamp is well defined).
-        t.clamp(-stall * (1.0 + ratio), stall * (1.0 - ratio))
+        t.clamp_by(-stall * (T::one() + ratio), stall * (T::one() - ratio))
     }
 }
 
@@ -120,9 +127,16 @@ impl DcMotor {
     /// gearbox output (`θm'`): `clamp((clamp(u, −V_s, V_s) − k_e G ω) / R, −i_max, i_max)`.
     #[inline]
     pub fn current(&self, j: usize, u: f64, omega: f64) -> f64 {
+        self.current_generic(j, u, omega)
+    }
+
+    /// [`DcMotor::current`] over any scalar (its derivatives with dual numbers).
+    #[inline(always)]
+    fn current_generic<T: Real>(&self, j: usize, u: T, omega: T) -> T {
         let vs = self.supply_voltage[j];
         let u = u.clamp(-vs, vs);
-        let i = (u - self.back_emf_constant[j] * self.gear_ratio[j] * omega) / self.resistance[j];
+        let i = (u - T::cst(self.back_emf_constant[j] * self.gear_ratio[j]) * omega)
+            / self.resistance[j];
         let c = self.current_limit[j];
         i.clamp(-c, c)
     }
@@ -132,7 +146,13 @@ impl DcMotor {
     /// odd in `(u, ω)`; stall torque `G k_t u / R`, no-load rate `u / (k_e G)`.
     #[inline]
     pub fn delivered(&self, j: usize, u: f64, omega: f64) -> f64 {
-        self.gear_ratio[j] * self.torque_constant[j] * self.current(j, u, omega)
+        self.delivered_generic(j, u, omega)
+    }
+
+    /// [`DcMotor::delivered`] over any scalar.
+    #[inline(always)]
+    fn delivered_generic<T: Real>(&self, j: usize, u: T, omega: T) -> T {
+        T::cst(self.gear_ratio[j] * self.torque_constant[j]) * self.current_generic(j, u, omega)
     }
 }
 
@@ -661,6 +681,32 @@ impl Model {
             }
         } else {
             out[..w].copy_from_slice(&tau_cmd[..w]);
+        }
+    }
+
+    /// The delivered torque of wheel `j` ([`Model::delivered_torques`]) for the input `tau_cmd`
+    /// at the rotor rate `omega`, and its exact partial derivatives `∂/∂τ_cmd`, `∂/∂θm'` (the
+    /// branch the value takes at a corner of the envelope): for the analytic Jacobians.
+    pub(crate) fn delivered_partials(&self, j: usize, tau_cmd: f64, omega: f64) -> (f64, f64, f64) {
+        let (t, w) = (Dual::<2>::var(tau_cmd, 0), Dual::<2>::var(omega, 1));
+        let d = if let Some(l) = &self.motor_limits {
+            l.delivered_generic(j, t, w)
+        } else if let Some(dc) = &self.dc_motor {
+            dc.delivered_generic(j, t, w)
+        } else {
+            t
+        };
+        (d.v, d.d[0], d.d[1])
+    }
+
+    /// The slope of [`Model::dead_zone`] at `e`: 1 outside the backlash (and without one), 0
+    /// inside.
+    #[inline]
+    pub(crate) fn dead_zone_slope(&self, e: f64) -> f64 {
+        if self.backlash == 0.0 || e.abs() - 0.5 * self.backlash >= 0.0 {
+            1.0
+        } else {
+            0.0
         }
     }
 

@@ -830,14 +830,14 @@ impl SurfacePatches {
     /// largest weight. A point with one surface of full weight gets that surface's contact as it
     /// is. Allocates nothing.
     #[inline(always)]
-    pub(crate) fn contact(
+    pub(crate) fn contact<C: Blend>(
         &self,
         base: &Surface,
         x: f64,
         y: f64,
-        contact: impl Fn(&Surface) -> Contact,
-    ) -> (Contact, usize) {
-        let mut acc = Contact::default();
+        contact: impl Fn(&Surface) -> C,
+    ) -> (C, usize) {
+        let mut acc = C::default();
         let mut remaining = 1.0;
         let (mut best, mut best_w) = (0, 0.0);
         for (p, b) in self.patches.iter().zip(&self.bboxes).rev() {
@@ -852,7 +852,7 @@ impl SurfacePatches {
                     acc = contact(&p.surfaces[s]);
                 } else {
                     let k = contact(&p.surfaces[s]);
-                    add(&mut acc, &k, c);
+                    acc.add_scaled(&k, c);
                 }
                 if c > best_w {
                     (best, best_w) = (p.first_index + s, c);
@@ -866,7 +866,7 @@ impl SurfacePatches {
         if remaining == 1.0 {
             return (contact(base), 0);
         }
-        add(&mut acc, &contact(base), remaining);
+        acc.add_scaled(&contact(base), remaining);
         if remaining > best_w {
             best = 0;
         }
@@ -894,14 +894,32 @@ fn inside(b: &[f64; 4], x: f64, y: f64) -> bool {
     x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3]
 }
 
-/// `acc += c k`, field by field.
-#[inline(always)]
-fn add(acc: &mut Contact, k: &Contact, c: f64) {
-    acc.slip_ratio += c * k.slip_ratio;
-    acc.slip_angle += c * k.slip_angle;
-    acc.force_x += c * k.force_x;
-    acc.force_y += c * k.force_y;
-    acc.rolling_moment += c * k.rolling_moment;
+/// What the surfaces under a contact point blend: a [`Contact`], or one with its partial
+/// derivatives (the analytic Jacobians), every entry weighted alike.
+pub(crate) trait Blend: Default {
+    /// `self += c · k`.
+    fn add_scaled(&mut self, k: &Self, c: f64);
+}
+
+impl Blend for Contact {
+    #[inline(always)]
+    fn add_scaled(&mut self, k: &Contact, c: f64) {
+        self.slip_ratio += c * k.slip_ratio;
+        self.slip_angle += c * k.slip_angle;
+        self.force_x += c * k.force_x;
+        self.force_y += c * k.force_y;
+        self.rolling_moment += c * k.rolling_moment;
+    }
+}
+
+impl Blend for crate::traction::ContactPartials {
+    #[inline(always)]
+    fn add_scaled(&mut self, k: &Self, c: f64) {
+        self.contact.add_scaled(&k.contact, c);
+        for (a, b) in self.d.iter_mut().flatten().zip(k.d.iter().flatten()) {
+            *a += c * b;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -397,8 +397,32 @@ impl Terrain {
     /// Height `f(x, y)` and gradient `(∂f/∂x, ∂f/∂y)`. Allocates nothing.
     #[inline]
     pub fn height_gradient(&self, x: f64, y: f64) -> (f64, [f64; 2]) {
+        let (h, g, _) = self.evaluate::<false>(x, y);
+        (h, g)
+    }
+
+    /// Height, gradient and Hessian `(∂²f/∂x², ∂²f/∂x∂y, ∂²f/∂y²)` (for the analytic
+    /// Jacobians; the Hessian of a grid jumps across its cells, a C¹ interpolant's). Allocates
+    /// nothing.
+    #[inline]
+    pub fn height_gradient_hessian(&self, x: f64, y: f64) -> (f64, [f64; 2], [f64; 3]) {
+        self.evaluate::<true>(x, y)
+    }
+
+    /// Height, gradient and, with `HESSIAN`, the Hessian (zeros otherwise).
+    #[inline(always)]
+    fn evaluate<const HESSIAN: bool>(&self, x: f64, y: f64) -> (f64, [f64; 2], [f64; 3]) {
         let mut h = 0.0;
         let mut g = [0.0; 2];
+        let mut hess = [0.0; 3];
+        // Adds `f''(s) d dᵀ` of a function of `s = d · (x, y)`.
+        let along = |hess: &mut [f64; 3], f2: f64, dir: &[f64; 2]| {
+            if HESSIAN {
+                hess[0] += f2 * dir[0] * dir[0];
+                hess[1] += f2 * dir[0] * dir[1];
+                hess[2] += f2 * dir[1] * dir[1];
+            }
+        };
         for c in &self.components {
             match c {
                 Component::Plane { sx, sy, h0 } => {
@@ -418,6 +442,7 @@ impl Terrain {
                     let d = amplitude * k * cs;
                     g[0] += d * dir[0];
                     g[1] += d * dir[1];
+                    along(&mut hess, -amplitude * k * k * sn, dir);
                 }
                 Component::Ridge {
                     position,
@@ -434,6 +459,8 @@ impl Terrain {
                         let d = -height * k * 2.0 * sn * cs;
                         g[0] += d * dir[0];
                         g[1] += d * dir[1];
+                        // d²/ds² = −2 H k² cos(2ks)
+                        along(&mut hess, -2.0 * height * k * k * (cs * cs - sn * sn), dir);
                     }
                 }
                 Component::Bump {
@@ -453,17 +480,36 @@ impl Terrain {
                             g[0] += dd * dx;
                             g[1] += dd * dy;
                         }
+                        if HESSIAN {
+                            // f'' u uᵀ + (f'/d)(I − u uᵀ) radially; f'' I at the centre.
+                            let f2 = -0.5 * height * a * a * cs;
+                            if d > 0.0 {
+                                let f1_d = -0.5 * height * a * sn / d;
+                                let (ux, uy) = (dx / d, dy / d);
+                                hess[0] += f2 * ux * ux + f1_d * (1.0 - ux * ux);
+                                hess[1] += (f2 - f1_d) * ux * uy;
+                                hess[2] += f2 * uy * uy + f1_d * (1.0 - uy * uy);
+                            } else {
+                                hess[0] += f2;
+                                hess[2] += f2;
+                            }
+                        }
                     }
                 }
                 Component::Grid(grid) => {
-                    let (gh, gg) = grid.height_gradient(x, y);
+                    let (gh, gg, gs) = grid.evaluate::<HESSIAN>(x, y);
                     h += gh;
                     g[0] += gg[0];
                     g[1] += gg[1];
+                    if HESSIAN {
+                        for (a, b) in hess.iter_mut().zip(gs) {
+                            *a += b;
+                        }
+                    }
                 }
             }
         }
-        (h, g)
+        (h, g, hess)
     }
 }
 
@@ -724,6 +770,17 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// The second derivatives of the Catmull–Rom weights at `t ∈ [0, 1]`.
+#[inline(always)]
+fn catmull_rom_second(t: f64) -> [f64; 4] {
+    [
+        0.5 * (4.0 - 6.0 * t),
+        0.5 * (-10.0 + 18.0 * t),
+        0.5 * (8.0 - 18.0 * t),
+        0.5 * (-2.0 + 6.0 * t),
+    ]
+}
+
 /// Catmull–Rom weights and their derivatives at `t ∈ [0, 1]` for the points `p₋₁, p₀, p₁, p₂`.
 #[inline(always)]
 fn catmull_rom(t: f64) -> ([f64; 4], [f64; 4]) {
@@ -790,15 +847,29 @@ impl HeightGrid {
     /// Height and gradient (bicubic Catmull–Rom; clamped outside the grid).
     #[inline]
     pub fn height_gradient(&self, x: f64, y: f64) -> (f64, [f64; 2]) {
+        let (h, g, _) = self.evaluate::<false>(x, y);
+        (h, g)
+    }
+
+    /// Height, gradient and, with `HESSIAN`, the Hessian `(h_xx, h_xy, h_yy)` (zero along a
+    /// clamped axis, like the gradient).
+    #[inline(always)]
+    fn evaluate<const HESSIAN: bool>(&self, x: f64, y: f64) -> (f64, [f64; 2], [f64; 3]) {
         let [ix, iy] = self.inv_spacing;
         let (i, tx, cx) = Self::locate((x - self.origin[0]) * ix, self.nx);
         let (k, ty, cy) = Self::locate((y - self.origin[1]) * iy, self.ny);
         let (wx, dwx) = catmull_rom(tx);
         let (wy, dwy) = catmull_rom(ty);
+        let (ddwx, ddwy) = if HESSIAN {
+            (catmull_rom_second(tx), catmull_rom_second(ty))
+        } else {
+            ([0.0; 4], [0.0; 4])
+        };
         let (mut h, mut hx, mut hy) = (0.0, 0.0, 0.0);
+        let (mut hxx, mut hxy, mut hyy) = (0.0, 0.0, 0.0);
         let interior = i >= 1 && i + 2 < self.nx && k >= 1 && k + 2 < self.ny;
         for b in 0..4 {
-            let (mut row, mut drow) = (0.0, 0.0);
+            let (mut row, mut drow, mut ddrow) = (0.0, 0.0, 0.0);
             if interior {
                 // The 4 × 4 neighbourhood lies inside: no ghost values.
                 let start = (k + b - 1) * self.nx + i - 1;
@@ -806,6 +877,9 @@ impl HeightGrid {
                 for a in 0..4 {
                     row += wx[a] * v[a];
                     drow += dwx[a] * v[a];
+                    if HESSIAN {
+                        ddrow += ddwx[a] * v[a];
+                    }
                 }
             } else {
                 let kk = k as isize + b as isize - 1;
@@ -813,15 +887,32 @@ impl HeightGrid {
                     let v = self.at(i as isize + a as isize - 1, kk);
                     row += wx[a] * v;
                     drow += dwx[a] * v;
+                    if HESSIAN {
+                        ddrow += ddwx[a] * v;
+                    }
                 }
             }
             h += wy[b] * row;
             hx += wy[b] * drow;
             hy += dwy[b] * row;
+            if HESSIAN {
+                hxx += wy[b] * ddrow;
+                hxy += dwy[b] * drow;
+                hyy += ddwy[b] * row;
+            }
         }
         let gx = if cx { 0.0 } else { hx * ix };
         let gy = if cy { 0.0 } else { hy * iy };
-        (h, [gx, gy])
+        let hess = if HESSIAN {
+            [
+                if cx { 0.0 } else { hxx * ix * ix },
+                if cx || cy { 0.0 } else { hxy * ix * iy },
+                if cy { 0.0 } else { hyy * iy * iy },
+            ]
+        } else {
+            [0.0; 3]
+        };
+        (h, [gx, gy], hess)
     }
 }
 
@@ -974,6 +1065,31 @@ mod tests {
                 (g[0] - n[0]).abs() < 1e-6 && (g[1] - n[1]).abs() < 1e-6,
                 "{x} {y}: {g:?} {n:?}"
             );
+            // The Hessian against central differences of the gradient (the grid's Hessian
+            // jumps at its cell lines, so points within the step of one are skipped).
+            let (h0, g0, hess) = t.height_gradient_hessian(x, y);
+            assert_eq!((h0, g0), t.height_gradient(x, y));
+            let e = 1e-6;
+            let near_line = |u: f64, o: f64, d: f64| {
+                let c = (u - o) / d;
+                (c - c.round()).abs() * d < 2.0 * e
+            };
+            if near_line(x, -0.5, 0.2) || near_line(y, -0.4, 0.15) {
+                continue;
+            }
+            let gx = |x, y| t.height_gradient(x, y).1;
+            let dxx = (gx(x + e, y)[0] - gx(x - e, y)[0]) / (2.0 * e);
+            let dxy = (gx(x, y + e)[0] - gx(x, y - e)[0]) / (2.0 * e);
+            let dyx = (gx(x + e, y)[1] - gx(x - e, y)[1]) / (2.0 * e);
+            let dyy = (gx(x, y + e)[1] - gx(x, y - e)[1]) / (2.0 * e);
+            for (a, b) in [
+                (hess[0], dxx),
+                (hess[1], dxy),
+                (hess[1], dyx),
+                (hess[2], dyy),
+            ] {
+                assert!((a - b).abs() < 1e-5 * (1.0 + b.abs()), "{x} {y}: {hess:?}");
+            }
         }
     }
 

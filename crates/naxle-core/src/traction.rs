@@ -13,6 +13,7 @@ use serde::de::{self, value::MapDeserializer, Deserializer, IntoDeserializer, Vi
 use serde::{Deserialize, Serialize};
 
 use crate::config::{SurfaceConfig, SURFACE_PRESETS};
+use crate::dual::{Dual, Real};
 use crate::error::{invalid, NaxleError, Result};
 
 /// A traction model with its parameters (MODEL.md §8.3), read from a table tagged by `model`
@@ -132,6 +133,16 @@ pub struct Contact {
     pub rolling_moment: f64,
 }
 
+/// A [`Contact`] with the partial derivatives of `(F_x, F_y, M)` (rows) with respect to
+/// `(ρ', η', θw', N)` (columns); see [`Surface::contact_partials`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct ContactPartials {
+    /// The contact.
+    pub contact: Contact,
+    /// `∂(F_x, F_y, M)/∂(ρ', η', θw', N)`.
+    pub d: [[f64; 4]; 3],
+}
+
 /// The keys of a surface table that every model has: `μ_r` (default 0) and `v_ε` (default 0.1).
 pub(crate) const COMMON_KEYS: [&str; 2] = ["rolling_resistance", "v_eps"];
 
@@ -142,17 +153,19 @@ pub(crate) const COMMON_KEYS: [&str; 2] = ["rolling_resistance", "v_eps"];
 /// lateral speed `η'` over `den = max(|ρ'|, v_ε)`, so that `tan α = η' / den` exactly. With
 /// `ANGLE` the slip angle `α = atan2(η', den)` is computed up front; otherwise a law that needs
 /// it computes it (and it is reported; `NaN` where no law needed it).
-struct Slip<const ANGLE: bool> {
-    ratio: f64,
-    eta_dot: f64,
-    den: f64,
-    angle: f64,
+/// Generic over the scalar ([`Real`]): the force laws give their exact derivatives with dual
+/// numbers ([`Surface::contact_partials`]).
+struct Slip<T, const ANGLE: bool> {
+    ratio: T,
+    eta_dot: T,
+    den: T,
+    angle: T,
 }
 
-impl<const ANGLE: bool> Slip<ANGLE> {
+impl<T: Real, const ANGLE: bool> Slip<T, ANGLE> {
     /// The slip angle `α`.
     #[inline(always)]
-    fn angle(&mut self) -> f64 {
+    fn angle(&mut self) -> T {
         if !ANGLE {
             self.angle = self.eta_dot.atan2(self.den);
         }
@@ -161,7 +174,7 @@ impl<const ANGLE: bool> Slip<ANGLE> {
 
     /// `tan α`, without `atan2` or `tan`.
     #[inline(always)]
-    fn tan_angle(&self) -> f64 {
+    fn tan_angle(&self) -> T {
         self.eta_dot / self.den
     }
 }
@@ -220,15 +233,16 @@ impl TableParams {
     /// Without the slip angle, the lateral force is saturated when `|η'| ≥ tan α_p · den`
     /// (`|α| ≥ α_p`), and `α` is computed only below that.
     #[inline(always)]
-    fn forces<const ANGLE: bool>(&self, slip: &mut Slip<ANGLE>, load: f64) -> (f64, f64) {
-        let lat_ratio = if !ANGLE && slip.eta_dot.abs() >= self.lat_peak_tan * slip.den {
-            slip.eta_dot.signum()
+    fn forces<T: Real, const ANGLE: bool>(&self, slip: &mut Slip<T, ANGLE>, load: T) -> (T, T) {
+        let lat_ratio = if !ANGLE && slip.eta_dot.val().abs() >= self.lat_peak_tan * slip.den.val()
+        {
+            T::cst(slip.eta_dot.val().signum())
         } else {
             (slip.angle() / self.lat_peak_angle).clamp(-1.0, 1.0)
         };
-        let scale = self.reference_load.map_or(1.0, |n_ref| load / n_ref);
-        let fx = self.lon_peak * (slip.ratio / self.lon_peak_slip).clamp(-1.0, 1.0);
-        let fy = -self.lat_peak * lat_ratio;
+        let scale = self.reference_load.map_or(T::one(), |n_ref| load / n_ref);
+        let fx = (slip.ratio / self.lon_peak_slip).clamp(-1.0, 1.0) * self.lon_peak;
+        let fy = lat_ratio * -self.lat_peak;
         (scale * fx, scale * fy)
     }
 }
@@ -243,14 +257,16 @@ impl MagicFormulaParams {
     }
 
     #[inline(always)]
-    fn forces<const ANGLE: bool>(&self, slip: &Slip<ANGLE>, load: f64) -> (f64, f64) {
+    fn forces<T: Real, const ANGLE: bool>(&self, slip: &Slip<T, ANGLE>, load: T) -> (T, T) {
         let (kappa, tan_alpha) = (slip.ratio, slip.tan_angle());
         let sigma = kappa.hypot(tan_alpha);
-        if sigma == 0.0 {
-            return (0.0, 0.0);
+        if sigma.val() == 0.0 {
+            // F = N D C B σ + O(σ³): zero forces, with the slopes of that limit.
+            let slope = load * (self.d * self.c * self.b);
+            return (kappa * slope, -(tan_alpha * slope));
         }
-        let bs = self.b * sigma;
-        let f = load * self.d * (self.c * (bs - self.e * (bs - bs.atan())).atan()).sin();
+        let bs = sigma * self.b;
+        let f = load * self.d * ((bs - (bs - bs.atan()) * self.e).atan() * self.c).sin();
         (f * kappa / sigma, -f * tan_alpha / sigma)
     }
 }
@@ -264,20 +280,20 @@ impl DugoffParams {
     }
 
     #[inline(always)]
-    fn forces<const ANGLE: bool>(&self, slip: &Slip<ANGLE>, load: f64) -> (f64, f64) {
+    fn forces<T: Real, const ANGLE: bool>(&self, slip: &Slip<T, ANGLE>, load: T) -> (T, T) {
         let (kappa, tan_alpha) = (slip.ratio, slip.tan_angle());
-        let nu = (self.cx * kappa).hypot(self.cy * tan_alpha);
-        let f = if nu == 0.0 {
-            1.0
+        let nu = (kappa * self.cx).hypot(tan_alpha * self.cy);
+        let f = if nu.val() == 0.0 {
+            T::one()
         } else {
-            let lambda = self.mu * load / (2.0 * nu);
-            if lambda < 1.0 {
-                lambda * (2.0 - lambda)
+            let lambda = load * self.mu / (nu * 2.0);
+            if lambda.val() < 1.0 {
+                lambda * (T::cst(2.0) - lambda)
             } else {
-                1.0
+                T::one()
             }
         };
-        (self.cx * kappa * f, -self.cy * tan_alpha * f)
+        (kappa * self.cx * f, tan_alpha * -self.cy * f)
     }
 }
 
@@ -289,8 +305,8 @@ impl LinearParams {
     }
 
     #[inline(always)]
-    fn forces<const ANGLE: bool>(&self, slip: &mut Slip<ANGLE>) -> (f64, f64) {
-        (self.cx * slip.ratio, -self.cy * slip.angle())
+    fn forces<T: Real, const ANGLE: bool>(&self, slip: &mut Slip<T, ANGLE>) -> (T, T) {
+        (slip.ratio * self.cx, slip.angle() * -self.cy)
     }
 }
 
@@ -306,7 +322,7 @@ impl TractionModel {
 
     /// `(F_x, F_y)` for `slip` and the normal load.
     #[inline(always)]
-    fn forces<const ANGLE: bool>(&self, slip: &mut Slip<ANGLE>, load: f64) -> (f64, f64) {
+    fn forces<T: Real, const ANGLE: bool>(&self, slip: &mut Slip<T, ANGLE>, load: T) -> (T, T) {
         match self {
             TractionModel::Table(p) => p.forces(slip, load),
             TractionModel::MagicFormula(p) => p.forces(slip, load),
@@ -558,25 +574,77 @@ impl Surface {
         radius: f64,
         normal_load: f64,
     ) -> Contact {
-        let rolling = radius * spin_rate;
-        let slip_velocity = rolling - rho_dot;
-        let slip_ratio = slip_velocity / rolling.abs().max(rho_dot.abs()).max(self.v_eps);
-        let den = rho_dot.abs().max(self.v_eps);
-        let mut slip = Slip::<ANGLE> {
-            ratio: slip_ratio,
-            eta_dot,
-            den,
-            angle: if ANGLE { eta_dot.atan2(den) } else { f64::NAN },
-        };
-        let (force_x, force_y) = self.model.forces(&mut slip, normal_load);
-        let rolling_moment =
-            -self.rolling_resistance * normal_load * radius * (rolling / self.v_eps).tanh();
+        let [slip_ratio, slip_angle, force_x, force_y, rolling_moment] =
+            self.contact_generic::<f64, ANGLE>(rho_dot, eta_dot, spin_rate, radius, normal_load);
         Contact {
             slip_ratio,
-            slip_angle: slip.angle,
+            slip_angle,
             force_x,
             force_y,
             rolling_moment,
+        }
+    }
+
+    /// The contact law over any scalar: `[κ, α, F_x, F_y, M]`.
+    #[inline(always)]
+    fn contact_generic<T: Real, const ANGLE: bool>(
+        &self,
+        rho_dot: T,
+        eta_dot: T,
+        spin_rate: T,
+        radius: f64,
+        normal_load: T,
+    ) -> [T; 5] {
+        let v_eps = T::cst(self.v_eps);
+        let rolling = spin_rate * radius;
+        let slip_velocity = rolling - rho_dot;
+        let slip_ratio = slip_velocity / rolling.abs().max(rho_dot.abs()).max(v_eps);
+        let den = rho_dot.abs().max(v_eps);
+        let mut slip = Slip::<T, ANGLE> {
+            ratio: slip_ratio,
+            eta_dot,
+            den,
+            angle: if ANGLE {
+                eta_dot.atan2(den)
+            } else {
+                T::cst(f64::NAN)
+            },
+        };
+        let (force_x, force_y) = self.model.forces(&mut slip, normal_load);
+        let rolling_moment =
+            normal_load * -self.rolling_resistance * radius * (rolling / self.v_eps).tanh();
+        [slip_ratio, slip.angle, force_x, force_y, rolling_moment]
+    }
+
+    /// [`Surface::contact_rhs`] and the exact partial derivatives of `(F_x, F_y, M)` (rows) with
+    /// respect to `(ρ', η', θw', N)` (columns), from the same force law with dual numbers. At a
+    /// kink (the table's saturation, the `max` of the slip ratio's denominator) the derivative is
+    /// that of the branch the right-hand side takes there.
+    #[inline]
+    pub(crate) fn contact_partials(
+        &self,
+        rho_dot: f64,
+        eta_dot: f64,
+        spin_rate: f64,
+        radius: f64,
+        normal_load: f64,
+    ) -> ContactPartials {
+        let [ratio, angle, fx, fy, m] = self.contact_generic::<Dual<4>, false>(
+            Dual::var(rho_dot, 0),
+            Dual::var(eta_dot, 1),
+            Dual::var(spin_rate, 2),
+            radius,
+            Dual::var(normal_load, 3),
+        );
+        ContactPartials {
+            contact: Contact {
+                slip_ratio: ratio.v,
+                slip_angle: angle.v,
+                force_x: fx.v,
+                force_y: fy.v,
+                rolling_moment: m.v,
+            },
+            d: [fx.d, fy.d, m.d],
         }
     }
 }

@@ -62,6 +62,12 @@ pub trait OdeSystem {
     fn is_autonomous(&self) -> bool {
         false
     }
+    /// The Jacobian `∂f/∂y` at `(t, y)` into `jac` (row-major, `dim × dim`) when the system has
+    /// it in closed form: `Some(true)`, or `Some(false)` when it cannot be evaluated there.
+    /// `None` (the default): it has none, and implicit methods difference `f` instead.
+    fn jacobian(&mut self, _t: f64, _y: &[f64], _jac: &mut [f64]) -> Option<bool> {
+        None
+    }
 }
 
 /// Absolute tolerance: one value for all components or one per component.

@@ -22,8 +22,10 @@
 //! law with the Jacobian of the other side can add energy; the Euler method damps more, is only
 //! first-order accurate, and in naxle's measurements never added energy (docs/performance.md).
 //! No Newton iteration: two right-hand-side evaluations and two solves with `I − γ h J` per
-//! ROS2 step, one and one per Euler step. The Jacobian is a forward difference, one evaluation per column; columns that
-//! [`OdeSystem::enters_rhs`] marks as not entering `f` are skipped (zero). Since the order holds
+//! ROS2 step, one and one per Euler step. The Jacobian is the system's own where it has one
+//! ([`OdeSystem::jacobian`]: naxle's robot has the analytic one of `crate::jacobian`), else a
+//! forward difference, one evaluation per column; columns that [`OdeSystem::enters_rhs`] marks
+//! as not entering `f` are skipped (zero). Since the order holds
 //! for any `J`, the Jacobian may be kept for `jacobian_every` steps (and across calls: a new
 //! segment's input changes it little); its LU factors are kept while `h` and `J` are unchanged,
 //! so a step with a kept Jacobian costs two evaluations and two triangular solves. A kept
@@ -114,6 +116,10 @@ pub struct Rosenbrock {
     t_last: f64,
     fsal_valid: bool,
     stats: Stats,
+    /// Whether the system's own Jacobian ([`OdeSystem::jacobian`]) is used when it has one.
+    use_system_jacobian: bool,
+    /// Jacobians evaluated (by the system or by differences).
+    jacobian_evaluations: u64,
 }
 
 impl Rosenbrock {
@@ -183,7 +189,22 @@ impl Rosenbrock {
             t_last: f64::NAN,
             fsal_valid: false,
             stats: Stats::default(),
+            use_system_jacobian: true,
+            jacobian_evaluations: 0,
         })
+    }
+
+    /// Difference `f` for the Jacobian even where the system has its own
+    /// ([`OdeSystem::jacobian`]): for comparisons.
+    pub fn with_finite_differences(mut self) -> Self {
+        self.use_system_jacobian = false;
+        self
+    }
+
+    /// The number of Jacobians evaluated since construction (each costs `dim` evaluations of
+    /// `f` when differenced; the `rhs_evaluations` of [`Integrator::stats`] count those).
+    pub fn jacobian_evaluations(&self) -> u64 {
+        self.jacobian_evaluations
     }
 
     /// The step size.
@@ -259,7 +280,8 @@ impl Rosenbrock {
         Ok(())
     }
 
-    /// `jac = ∂f/∂y` (and `ft = ∂f/∂t` unless autonomous) at `(t, y)` by forward differences.
+    /// `jac = ∂f/∂y` (and `ft = ∂f/∂t` unless autonomous) at `(t, y)`: the system's own
+    /// ([`OdeSystem::jacobian`]) where it has one, forward differences otherwise (and for `ft`).
     fn jacobian<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
@@ -268,24 +290,39 @@ impl Rosenbrock {
     ) -> Result<(), usize> {
         let n = self.dim;
         self.jac_age = None;
-        self.jac.fill(0.0);
-        self.y_stage.copy_from_slice(y);
-        for j in 0..n {
-            if !self.columns[j] {
-                continue;
+        self.jacobian_evaluations += 1;
+        let own = if self.use_system_jacobian {
+            sys.jacobian(t, y, &mut self.jac)
+        } else {
+            None
+        };
+        match own {
+            Some(false) => {
+                let bad = self.jac.iter().position(|x| !x.is_finite());
+                return Err(bad.map_or(0, |k| k / n));
             }
-            // Hairer & Wanner's RADAU5 increment: sqrt(eps * max(1e-5, |y_j|)).
-            let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
-            self.y_stage[j] = y[j] + delta;
-            let delta = self.y_stage[j] - y[j];
-            sys.rhs(t, &self.y_stage, &mut self.f_new);
-            self.stats.rhs_evaluations += 1;
-            self.y_stage[j] = y[j];
-            if let Some(i) = first_non_finite(&self.f_new) {
-                return Err(i);
-            }
-            for i in 0..n {
-                self.jac[i * n + j] = (self.f_new[i] - self.f0[i]) / delta;
+            Some(true) => {}
+            None => {
+                self.jac.fill(0.0);
+                self.y_stage.copy_from_slice(y);
+                for j in 0..n {
+                    if !self.columns[j] {
+                        continue;
+                    }
+                    // Hairer & Wanner's RADAU5 increment: sqrt(eps * max(1e-5, |y_j|)).
+                    let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
+                    self.y_stage[j] = y[j] + delta;
+                    let delta = self.y_stage[j] - y[j];
+                    sys.rhs(t, &self.y_stage, &mut self.f_new);
+                    self.stats.rhs_evaluations += 1;
+                    self.y_stage[j] = y[j];
+                    if let Some(i) = first_non_finite(&self.f_new) {
+                        return Err(i);
+                    }
+                    for i in 0..n {
+                        self.jac[i * n + j] = (self.f_new[i] - self.f0[i]) / delta;
+                    }
+                }
             }
         }
         if !self.autonomous {

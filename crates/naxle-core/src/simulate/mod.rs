@@ -37,6 +37,7 @@ use crate::dynamics::{evaluate, evaluate_in, evaluate_rhs, Data};
 use crate::energy::{kinetic_energy_full, potential_energy, Energy};
 use crate::error::{check_vec, invalid, NaxleError, Result};
 use crate::integrate::{AcceptedStep, Integrator, Observer, OdeSystem, SolverError, Stats};
+use crate::jacobian::{jacobian_into, JacobianWork};
 use crate::model::Model;
 use crate::terrain::World;
 
@@ -150,6 +151,8 @@ pub struct RobotOde<'a> {
     tau: Vec<f64>,
     /// Scratch for the delivered torques (size `W`).
     delivered: Vec<f64>,
+    /// Workspace of the analytic Jacobian.
+    jac_work: JacobianWork,
 }
 
 impl<'a> RobotOde<'a> {
@@ -166,6 +169,7 @@ impl<'a> RobotOde<'a> {
             world,
             tau: tau.to_vec(),
             delivered: vec![0.0; model.n_wheels],
+            jac_work: JacobianWork::new(model),
         })
     }
 }
@@ -193,6 +197,41 @@ impl OdeSystem for RobotOde<'_> {
     fn is_autonomous(&self) -> bool {
         true
     }
+
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut [f64]) -> Option<bool> {
+        Some(robot_jacobian(
+            self.model,
+            self.world,
+            &self.tau,
+            &mut self.jac_work,
+            y,
+            jac,
+        ))
+    }
+}
+
+/// The analytic Jacobian of [`robot_rhs`] over `y = (q, v, W_in, W_diss)` (row-major, `dim ×
+/// dim`), the commanded torques `tau` held: the one definition for the driver and [`Sim`].
+pub(crate) fn robot_jacobian(
+    model: &Model,
+    world: &World,
+    tau: &[f64],
+    work: &mut JacobianWork,
+    y: &[f64],
+    jac: &mut [f64],
+) -> bool {
+    let (nq, nv) = (model.nq, model.nv);
+    jacobian_into(
+        model,
+        world,
+        &y[..nq],
+        &y[nq..nq + nv],
+        tau,
+        work,
+        jac,
+        None,
+        true,
+    )
 }
 
 /// Whether component `j` of `y = (q, v, W_in, W_diss)` enters the right-hand side: all but the
@@ -454,6 +493,7 @@ pub fn run(
         world,
         tau: vec![0.0; w],
         delivered: vec![0.0; w],
+        jac_work: JacobianWork::new(model),
     };
     let mut integrator = settings.integrator(ode.dim())?;
     integrate_segments(

@@ -31,6 +31,7 @@ use crate::config::solver::MethodIntegrator;
 use crate::dynamics::Data;
 use crate::error::{check_vec, invalid, NaxleError, Result};
 use crate::integrate::{Integrator, OdeSystem, Stats};
+use crate::jacobian::JacobianWork;
 use crate::model::Model;
 use crate::outputs::WheelOutputs;
 use crate::sensors::SensorSuite;
@@ -57,6 +58,7 @@ struct StepOde<'a> {
     world: &'a World,
     tau: &'a [f64],
     delivered: &'a mut [f64],
+    jac_work: &'a mut JacobianWork,
 }
 
 impl OdeSystem for StepOde<'_> {
@@ -74,6 +76,17 @@ impl OdeSystem for StepOde<'_> {
 
     fn is_autonomous(&self) -> bool {
         true
+    }
+
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut [f64]) -> Option<bool> {
+        Some(super::robot_jacobian(
+            self.model,
+            self.world,
+            self.tau,
+            self.jac_work,
+            y,
+            jac,
+        ))
     }
 }
 
@@ -111,6 +124,8 @@ pub struct Sim {
     tau: Vec<f64>,
     /// Scratch for the delivered torques of the right-hand side (size `W`).
     delivered: Vec<f64>,
+    /// Workspace of the analytic Jacobian (the implicit methods).
+    jac_work: JacobianWork,
     /// Steps taken since the last reset: `t = k dt`.
     k: u64,
     data: Data,
@@ -149,6 +164,7 @@ impl Sim {
             data: Data::new(&model),
             tau: vec![0.0; model.n_wheels],
             delivered: vec![0.0; model.n_wheels],
+            jac_work: JacobianWork::new(&model),
             y: vec![0.0; dim],
             y_start: vec![0.0; dim],
             model,
@@ -322,6 +338,7 @@ impl Sim {
             world: &self.world,
             tau: &self.tau,
             delivered: &mut self.delivered,
+            jac_work: &mut self.jac_work,
         };
         self.integrator.restart();
         let result = self
