@@ -1,14 +1,17 @@
 //! One right-hand-side evaluation (`forward_dynamics`, state and torques fixed) of the paper's
 //! robot and of robots of n = 1 … 64 axles, structured against the dense (faer) reference; and
 //! the same evaluation on terrain (analytic components, a height-map grid) against flat ground,
-//! and over ten surface patches against one surface.
+//! and over ten surface patches against one surface; and the analytic Jacobians
+//! (`jacobians_into`, issue 16) beside one evaluation, for the paper robot and n = 1 … 64 axles.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Bencher, BenchmarkId, Criterion, Throughput};
 use naxle_benches::{moving_state, patch_worlds, robot, AXLE_COUNTS};
 use naxle_core::dense::forward_dynamics_dense;
-use naxle_core::{forward_dynamics, Data, Model, Surface, Terrain, World};
+use naxle_core::{
+    forward_dynamics, jacobians_into, Data, JacobianWork, Model, Surface, Terrain, World,
+};
 
 /// One timed `forward_dynamics` of `model` at `(q, v, tau)` in `world`.
 fn rhs(b: &mut Bencher<'_>, model: &Model, data: &mut Data, state: &State, world: &World) {
@@ -29,6 +32,54 @@ fn rhs(b: &mut Bencher<'_>, model: &Model, data: &mut Data, state: &State, world
 
 /// `(q, v, tau)`.
 type State = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// One timed `jacobians_into` of `model` at `(q, v, tau)` in `world` (buffers made once).
+fn jacobian(b: &mut Bencher<'_>, model: &Model, state: &State, world: &World) {
+    let (q, v, tau) = state;
+    let n = model.nq + model.nv;
+    let mut work = JacobianWork::new(model);
+    let mut jac = vec![0.0; n * n];
+    let mut jtau = vec![0.0; n * model.n_wheels];
+    b.iter(|| {
+        jacobians_into(
+            model,
+            world,
+            black_box(q),
+            black_box(v),
+            black_box(tau),
+            &mut work,
+            &mut jac,
+            &mut jtau,
+        )
+        .expect("jacobians");
+        black_box(jac[n])
+    })
+}
+
+/// The analytic Jacobians beside one right-hand-side evaluation: the paper robot, and robots of
+/// n axles (their cost per axle).
+fn jacobians(c: &mut Criterion) {
+    let surface = surface();
+    let model = Model::preset("paper").expect("the paper preset");
+    let state = moving_state(&model);
+    let mut data = Data::new(&model);
+    let mut group = c.benchmark_group("jacobian/paper");
+    group.bench_function("forward_dynamics", |b| {
+        rhs(b, &model, &mut data, &state, &surface)
+    });
+    group.bench_function("analytic", |b| jacobian(b, &model, &state, &surface));
+    group.finish();
+    let mut group = c.benchmark_group("jacobian/two_stage");
+    for n in AXLE_COUNTS.into_iter().filter(|n| *n >= 2) {
+        let model = robot(n, false);
+        let state = moving_state(&model);
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_with_input(BenchmarkId::new("analytic", n), &n, |b, _| {
+            jacobian(b, &model, &state, &surface)
+        });
+    }
+    group.finish();
+}
 
 /// Largest axle count of the dense reference (its cost grows like n³).
 const DENSE_MAX_AXLES: usize = 32;
@@ -170,6 +221,6 @@ fn scaling(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = naxle_benches::criterion();
-    targets = paper, scaling, terrain, patches
+    targets = paper, scaling, terrain, patches, jacobians
 }
 criterion_main!(benches);

@@ -227,6 +227,30 @@ class Robot:
         slopes. ``ConfigError`` naming ``q``, ``v`` or ``tau`` for a wrong size or a non-finite
         entry."""
 
+    def jacobians(
+        self,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        surface: _SurfaceLike,
+        terrain: _TerrainLike = None,
+        *,
+        patches: _PatchesLike = None,
+    ) -> dict[str, _Array]:
+        """The analytic Jacobians of the right-hand side at ``(q, v)`` with the motor inputs
+        ``tau`` on ``surface`` over ``terrain`` (default flat) with the surface ``patches``
+        (default none): a dict of NumPy arrays ``dqdot_dq`` (nq, nq), ``dqdot_dv`` (nq, nv),
+        ``dvdot_dq`` (nv, nq), ``dvdot_dv`` (nv, nv) and ``dvdot_dtau`` (nv, W), rows and columns
+        in the order of ``q_names()`` and ``v_names()``.
+
+        Exact to round-off (forward-mode derivatives of the same formulas the right-hand side
+        evaluates, with the model's structure: O(W) work), where ``linearize`` differences. At a
+        kink of the dynamics (traction-table saturation, the slip ratio's ``max``, a wheel
+        leaving the ground, the backlash dead zone, the motor envelope) the derivative of the
+        branch taken at this point, not an average. ``tau`` is the commanded input, as in
+        ``linearize``. ``ConfigError`` naming ``q``, ``v`` or ``tau`` for a wrong size or a
+        non-finite entry."""
+
     def velocity(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Array:
         """``q' = S(q) v`` (nq,) for ``q`` (nq,) and ``v`` (nv,)."""
 
@@ -539,10 +563,11 @@ class Trajectory:
     ) -> None:
         """Writes the trajectory to an MCAP file at ``path``, in the layout of ``naxle run``
         (protobuf topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``,
-        ``/naxle/energy``, ``/tf``, the scene, the trail and the terrain; a ``naxle`` metadata
-        record with the robot, surface, torque and solver configuration; a ``naxle.error``
-        record for a failed run; ``docs/recording.md``). ``read_mcap`` reads it back with ``t``,
-        ``q``, ``v`` equal bit for bit. ``forces=True`` adds the traction arrows
+        ``/naxle/energy``, ``/tf``, the scene, the trail and the terrain; with ``sensors=``, one
+        topic ``/naxle/sensors/<name>`` per sensor; a ``naxle`` metadata record with the robot,
+        surface, torque and solver configuration; a ``naxle.error`` record for a failed run;
+        ``docs/recording.md``). ``read_mcap`` reads it back with ``t``, ``q``, ``v`` and the
+        sensor logs equal bit for bit. ``forces=True`` adds the traction arrows
         (``/naxle/forces``); ``time_base="wall"`` stamps the messages from now instead of 0.
         ``live=PORT`` serves the run on a Foxglove WebSocket (``live_host``, default
         ``127.0.0.1``) while it is written, at ``realtime`` times real time (``None``: as fast
@@ -599,6 +624,12 @@ class Recording:
     @property
     def error(self) -> str | None:
         """The message of the ``naxle.error`` record of a failed run, else ``None``."""
+
+    @property
+    def sensors(self) -> dict[str, dict[str, Any]]:
+        """The sensor logs of the recording's ``/naxle/sensors/<name>`` topics, as
+        ``Trajectory.sensors``: a dict name → ``{"t": (K,), channel: (K, width), ..., "truth":
+        {channel: (K, width), ...}}``; empty for a recording without sensors."""
 
     @property
     def q_names(self) -> list[str]:

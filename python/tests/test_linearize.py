@@ -78,3 +78,33 @@ def test_errors_name_the_argument() -> None:
         robot.linearize(q, v, bad, "ice")
     with pytest.raises(naxle.ConfigError):
         robot.linearize(q, v, tau, "no_such_surface")
+
+
+@pytest.mark.parametrize("preset", ["paper", "paper_rigid", "six_wheel"])
+@pytest.mark.parametrize("surface", ["loose_gravel", "dry_asphalt"])
+def test_analytic_jacobians_agree_with_linearize(preset: str, surface: str) -> None:
+    robot = naxle.Robot(preset)
+    rng = np.random.default_rng(23)
+    q, v = state(robot, rng)
+    tau = rng.uniform(-1.0, 1.0, robot.n_wheels)
+    terrain = None if preset == "paper_rigid" else [{"kind": "waves", "amplitude": 0.01, "wavelength": 0.8}]
+    jac = robot.jacobians(q, v, tau, surface, terrain)
+    nq, nv, w = robot.nq, robot.nv, robot.n_wheels
+    shapes = {
+        "dqdot_dq": (nq, nq),
+        "dqdot_dv": (nq, nv),
+        "dvdot_dq": (nv, nq),
+        "dvdot_dv": (nv, nv),
+        "dvdot_dtau": (nv, w),
+    }
+    assert {k: a.shape for k, a in jac.items()} == shapes
+    A, B = robot.linearize(q, v, tau, surface, terrain)
+    got = np.block([[jac["dqdot_dq"], jac["dqdot_dv"]], [jac["dvdot_dq"], jac["dvdot_dv"]]])
+    scale = np.abs(A).max(axis=0)
+    assert np.all(np.abs(got - A) <= 1e-6 * np.maximum(np.abs(A), 1e-3 * scale) + 1e-9)
+    np.testing.assert_allclose(jac["dvdot_dtau"], B[nq:], rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(jac["dqdot_dv"], robot.null_space(q), atol=1e-12)
+    with pytest.raises(naxle.ConfigError, match="tau"):
+        robot.jacobians(q, v, tau[1:], surface)
+    with pytest.raises(naxle.ConfigError, match="q"):
+        robot.jacobians(q[:-1], v, tau, surface)

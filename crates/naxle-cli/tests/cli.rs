@@ -883,3 +883,93 @@ fn patches_files_replace_the_scenarios_patches() {
     assert_usage_error(&o, &["surface_patch[0].surface", "sand"]);
     assert!(!dir.path().join("x.mcap").exists());
 }
+
+#[test]
+fn run_records_the_sensor_tables_on_their_topics() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = r#"robot = "paper"
+surface = "loose_gravel"
+torque = "paper"
+t_end = 0.2
+
+[solver]
+dt_out = 0.01
+
+[[sensor]]
+kind = "imu"
+name = "imu"
+rate = 100.0
+gyro_noise_density = 0.0007
+
+[[sensor]]
+kind = "encoders"
+name = "enc"
+rate = 50.0
+ticks_per_rev = 4096
+
+[[sensor]]
+kind = "odometry"
+name = "odo"
+encoders = "enc"
+
+[[sensor]]
+kind = "gnss"
+name = "gps"
+rate = 20.0
+noise_horizontal = 0.02
+outages = [[0.05, 0.1]]
+"#;
+    let scenario = write(dir.path(), "sensors.toml", text);
+    let o = naxle(
+        dir.path(),
+        &["run", &scenario, "-o", "s.mcap", "--seed", "3", "--quiet"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rec = naxle_mcap::read_recording(dir.path().join("s.mcap")).unwrap();
+    // The run in memory with the same tables and seed measures the same, bit for bit.
+    let config = naxle_core::ScenarioConfig::from_toml_str(text, "sensors.toml").unwrap();
+    let sc = config.build().unwrap();
+    let suite = sc.sensor_suite(3).unwrap().unwrap();
+    let out = naxle_core::simulate_with_sensors(
+        &sc.model,
+        &sc.world,
+        sc.torque_input(),
+        &sc.options,
+        suite,
+    )
+    .unwrap();
+    let logs = out.sensors.unwrap();
+    assert_eq!(rec.sensors.len(), 4);
+    for (got, want) in rec.sensors.iter().zip(&logs) {
+        assert_eq!(got.name, want.name);
+        let bits = |xs: &[f64]| xs.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&got.t), bits(&want.t), "{}", got.name);
+        for c in 0..want.values.len() {
+            assert_eq!(bits(&got.values[c]), bits(&want.values[c]), "{}", got.name);
+            assert_eq!(bits(&got.truth[c]), bits(&want.truth[c]), "{}", got.name);
+        }
+        let topic = format!("/naxle/sensors/{}", want.name);
+        assert_eq!(rec.count(&topic), want.len() as u64, "{topic}");
+    }
+    assert_eq!(rec.count("/naxle/sensors/imu"), 21);
+    assert_eq!(rec.count("/naxle/sensors/gps"), 5);
+    assert_eq!(rec.count("/naxle/sensors/odo/pose"), 11);
+    assert_eq!(rec.metadata["sensors"][1]["kind"], "encoders");
+    // Another seed, other noise.
+    let o = naxle(
+        dir.path(),
+        &["run", &scenario, "-o", "t.mcap", "--seed", "4", "--quiet"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let other = naxle_mcap::read_recording(dir.path().join("t.mcap")).unwrap();
+    assert_ne!(other.sensors[0].values, rec.sensors[0].values);
+    // A sensor period off the output grid is bad input, before anything is written.
+    let off = write(
+        dir.path(),
+        "off.toml",
+        &text.replace("rate = 20.0", "rate = 30.0"),
+    );
+    let o = naxle(dir.path(), &["run", &off, "-o", "off.mcap", "--quiet"]);
+    assert_usage_error(&o, &["sensor[3].rate", "dt_out"]);
+    assert!(!dir.path().join("off.mcap").exists());
+}

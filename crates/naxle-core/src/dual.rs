@@ -11,6 +11,7 @@
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
+use nalgebra::{Matrix3, Vector3};
 use num_traits::{One, Zero};
 
 /// The scalar of the formulas shared by the right-hand side and its Jacobian: `f64`, or a
@@ -35,6 +36,46 @@ pub(crate) trait Real:
 {
     /// A constant.
     fn cst(x: f64) -> Self;
+    /// `m v`. Written out for dual numbers (nalgebra's generic product multiplies by its `α = 1`
+    /// and `β = 0`, full dual products there); nalgebra's for `f64`.
+    #[inline(always)]
+    fn mat_vec(m: &Matrix3<Self>, v: &Vector3<Self>) -> Vector3<Self> {
+        Vector3::new(
+            m[(0, 0)] * v.x + m[(0, 1)] * v.y + m[(0, 2)] * v.z,
+            m[(1, 0)] * v.x + m[(1, 1)] * v.y + m[(1, 2)] * v.z,
+            m[(2, 0)] * v.x + m[(2, 1)] * v.y + m[(2, 2)] * v.z,
+        )
+    }
+    /// `m a` for a constant `a` (as [`Real::mat_vec`]).
+    #[inline(always)]
+    fn mat_vec_const(m: &Matrix3<Self>, a: &Vector3<f64>) -> Vector3<Self> {
+        Vector3::new(
+            m[(0, 0)] * a.x + m[(0, 1)] * a.y + m[(0, 2)] * a.z,
+            m[(1, 0)] * a.x + m[(1, 1)] * a.y + m[(1, 2)] * a.z,
+            m[(2, 0)] * a.x + m[(2, 1)] * a.y + m[(2, 2)] * a.z,
+        )
+    }
+    /// `mᵀ v` (as [`Real::mat_vec`]).
+    #[inline(always)]
+    fn mat_t_vec(m: &Matrix3<Self>, v: &Vector3<Self>) -> Vector3<Self> {
+        Vector3::new(
+            m[(0, 0)] * v.x + m[(1, 0)] * v.y + m[(2, 0)] * v.z,
+            m[(0, 1)] * v.x + m[(1, 1)] * v.y + m[(2, 1)] * v.z,
+            m[(0, 2)] * v.x + m[(1, 2)] * v.y + m[(2, 2)] * v.z,
+        )
+    }
+    /// `mᵀ diag(d) m` (as [`Real::mat_vec`]).
+    #[inline(always)]
+    fn congruence(m: &Matrix3<Self>, d: &Vector3<f64>) -> Matrix3<Self> {
+        Matrix3::from_fn(|k, l| {
+            m[(0, k)] * m[(0, l)] * d.x + m[(1, k)] * m[(1, l)] * d.y + m[(2, k)] * m[(2, l)] * d.z
+        })
+    }
+    /// `diag(d) v`.
+    #[inline(always)]
+    fn diag_vec(d: &Vector3<f64>, v: &Vector3<Self>) -> Vector3<Self> {
+        Vector3::new(v.x * d.x, v.y * d.y, v.z * d.z)
+    }
     /// The value (the `f64` itself, or the dual number's value).
     fn val(self) -> f64;
     /// `(sin x, cos x)`.
@@ -98,6 +139,26 @@ impl Real for f64 {
     #[inline(always)]
     fn cst(x: f64) -> f64 {
         x
+    }
+    #[inline(always)]
+    fn mat_vec(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        m * v
+    }
+    #[inline(always)]
+    fn mat_vec_const(m: &Matrix3<f64>, a: &Vector3<f64>) -> Vector3<f64> {
+        m * a
+    }
+    #[inline(always)]
+    fn mat_t_vec(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        m.transpose() * v
+    }
+    #[inline(always)]
+    fn congruence(m: &Matrix3<f64>, d: &Vector3<f64>) -> Matrix3<f64> {
+        m.transpose() * Matrix3::from_diagonal(d) * m
+    }
+    #[inline(always)]
+    fn diag_vec(d: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        Matrix3::from_diagonal(d) * v
     }
     #[inline(always)]
     fn val(self) -> f64 {
@@ -207,10 +268,11 @@ impl<const N: usize> Add for Dual<N> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
-        Dual {
-            v: self.v + o.v,
-            d: std::array::from_fn(|k| self.d[k] + o.d[k]),
+        let mut d = self.d;
+        for (a, b) in d.iter_mut().zip(&o.d) {
+            *a += b;
         }
+        Dual { v: self.v + o.v, d }
     }
 }
 
@@ -218,10 +280,11 @@ impl<const N: usize> Sub for Dual<N> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
-        Dual {
-            v: self.v - o.v,
-            d: std::array::from_fn(|k| self.d[k] - o.d[k]),
+        let mut d = self.d;
+        for (a, b) in d.iter_mut().zip(&o.d) {
+            *a -= b;
         }
+        Dual { v: self.v - o.v, d }
     }
 }
 
@@ -230,10 +293,11 @@ impl<const N: usize> Mul for Dual<N> {
     #[inline(always)]
     #[allow(clippy::suspicious_arithmetic_impl)] // the product rule
     fn mul(self, o: Self) -> Self {
-        Dual {
-            v: self.v * o.v,
-            d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]),
+        let mut d = self.d;
+        for (a, b) in d.iter_mut().zip(&o.d) {
+            *a = *a * o.v + self.v * b;
         }
+        Dual { v: self.v * o.v, d }
     }
 }
 
@@ -244,10 +308,11 @@ impl<const N: usize> Div for Dual<N> {
         // The value exactly as `f64` division gives it.
         let v = self.v / o.v;
         let inv = 1.0 / o.v;
-        Dual {
-            v,
-            d: std::array::from_fn(|k| (self.d[k] - v * o.d[k]) * inv),
+        let mut d = self.d;
+        for (a, b) in d.iter_mut().zip(&o.d) {
+            *a = (*a - v * b) * inv;
         }
+        Dual { v, d }
     }
 }
 
@@ -255,10 +320,11 @@ impl<const N: usize> Neg for Dual<N> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        Dual {
-            v: -self.v,
-            d: self.d.map(|d| -d),
+        let mut d = self.d;
+        for a in d.iter_mut() {
+            *a = -*a;
         }
+        Dual { v: -self.v, d }
     }
 }
 
@@ -288,10 +354,11 @@ impl<const N: usize> Mul<f64> for Dual<N> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, o: f64) -> Self {
-        Dual {
-            v: self.v * o,
-            d: self.d.map(|d| d * o),
+        let mut d = self.d;
+        for a in d.iter_mut() {
+            *a *= o;
         }
+        Dual { v: self.v * o, d }
     }
 }
 
@@ -310,14 +377,20 @@ impl<const N: usize> Div<f64> for Dual<N> {
 impl<const N: usize> AddAssign for Dual<N> {
     #[inline(always)]
     fn add_assign(&mut self, o: Self) {
-        *self = *self + o;
+        self.v += o.v;
+        for (a, b) in self.d.iter_mut().zip(&o.d) {
+            *a += b;
+        }
     }
 }
 
 impl<const N: usize> SubAssign for Dual<N> {
     #[inline(always)]
     fn sub_assign(&mut self, o: Self) {
-        *self = *self - o;
+        self.v -= o.v;
+        for (a, b) in self.d.iter_mut().zip(&o.d) {
+            *a -= b;
+        }
     }
 }
 

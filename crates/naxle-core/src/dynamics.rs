@@ -368,7 +368,6 @@ fn evaluate_impl<const FULL: bool>(
     let inv_spin = 1.0 / model.wheel_inertia_spin;
     let inv_motor = 1.0 / model.motor_inertia;
 
-    let m_w = model.wheel_mass;
     // The terrain under the wheels is evaluated a chunk of wheels at a time, ahead of the
     // wheels' long dependency chains, so that the evaluations overlap instead of adding their
     // latencies (no allocation: a fixed-size buffer).
@@ -439,40 +438,17 @@ fn evaluate_impl<const FULL: bool>(
             // with the contact point); on a terrain, the lower stage and the wheel's weight push
             // along −∇f at the contact point: −(F_l + m_w g) ∇f (from ∂U/∂q and ∂D/∂q'). The upper
             // spring-damper acts through ∂P_z/∂q.
-            let along = contact.force_x - gyro * ck.eta_dot;
-            let across = contact.force_y + gyro * ck.rho_dot;
-            let lift = springs.lower_force + m_w * g;
-            let gx = c * along - s * across - lift * geo.ground_grad[0];
-            let gy = s * along + c * across - lift * geo.ground_grad[1];
-            if model.traction_at_mount {
-                // One point carries both horizontal masses.
-                let m_h = params.particle_mass + m_w;
-                let [ax, ay] = mk.accel_vp;
-                add_point(
-                    &mut m,
-                    &mut f,
-                    m_h,
-                    &mk.jac_angular,
-                    gx - m_h * ax,
-                    gy - m_h * ay,
-                );
-            } else {
-                let [ax, ay] = ck.accel_vp;
-                add_point(
-                    &mut m,
-                    &mut f,
-                    m_w,
-                    &ck.jac_angular,
-                    gx - m_w * ax,
-                    gy - m_w * ay,
-                );
-                let m_l = params.particle_mass;
-                let [ax, ay] = mk.accel_vp;
-                add_point(&mut m, &mut f, m_l, &mk.jac_angular, -m_l * ax, -m_l * ay);
-            }
-            f[2] += springs.upper_force;
-            f[3] += springs.upper_force * mk.height_grad[0];
-            f[4] += springs.upper_force * mk.height_grad[1];
+            add_wheel(
+                model,
+                j,
+                (&mut m, &mut f),
+                [contact.force_x, contact.force_y],
+                gyro,
+                (mk, ck),
+                springs,
+                geo.ground_grad,
+                (c, s),
+            );
 
             // Uncoupled coordinates: wheel spin, motor, particle.
             let motor_rate = v_motor[j];
@@ -525,6 +501,49 @@ fn evaluate_impl<const FULL: bool>(
     })
 }
 
+/// Adds wheel `j` to the body block and its right-hand side: the traction `force` (along and
+/// across the heading) at the contact point through the constraint rows, with the wheel's
+/// gyroscopic `ψ'(η' gρ − ρ' gη)` (`gyro = m_w ψ'`), the lower stage and the wheel's weight along
+/// `−∇f`, the horizontal masses (the particle with the mount `mk`, the wheel with the contact
+/// point `ck`; both at the mount with `traction_point = "mount"`) and the upper spring-damper
+/// through `∂P_z/∂q`. Generic over the scalar: the right-hand side and its Jacobian.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn add_wheel<T: Real>(
+    model: &Model,
+    j: usize,
+    (m, f): (&mut [[T; 6]; 6], &mut [T; 6]),
+    force: [T; 2],
+    gyro: T,
+    (mk, ck): (&MountKinematics<T>, &MountKinematics<T>),
+    springs: &SpringState<T>,
+    ground_grad: [T; 2],
+    (c, s): (T, T),
+) {
+    let params = &model.wheels[j];
+    let m_w = model.wheel_mass;
+    let along = force[0] - gyro * ck.eta_dot;
+    let across = force[1] + gyro * ck.rho_dot;
+    let lift = springs.lower_force + m_w * model.gravity;
+    let gx = c * along - s * across - lift * ground_grad[0];
+    let gy = s * along + c * across - lift * ground_grad[1];
+    if model.traction_at_mount {
+        // One point carries both horizontal masses.
+        let m_h = params.particle_mass + m_w;
+        let [ax, ay] = mk.accel_vp;
+        add_point(m, f, m_h, &mk.jac_angular, gx - ax * m_h, gy - ay * m_h);
+    } else {
+        let [ax, ay] = ck.accel_vp;
+        add_point(m, f, m_w, &ck.jac_angular, gx - ax * m_w, gy - ay * m_w);
+        let m_l = params.particle_mass;
+        let [ax, ay] = mk.accel_vp;
+        add_point(m, f, m_l, &mk.jac_angular, -ax * m_l, -ay * m_l);
+    }
+    f[2] += springs.upper_force;
+    f[3] += springs.upper_force * mk.height_grad[0];
+    f[4] += springs.upper_force * mk.height_grad[1];
+}
+
 /// The rotational terms of the body block: `Eᵀ I E` (of `H̄`) and the velocity-product terms
 /// `Eᵀ (I Ė Θ' + ω × I ω)` (of the right-hand side, with a minus sign).
 #[inline(always)]
@@ -532,10 +551,13 @@ pub(crate) fn body_terms<T: Real>(
     model: &Model,
     bk: &BodyKinematics<T>,
 ) -> (Matrix3<T>, Vector3<T>) {
-    let inertia = Matrix3::from_diagonal(&model.body_inertia.map(T::cst));
-    let rot_block = bk.e.transpose() * inertia * bk.e;
-    let iw = inertia * bk.omega_body;
-    let rot_bias = bk.e.transpose() * (inertia * bk.edot_rates + bk.omega_body.cross(&iw));
+    let inertia = &model.body_inertia;
+    let rot_block = T::congruence(&bk.e, inertia);
+    let iw = T::diag_vec(inertia, &bk.omega_body);
+    let rot_bias = T::mat_t_vec(
+        &bk.e,
+        &(T::diag_vec(inertia, &bk.edot_rates) + bk.omega_body.cross(&iw)),
+    );
     (rot_block, rot_bias)
 }
 

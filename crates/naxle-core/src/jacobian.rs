@@ -27,7 +27,7 @@ use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3, Vector6};
 use num_traits::Zero;
 
 use crate::dual::{Dual, Real};
-use crate::dynamics::{add_point, body_solve, body_solve_rigid, body_terms, spring_state};
+use crate::dynamics::{add_wheel, body_solve, body_solve_rigid, body_terms, spring_state};
 use crate::error::{check_vec, NaxleError, Result};
 use crate::kinematics::{body_velocities, BodyKinematics, MountKinematics};
 use crate::model::Model;
@@ -46,16 +46,17 @@ const T_HEIGHT_RATE: usize = 15;
 const T_SPIN_RATE: usize = 16;
 const T_MOTOR_RATE: usize = 17;
 
-/// Workspace of [`jacobian_into`]: made once per model, reused.
+/// Workspace of the analytic Jacobians ([`jacobians_into`]): made once per model, reused, so
+/// that an evaluation allocates nothing.
 #[derive(Clone, Debug)]
-pub(crate) struct JacobianWork {
+pub struct JacobianWork {
     /// `∂f_b/∂(local tangent k)` of each wheel: `[wheel][k][row]`.
     local_f: Vec<[[f64; 6]; 6]>,
 }
 
 impl JacobianWork {
     /// A workspace for `model`.
-    pub(crate) fn new(model: &Model) -> JacobianWork {
+    pub fn new(model: &Model) -> JacobianWork {
         JacobianWork {
             local_f: vec![[[0.0; 6]; 6]; model.n_wheels],
         }
@@ -105,12 +106,14 @@ fn chain<const K: usize>(v: f64, slopes: [f64; K], inputs: [&D; K]) -> D {
     Dual { v, d }
 }
 
-/// Fills `jac` (row-major, `dim × dim`) with `∂g/∂y` and `jtau` (row-major, `dim × W`) with
+/// Writes into `jac` (row-major, `dim × dim`) `∂g/∂y` and into `jtau` (row-major, `dim × W`)
 /// `∂g/∂τ_cmd` of `g = (q', v')` over `y = (q, v)`, `dim = nq + nv`; with `energy`, also the rows
 /// of the power terms `(P_in, P_diss)` of the simulation state `y = (q, v, W_in, W_diss)` (its
 /// right-hand side, [`crate::simulate`]), `dim = nq + nv + 2` (their columns are zero). `tau_cmd`
-/// is the commanded input (through [`Model::delivered_torques`]). Inputs unchecked; returns
-/// false when the body block is not positive definite or a result is not finite.
+/// is the commanded input (through [`Model::delivered_torques`]). Only the entries of the
+/// model's sparsity pattern are written (`O(W)` of them, every one on each call): the caller
+/// zeroes the buffers once. Inputs unchecked; returns false when the body block is not positive
+/// definite or a result is not finite.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn jacobian_into(
     model: &Model,
@@ -127,11 +130,11 @@ pub(crate) fn jacobian_into(
     let (ql, vl) = (model.q_layout, model.v_layout);
     let dim = nq + nv + if energy { 2 } else { 0 };
     let jac = &mut jac[..dim * dim];
-    jac.fill(0.0);
-    if let Some(jt) = jtau.as_deref_mut() {
-        jt[..dim * w].fill(0.0);
-    }
     let (e_in, e_diss) = (nq + nv, nq + nv + 1);
+    if energy {
+        // The power rows accumulate over the wheels.
+        jac[e_in * dim..].fill(0.0);
+    }
     let g = model.gravity;
     let r = model.wheel_radius;
     let m_w = model.wheel_mass;
@@ -166,20 +169,19 @@ pub(crate) fn jacobian_into(
     let z = D::var(q[2], 2);
     let (x0, y0) = (D::var(q[0], 0), D::var(q[1], 1));
 
-    // Adds the derivatives of `d` to row `row` (wheel `j`'s local tangents to its columns).
-    let scatter = |jac: &mut [f64], row: usize, j: usize, d: &D| {
+    // Writes (or adds, with `add`) the derivatives of `d` to row `row`: the body tangents to
+    // the body's columns, wheel `j`'s local tangents to its columns.
+    let scatter = |jac: &mut [f64], row: usize, j: usize, d: &D, add: bool| {
         let base = row * dim;
         for (k, dk) in d.d.iter().enumerate() {
-            if *dk == 0.0 {
-                continue;
-            }
             let col = if k < T_HEIGHT {
                 body_column(model, k)
             } else {
                 local_column(model, j, k)
             };
             if let Some(col) = col {
-                jac[base + col] += dk;
+                let e = &mut jac[base + col];
+                *e = if add { *e + dk } else { *dk };
             }
         }
     };
@@ -255,40 +257,17 @@ pub(crate) fn jacobian_into(
         let force_y = chain(cp.contact.force_y, slopes(1), inputs);
         let moment = chain(cp.contact.rolling_moment, slopes(2), inputs);
 
-        // Generalized forces on the body (as in `dynamics::evaluate_impl`).
-        let along = force_x - gyro * eta_dot;
-        let across = force_y + gyro * rho_dot;
-        let lift = springs.lower_force + m_w * g;
-        let gx = c * along - s * across - lift * grad[0];
-        let gy = s * along + c * across - lift * grad[1];
-        if model.traction_at_mount {
-            let m_h = params.particle_mass + m_w;
-            let [ax, ay] = mk.accel_vp;
-            add_point(
-                &mut m,
-                &mut f,
-                m_h,
-                &mk.jac_angular,
-                gx - ax * m_h,
-                gy - ay * m_h,
-            );
-        } else {
-            let [ax, ay] = ck.accel_vp;
-            add_point(
-                &mut m,
-                &mut f,
-                m_w,
-                &ck.jac_angular,
-                gx - ax * m_w,
-                gy - ay * m_w,
-            );
-            let m_l = params.particle_mass;
-            let [ax, ay] = mk.accel_vp;
-            add_point(&mut m, &mut f, m_l, &mk.jac_angular, -ax * m_l, -ay * m_l);
-        }
-        f[2] += springs.upper_force;
-        f[3] += springs.upper_force * mk.height_grad[0];
-        f[4] += springs.upper_force * mk.height_grad[1];
+        add_wheel(
+            model,
+            j,
+            (&mut m, &mut f),
+            [force_x, force_y],
+            gyro,
+            (&mk, &ck),
+            &springs,
+            grad,
+            (c, s),
+        );
         for (k, col) in work.local_f[j].iter_mut().enumerate() {
             for (row, fr) in col.iter_mut().zip(&f) {
                 *row = fr.d[T_HEIGHT + k];
@@ -316,15 +295,15 @@ pub(crate) fn jacobian_into(
         let inv_motor = 1.0 / model.motor_inertia;
         let spin_acc = (moment - force_x * r - joint) * inv_spin;
         let motor_acc = (tau + joint) * inv_motor;
-        scatter(jac, nq + vl.spin + j, j, &spin_acc);
-        scatter(jac, nq + vl.motor + j, j, &motor_acc);
+        scatter(jac, nq + vl.spin + j, j, &spin_acc, false);
+        scatter(jac, nq + vl.motor + j, j, &motor_acc, false);
         if let Some(off) = vl.height {
             let h_acc = (springs.lower_force - springs.upper_force - params.particle_mass * g)
                 / params.particle_mass;
-            scatter(jac, nq + off + j, j, &h_acc);
+            scatter(jac, nq + off + j, j, &h_acc, false);
         }
-        scatter(jac, ql.eta + j, j, &eta_dot);
-        scatter(jac, ql.rho + j, j, &rho_dot);
+        scatter(jac, ql.eta + j, j, &eta_dot, false);
+        scatter(jac, ql.rho + j, j, &rho_dot, false);
         if let Some(jt) = jtau.as_deref_mut() {
             jt[(nq + vl.motor + j) * w + j] = dtau_cmd * inv_motor;
             if energy {
@@ -338,8 +317,8 @@ pub(crate) fn jacobian_into(
             let damping = springs.upper_rate * springs.upper_rate * params.upper_damping
                 + springs.lower_rate * springs.lower_rate * params.lower_damping
                 + e_dot * e_dot * model.motor_damping;
-            scatter(jac, e_in, j, &input);
-            scatter(jac, e_diss, j, &(damping - traction - rolling));
+            scatter(jac, e_in, j, &input, true);
+            scatter(jac, e_diss, j, &(damping - traction - rolling), true);
         }
     }
 
@@ -432,9 +411,7 @@ impl BodyFactor {
     fn new(m: &[[f64; 6]; 6], rows: &[usize]) -> Option<BodyFactor> {
         let sym = |a: usize, b: usize| if b <= a { m[a][b] } else { m[b][a] };
         if rows.len() == 6 {
-            Matrix6::from_fn(sym)
-                .cholesky()
-                .map(BodyFactor::Full)
+            Matrix6::from_fn(sym).cholesky().map(BodyFactor::Full)
         } else {
             Matrix3::from_fn(|a, b| sym(rows[a], rows[b]))
                 .cholesky()
@@ -478,6 +455,56 @@ pub struct Jacobians {
     pub dvdot_dtau: DMatrix<f64>,
 }
 
+/// [`jacobians`] without allocating: `∂(q', v')/∂(q, v)` into `jac` (row-major, `(nq + nv)²`,
+/// rows and columns in the order of `x = (q, v)`, as [`crate::linearize`]'s `A`) and `∂(q',
+/// v')/∂τ` into `jtau` (row-major, `(nq + nv) × W`), with the workspace `work` made for `model`.
+/// Only the `O(W)` entries of the model's sparsity pattern are written, all of them on every call:
+/// zero the buffers once before the first call (the other entries are structurally zero).
+///
+/// # Errors
+/// As [`jacobians`]; [`NaxleError::DimensionMismatch`] naming `jac`, `jtau` or `work` for buffers
+/// of the wrong size.
+#[allow(clippy::too_many_arguments)]
+pub fn jacobians_into(
+    model: &Model,
+    world: &World,
+    q: &[f64],
+    v: &[f64],
+    tau: &[f64],
+    work: &mut JacobianWork,
+    jac: &mut [f64],
+    jtau: &mut [f64],
+) -> Result<()> {
+    let (nq, nv, w) = (model.nq, model.nv, model.n_wheels);
+    check_vec("q", q, nq)?;
+    check_vec("v", v, nv)?;
+    check_vec("tau", tau, w)?;
+    world.check_model(model)?;
+    let n = nq + nv;
+    for (what, len, want) in [
+        ("jac", jac.len(), n * n),
+        ("jtau", jtau.len(), n * w),
+        ("work (made for another model)", work.local_f.len(), w),
+    ] {
+        if len != want {
+            return Err(NaxleError::DimensionMismatch {
+                what: what.into(),
+                expected: want,
+                found: len,
+            });
+        }
+    }
+    if !jacobian_into(model, world, q, v, tau, work, jac, Some(jtau), false) {
+        return Err(NaxleError::Numerical {
+            what: "analytic Jacobian".into(),
+            reason: "the reduced mass matrix is not positive definite or a derivative is not \
+                     finite"
+                .into(),
+        });
+    }
+    Ok(())
+}
+
 /// The analytic Jacobians of the right-hand side at `(q, v)` (sizes `nq`, `nv`) with the motor
 /// inputs `tau` (size `W`) in `world`: `∂q'/∂q`, `∂q'/∂v`, `∂v'/∂q`, `∂v'/∂v` and `∂v'/∂τ`, in the
 /// orders of [`crate::QLayout`] and [`crate::VLayout`]. Exact to round-off; at a kink of the
@@ -497,32 +524,15 @@ pub fn jacobians(
     tau: &[f64],
 ) -> Result<Jacobians> {
     let (nq, nv, w) = (model.nq, model.nv, model.n_wheels);
+    let n = nq + nv;
+    // Sizes checked before allocating.
     check_vec("q", q, nq)?;
     check_vec("v", v, nv)?;
     check_vec("tau", tau, w)?;
-    world.check_model(model)?;
-    let n = nq + nv;
     let mut work = JacobianWork::new(model);
     let mut jac = vec![0.0; n * n];
     let mut jtau = vec![0.0; n * w];
-    if !jacobian_into(
-        model,
-        world,
-        q,
-        v,
-        tau,
-        &mut work,
-        &mut jac,
-        Some(&mut jtau),
-        false,
-    ) {
-        return Err(NaxleError::Numerical {
-            what: "analytic Jacobian".into(),
-            reason: "the reduced mass matrix is not positive definite or a derivative is not \
-                     finite"
-                .into(),
-        });
-    }
+    jacobians_into(model, world, q, v, tau, &mut work, &mut jac, &mut jtau)?;
     let block = |r0: usize, nr: usize, c0: usize, nc: usize| {
         DMatrix::from_fn(nr, nc, |i, k| jac[(r0 + i) * n + c0 + k])
     };

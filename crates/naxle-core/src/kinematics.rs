@@ -61,7 +61,7 @@ impl<T: Real> BodyKinematics<T> {
         let (zero, one) = (T::zero(), T::one());
         let e = Matrix3::new(one, zero, -st, zero, cf, sf * ct, zero, -sf, cf * ct);
         let rates = Vector3::new(vb[3], vb[4], vb[5]);
-        let omega_body = e * rates;
+        let omega_body = T::mat_vec(&e, &rates);
         let (fd, td, pd) = (vb[3], vb[4], vb[5]);
         let edot_rates = Vector3::new(
             -ct * td * pd,
@@ -76,9 +76,9 @@ impl<T: Real> BodyKinematics<T> {
             rot,
             e,
             omega_body,
-            omega_world: rot * omega_body,
+            omega_world: T::mat_vec(&rot, &omega_body),
             edot_rates,
-            alpha_world: rot * edot_rates,
+            alpha_world: T::mat_vec(&rot, &edot_rates),
         }
     }
 }
@@ -119,8 +119,7 @@ impl<T: Real> MountKinematics<T> {
     /// Kinematics of the body-frame point `a`, the body's centre at height `z`.
     #[inline(always)]
     pub(crate) fn at(z: T, bk: &BodyKinematics<T>, a: &Vector3<f64>) -> MountKinematics<T> {
-        let a = a.map(T::cst);
-        let p = bk.rot * a;
+        let p = T::mat_vec_const(&bk.rot, a);
         let w = bk.omega_world;
         let wxp = w.cross(&p);
         let vx = bk.vb[0] + wxp.x;

@@ -61,7 +61,7 @@ pub use energy::{
 };
 pub use equilibrium::equilibrium;
 pub use error::{NaxleError, Result};
-pub use jacobian::{jacobians, Jacobians};
+pub use jacobian::{jacobians, jacobians_into, JacobianWork, Jacobians};
 pub use linearize::{linearize, rk4_stability_limit, rk4_warning, Linearization, StabilityLimit};
 pub use model::{DcMotor, Model, MotorLimits, QLayout, VLayout, WheelParams};
 pub use outputs::{Quantity, WheelOutputs, WHEEL_QUANTITY_COUNT};

@@ -320,3 +320,54 @@ fn structure_and_errors() {
     let msg = bad(jacobians(&model, &world, &q, &v, &tau[1..]).unwrap_err());
     assert!(msg.contains("tau"), "{msg}");
 }
+
+/// `jacobians_into` with buffers reused across states (only the sparsity pattern is written)
+/// equals `jacobians` at each state, bit for bit; wrong buffers are named.
+#[test]
+fn reused_buffers_equal_fresh_ones() {
+    let terrain = test_terrain();
+    for name in ["paper", "paper_rigid", "six_wheel"] {
+        let model = Model::preset(name).unwrap();
+        let world = World::new(Surface::preset("dry_asphalt").unwrap(), {
+            if model.rigid {
+                naxle_core::Terrain::flat()
+            } else {
+                terrain.clone()
+            }
+        });
+        let (n, w) = (model.nq + model.nv, model.n_wheels);
+        let mut work = naxle_core::JacobianWork::new(&model);
+        let (mut a, mut b) = (vec![0.0; n * n], vec![0.0; n * w]);
+        let mut rng = Rng::new(11);
+        for _ in 0..4 {
+            let (q, v) = random_state(&mut rng, &model);
+            let tau = random_tau(&mut rng, &model);
+            naxle_core::jacobians_into(&model, &world, &q, &v, &tau, &mut work, &mut a, &mut b)
+                .unwrap();
+            let (fa, fb) = assemble(&model, &jac(&model, &world, &q, &v, &tau));
+            for r in 0..n {
+                for c in 0..n {
+                    assert_eq!(a[r * n + c], fa[(r, c)], "{name}: A[{r}, {c}]");
+                }
+                for c in 0..w {
+                    assert_eq!(b[r * w + c], fb[(r, c)], "{name}: B[{r}, {c}]");
+                }
+            }
+        }
+        let (q, v) = random_state(&mut rng, &model);
+        let tau = random_tau(&mut rng, &model);
+        let err = naxle_core::jacobians_into(
+            &model,
+            &world,
+            &q,
+            &v,
+            &tau,
+            &mut work,
+            &mut a[1..],
+            &mut b,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("jac"), "{err}");
+    }
+}

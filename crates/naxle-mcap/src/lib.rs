@@ -23,6 +23,17 @@
 //! | `/naxle/trail`  | `foxglove.SceneUpdate`     | ≤ 50 Hz: one more segment of the path of `G` |
 //! | `/naxle/forces` | `foxglove.SceneUpdate`     | ≤ 50 Hz, with [`RecordOptions::forces`]: traction arrows |
 //! | `/terrain`      | `foxglove.SceneUpdate`     | 1 per run                                    |
+//! | `/naxle/sensors/<name>` | `naxle.<Kind>Measurement` | 1 per measurement of the sensor, at its time |
+//! | `/naxle/sensors/<name>/pose`, `/truth_pose` | `foxglove.PoseInFrame` | odometry: 1 per measurement |
+//!
+//! The sensor topics exist in a recording with sensors ([`McapRecorder::create_with_sensors`],
+//! [`write_run`]): one per sensor, its message built from the kind's channels
+//! ([`naxle_core::SensorKind::channels`]): `timestamp`, `t` (the measurement time), `truth` (a
+//! nested message with the ground truth of every channel), then one field per channel named as
+//! the channel (`double` for width 1, packed `repeated double` otherwise). An odometry's pose and
+//! true pose are also drawn as `foxglove.PoseInFrame` in `world` (at `z = 0`). The metadata's
+//! `sensors` lists `name`, `kind`, `rate` and `topic` of each; [`Recording::sensors`] reads
+//! them back.
 //!
 //! The wheel frame `wheel_j` sits at the wheel centre of MODEL.md v2 §3: horizontally at the
 //! contact point `C_j = r_G + R c_j`, vertically at `r + f_j` in the world, `f_j` the terrain
@@ -76,6 +87,7 @@ mod messages;
 mod patches;
 mod proto;
 mod reader;
+mod sensors;
 mod terrain;
 mod writer;
 
@@ -83,9 +95,10 @@ pub use figures::Figures;
 pub use info::{input_json, schedule_json, RunInfo, ScenarioFile};
 pub use live::LiveOptions;
 pub use reader::{read_recording, visit_messages, Recording, TopicInfo, MAX_RECORD_BYTES};
+pub use sensors::SENSOR_TOPIC_PREFIX;
 pub use writer::{
-    temporary_path, write_trajectory, write_trajectory_with, McapRecorder, OutputFile,
-    RecordOptions, TimeBase, VIEWER_PERIOD_NS,
+    temporary_path, write_run, write_trajectory, write_trajectory_with, FinishedRun, McapRecorder,
+    OutputFile, RecordOptions, TimeBase, VIEWER_PERIOD_NS,
 };
 
 /// The per-sample topics of a recording, in the order they are written for one sample (the

@@ -166,6 +166,8 @@ pub(crate) struct SampleRecord {
     pub input_work: f64,
     pub dissipated: f64,
     pub balance_residual: f64,
+    /// The sensor measurements taken at this sample (`/naxle/sensors/<name>`).
+    pub sensors: crate::sensors::Measurements,
 }
 
 impl SampleRecord {

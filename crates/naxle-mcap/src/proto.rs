@@ -11,7 +11,7 @@
 
 use std::sync::OnceLock;
 
-use naxle_core::WheelOutputs;
+use naxle_core::{ChannelWidth, SensorKind, WheelOutputs};
 use prost::encoding::{decode_key, decode_varint, encode_key, encode_varint, WireType};
 use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
@@ -36,13 +36,15 @@ pub(crate) enum Kind {
     Stamp,
     /// `repeated` of the nested message `nested[k]` of the spec.
     Messages(usize),
+    /// The nested message `nested[k]` of the spec (one, not repeated).
+    Message(usize),
 }
 
 /// One message: its name and its fields in field-number order.
 #[derive(Clone, Debug)]
 pub(crate) struct Spec {
     /// Message name (without the package).
-    pub name: &'static str,
+    pub name: String,
     /// `(name, kind)`; field number = position + 1.
     pub fields: Vec<(String, Kind)>,
     /// Nested message types.
@@ -115,7 +117,7 @@ fn doubles(names: &[&str]) -> Vec<(String, Kind)> {
 pub(crate) fn state() -> &'static Spec {
     static S: OnceLock<Spec> = OnceLock::new();
     S.get_or_init(|| Spec {
-        name: "State",
+        name: "State".into(),
         fields: with_head(fields(&[
             ("q", Kind::Doubles),
             ("v", Kind::Doubles),
@@ -129,7 +131,7 @@ pub(crate) fn state() -> &'static Spec {
 pub(crate) fn body() -> &'static Spec {
     static S: OnceLock<Spec> = OnceLock::new();
     S.get_or_init(|| Spec {
-        name: "Body",
+        name: "Body".into(),
         fields: with_head(doubles(&BODY_FIELDS)),
         nested: vec![],
     })
@@ -151,10 +153,10 @@ pub(crate) fn wheels() -> &'static Spec {
                 .map(|q| (q.name.to_string(), Kind::Double)),
         );
         Spec {
-            name: "Wheels",
+            name: "Wheels".into(),
             fields: with_head(fields(&[("wheels", Kind::Messages(0))])),
             nested: vec![Spec {
-                name: "Wheel",
+                name: "Wheel".into(),
                 fields: wheel,
                 nested: vec![],
             }],
@@ -166,17 +168,84 @@ pub(crate) fn wheels() -> &'static Spec {
 pub(crate) fn energy() -> &'static Spec {
     static S: OnceLock<Spec> = OnceLock::new();
     S.get_or_init(|| Spec {
-        name: "Energy",
+        name: "Energy".into(),
         fields: with_head(doubles(&ENERGY_FIELDS)),
         nested: vec![],
     })
 }
 
-/// The spec of the naxle message named `name` (`naxle.State`, …).
+/// The message of a measurement of a sensor of `kind` (`naxle.ImuMeasurement`, …), derived
+/// from [`SensorKind::channels`], the one list of a kind's channels: `timestamp`, `t`, `truth`
+/// (a nested `Truth` with the same channel fields, the ground truth), then one field per
+/// channel, named as the channel (`double` for a channel of width 1, packed `repeated double`
+/// otherwise). A channel appended to a kind is appended to both messages, so the numbers keep
+/// their meaning.
+pub(crate) fn sensor(kind: SensorKind) -> &'static Spec {
+    static S: OnceLock<Vec<Spec>> = OnceLock::new();
+    let all = S.get_or_init(|| {
+        SensorKind::ALL
+            .iter()
+            .map(|&kind| {
+                let channels: Vec<(String, Kind)> = kind
+                    .channels()
+                    .iter()
+                    .map(|c| {
+                        let k = if c.width == ChannelWidth::Fixed(1) {
+                            Kind::Double
+                        } else {
+                            Kind::Doubles
+                        };
+                        (c.name.to_string(), k)
+                    })
+                    .collect();
+                let mut fields = with_head([("truth".to_string(), Kind::Message(0))]);
+                fields.extend(channels.iter().cloned());
+                Spec {
+                    name: sensor_message_name(kind),
+                    fields,
+                    nested: vec![Spec {
+                        name: "Truth".into(),
+                        fields: channels,
+                        nested: vec![],
+                    }],
+                }
+            })
+            .collect()
+    });
+    let k = SensorKind::ALL.iter().position(|&k| k == kind).unwrap_or(0);
+    &all[k]
+}
+
+/// `ImuMeasurement`, `MotorTorqueMeasurement`, …: the kind's name in CamelCase.
+fn sensor_message_name(kind: SensorKind) -> String {
+    let mut name: String = kind
+        .name()
+        .split('_')
+        .map(|part| {
+            let mut chars = part.chars();
+            chars.next().map_or_else(String::new, |first| {
+                first.to_ascii_uppercase().to_string() + chars.as_str()
+            })
+        })
+        .collect();
+    name.push_str("Measurement");
+    name
+}
+
+/// The sensor kind whose measurement message is named `name` (`naxle.ImuMeasurement`, …).
+pub(crate) fn sensor_kind_of_schema(name: &str) -> Option<SensorKind> {
+    let short = name.strip_prefix("naxle.")?;
+    SensorKind::ALL
+        .into_iter()
+        .find(|&k| sensor(k).name == short)
+}
+
+/// The spec of the naxle message named `name` (`naxle.State`, …, `naxle.ImuMeasurement`, …).
 pub(crate) fn by_schema_name(name: &str) -> Option<&'static Spec> {
     let short = name.strip_prefix("naxle.")?;
     [state(), body(), wheels(), energy()]
         .into_iter()
+        .chain(SensorKind::ALL.into_iter().map(sensor))
         .find(|s| s.name == short)
 }
 
@@ -200,7 +269,7 @@ fn timestamp_file() -> FileDescriptorProto {
 fn descriptor(spec: &Spec, scope: &str) -> DescriptorProto {
     let full = format!("{scope}.{}", spec.name);
     DescriptorProto {
-        name: Some(spec.name.to_string()),
+        name: Some(spec.name.clone()),
         field: spec
             .fields
             .iter()
@@ -219,6 +288,11 @@ fn descriptor(spec: &Spec, scope: &str) -> DescriptorProto {
                     Kind::Messages(n) => (
                         Type::Message,
                         Label::Repeated,
+                        Some(format!("{full}.{}", spec.nested[*n].name)),
+                    ),
+                    Kind::Message(n) => (
+                        Type::Message,
+                        Label::Optional,
                         Some(format!("{full}.{}", spec.nested[*n].name)),
                     ),
                 };
@@ -316,6 +390,8 @@ pub(crate) fn decode(spec: &Spec, mut data: &[u8]) -> Result<Value, String> {
             Kind::Str => Value::String(String::new()),
             Kind::Stamp => serde_json::json!({ "sec": 0, "nsec": 0 }),
             Kind::Doubles | Kind::Messages(_) => Value::Array(Vec::new()),
+            // The nested message's defaults (decoding nothing cannot fail).
+            Kind::Message(n) => decode(&spec.nested[*n], &[]).unwrap_or(Value::Null),
         })
         .collect();
     let err = |e: prost::DecodeError| e.to_string();
@@ -411,6 +487,10 @@ pub(crate) fn decode(spec: &Spec, mut data: &[u8]) -> Result<Value, String> {
                 if let Value::Array(a) = &mut out[k] {
                     a.push(inner);
                 }
+            }
+            (Kind::Message(n), WireType::LengthDelimited) => {
+                let body = delimited(&mut data)?;
+                out[k] = decode(&spec.nested[n], body)?;
             }
             _ => return Err(mismatch()),
         }

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use mcap::Summary;
-use naxle_core::{Trajectory, WheelOutputs};
+use naxle_core::{ChannelWidth, SensorKind, SensorLog, Trajectory, WheelOutputs, MAX_SENSORS};
 use serde::Deserialize;
 use serde_json::Value;
 
@@ -46,6 +46,10 @@ pub struct Recording {
     pub v_names: Vec<String>,
     /// Energy-balance residual, `T`.
     pub balance_residual: Vec<f64>,
+    /// The logs of the sensors of the metadata's `sensors`, read from their topics
+    /// `/naxle/sensors/<name>` (measurements and ground truth, NaN where the file has NaN);
+    /// empty for a file without sensors.
+    pub sensors: Vec<SensorLog>,
     /// Every channel with its message count, in channel-id order.
     pub topics: Vec<TopicInfo>,
     /// Attachments (the scenario file, when the run had one).
@@ -213,6 +217,13 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
     };
     rec.q_names = names("q_names", t.nq)?;
     rec.v_names = names("v_names", t.nv)?;
+    let n_wheels = t.n_wheels;
+    let mut sensors = sensor_logs(&rec.metadata, n_wheels).map_err(format)?;
+    let sensor_topics: BTreeMap<String, usize> = sensors
+        .iter()
+        .enumerate()
+        .map(|(i, (topic, _))| (topic.clone(), i))
+        .collect();
 
     for ai in &summary.attachment_indexes {
         check_index(&bytes, ai.offset, ai.length, ATTACHMENT).map_err(format)?;
@@ -293,6 +304,24 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
                     }
                 }
             }
+            topic if sensor_topics.contains_key(topic) => {
+                let Some((_, log)) = sensor_topics.get(topic).and_then(|&i| sensors.get_mut(i))
+                else {
+                    return Ok(());
+                };
+                let expected = crate::proto::sensor(log.kind);
+                if crate::proto::sensor_kind_of_schema(m.schema) != Some(log.kind) {
+                    return Err(format(format!(
+                        "{topic} has the schema `{}`; the sensor `{}` of kind `{}` needs \
+                         `naxle.{}`",
+                        m.schema,
+                        log.name,
+                        log.kind.name(),
+                        expected.name
+                    )));
+                }
+                push_measurement(log, &value()?).map_err(bad)?;
+            }
             _ => {}
         }
         Ok(())
@@ -311,6 +340,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         }
     }
     rec.balance_residual = balance_residual;
+    rec.sensors = sensors.into_iter().map(|(_, log)| log).collect();
     let mut ids: Vec<_> = summary.channels.keys().copied().collect();
     ids.sort_unstable();
     for id in ids {
@@ -337,6 +367,96 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         (first, last)
     };
     Ok(rec)
+}
+
+/// The empty logs of the sensors the metadata lists (`sensors`: name, kind, topic), with the
+/// topic of each; none when the metadata has no `sensors`.
+fn sensor_logs(metadata: &Value, n_wheels: usize) -> Result<Vec<(String, SensorLog)>, String> {
+    let list = match &metadata["sensors"] {
+        Value::Null => return Ok(Vec::new()),
+        Value::Array(list) if list.len() <= MAX_SENSORS => list,
+        _ => {
+            return Err(format!(
+                "metadata `{METADATA_NAME}`: `sensors` is not a list of at most {MAX_SENSORS} \
+                 sensors"
+            ))
+        }
+    };
+    let mut out: Vec<(String, SensorLog)> = Vec::with_capacity(list.len());
+    for (i, entry) in list.iter().enumerate() {
+        let bad = |what: &str| format!("metadata `{METADATA_NAME}`: `sensors[{i}]` {what}");
+        let name = entry["name"]
+            .as_str()
+            .filter(|n| !n.is_empty())
+            .ok_or_else(|| bad("has no `name`"))?;
+        let kind = entry["kind"]
+            .as_str()
+            .and_then(|k| SensorKind::ALL.into_iter().find(|x| x.name() == k))
+            .ok_or_else(|| bad("has no known `kind`"))?;
+        let topic = match &entry["topic"] {
+            Value::Null => crate::sensors::topic(name),
+            Value::String(t) => t.clone(),
+            _ => return Err(bad("has a `topic` that is not a string")),
+        };
+        if out.iter().any(|(t, l)| *t == topic || l.name == name) {
+            return Err(bad("repeats the name or topic of another sensor"));
+        }
+        let widths: Vec<usize> = kind
+            .channels()
+            .iter()
+            .map(|c| match c.width {
+                ChannelWidth::Fixed(n) => n,
+                ChannelWidth::PerWheel => n_wheels,
+            })
+            .collect();
+        let channels = widths.len();
+        out.push((
+            topic,
+            SensorLog {
+                name: name.to_string(),
+                kind,
+                widths,
+                t: Vec::new(),
+                values: vec![Vec::new(); channels],
+                truth: vec![Vec::new(); channels],
+            },
+        ));
+    }
+    Ok(out)
+}
+
+/// Appends the measurement `m` (a decoded sensor message) to `log`: every channel with its
+/// width, in the message and in its `truth`.
+fn push_measurement(log: &mut SensorLog, m: &Value) -> Result<(), String> {
+    fn values(v: &Value, w: usize, what: &str) -> Result<Vec<f64>, String> {
+        let xs: Vec<f64> = match v {
+            Value::Array(a) => a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect(),
+            Value::Null => vec![f64::NAN],
+            x => vec![x
+                .as_f64()
+                .ok_or_else(|| format!("`{what}` is not a number"))?],
+        };
+        if xs.len() == w {
+            Ok(xs)
+        } else {
+            Err(format!("`{what}` has {} values; expected {w}", xs.len()))
+        }
+    }
+    let t = m["t"].as_f64().unwrap_or(f64::NAN);
+    let truth = &m["truth"];
+    let mut rows = Vec::with_capacity(log.widths.len());
+    for (c, channel) in log.kind.channels().iter().enumerate() {
+        let w = log.widths[c];
+        let value = values(&m[channel.name], w, channel.name)?;
+        let exact = values(&truth[channel.name], w, &format!("truth.{}", channel.name))?;
+        rows.push((value, exact));
+    }
+    log.t.push(t);
+    for (c, (value, exact)) in rows.into_iter().enumerate() {
+        log.values[c].extend(value);
+        log.truth[c].extend(exact);
+    }
+    Ok(())
 }
 
 /// Calls `f(topic, log_time_ns, message)` for every message of the file, in file order, with
@@ -630,6 +750,7 @@ impl Message<'_> {
                         fox::<foxglove::messages::FrameTransforms>(self.data)
                     }
                     "foxglove.SceneUpdate" => fox::<foxglove::messages::SceneUpdate>(self.data),
+                    "foxglove.PoseInFrame" => fox::<foxglove::messages::PoseInFrame>(self.data),
                     _ => Ok(None),
                 }
             }

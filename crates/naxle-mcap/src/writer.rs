@@ -15,8 +15,8 @@ use foxglove::messages::{FrameTransforms, SceneUpdate};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions};
 use naxle_core::{
-    Model, RunSummary, Sample, SampleObserver, SurfacePatches, Terrain, TractionPoint, Trajectory,
-    World,
+    Model, RunSummary, Sample, SampleObserver, SensorLog, SensorSuite, SurfacePatches, Terrain,
+    TractionPoint, Trajectory, World,
 };
 use serde_json::{json, Value};
 
@@ -26,6 +26,7 @@ use crate::live::{LiveOptions, LiveServer};
 use crate::messages::{self, Encoder, Geometry, SampleRecord};
 use crate::patches::patch_entities;
 use crate::proto;
+use crate::sensors::{sensor_topics, Feed, Layout, SensorEncoder};
 use crate::terrain::{terrain_update, PathBounds};
 use crate::{
     time_ns, McapError, ERROR_METADATA_NAME, FORMAT_VERSION, METADATA_NAME, MODEL_VERSION,
@@ -203,6 +204,10 @@ pub struct McapRecorder {
     surface_labels: Vec<String>,
     patch_count: usize,
     traction_point: TractionPoint,
+    /// The sensors recorded, when there are any: where their measurements come from, and their
+    /// layouts (the metadata's `sensors`).
+    feed: Option<Feed>,
+    sensor_layouts: Vec<Layout>,
     failure: Option<McapError>,
     info: RunInfo,
     options: RecordOptions,
@@ -371,7 +376,32 @@ impl McapRecorder {
         info: RunInfo,
         options: RecordOptions,
     ) -> Result<McapRecorder, McapError> {
-        McapRecorder::create_inner(Some(path.as_ref()), model, world, info, options)
+        McapRecorder::create_inner(Some(path.as_ref()), model, world, info, options, None)
+    }
+
+    /// [`McapRecorder::create_with`], recording the measurements of `sensors` too: the
+    /// recorder resets the suite and feeds it every sample it records, and writes each
+    /// measurement, with its ground truth, on `/naxle/sensors/<name>` at the measurement's time
+    /// (an odometry also on `/naxle/sensors/<name>/pose` and `/truth_pose`, as
+    /// `foxglove.PoseInFrame`); the metadata's `sensors` lists them. The measurements equal,
+    /// bit for bit, those of [`naxle_core::simulate_with_sensors`] with the same suite (and
+    /// seed) on the same run. The suite's periods should be multiples of the output grid
+    /// ([`SensorSuite::check_grid`] with `solver.dt_out`), as for a run in memory.
+    ///
+    /// # Errors
+    /// Those of [`McapRecorder::create_with`]; [`McapError::Invalid`] when the suite is for a
+    /// model with another number of wheels.
+    pub fn create_with_sensors(
+        path: impl AsRef<Path>,
+        model: &Model,
+        world: &World,
+        info: RunInfo,
+        options: RecordOptions,
+        sensors: SensorSuite,
+    ) -> Result<McapRecorder, McapError> {
+        let feed = Feed::suite(sensors);
+        check_layouts(&feed.layouts(), model)?;
+        McapRecorder::create_inner(Some(path.as_ref()), model, world, info, options, Some(feed))
     }
 
     /// A recorder without a file: the live view alone ([`RecordOptions::live`] must be set),
@@ -381,6 +411,28 @@ impl McapRecorder {
         model: &Model,
         world: &World,
         options: RecordOptions,
+    ) -> Result<McapRecorder, McapError> {
+        McapRecorder::live_only_with(model, world, options, None)
+    }
+
+    /// [`McapRecorder::live_only`] serving the measurements of `sensors` too, on the topics of
+    /// [`McapRecorder::create_with_sensors`].
+    pub fn live_only_with_sensors(
+        model: &Model,
+        world: &World,
+        options: RecordOptions,
+        sensors: SensorSuite,
+    ) -> Result<McapRecorder, McapError> {
+        let feed = Feed::suite(sensors);
+        check_layouts(&feed.layouts(), model)?;
+        McapRecorder::live_only_with(model, world, options, Some(feed))
+    }
+
+    fn live_only_with(
+        model: &Model,
+        world: &World,
+        options: RecordOptions,
+        feed: Option<Feed>,
     ) -> Result<McapRecorder, McapError> {
         if options.live.is_none() {
             return Err(McapError::Invalid(
@@ -398,7 +450,7 @@ impl McapRecorder {
             initial: Value::Null,
             scenario_file: None,
         };
-        McapRecorder::create_inner(None, model, world, info, options)
+        McapRecorder::create_inner(None, model, world, info, options, feed)
     }
 
     fn create_inner(
@@ -407,12 +459,17 @@ impl McapRecorder {
         world: &World,
         info: RunInfo,
         options: RecordOptions,
+        feed: Option<Feed>,
     ) -> Result<McapRecorder, McapError> {
         options.check()?;
+        // An empty suite (or no logs) records nothing of sensors.
+        let feed = feed.filter(|f| !f.layouts().is_empty());
+        let sensor_layouts = feed.as_ref().map(Feed::layouts).unwrap_or_default();
+        let extra = sensor_topics(&sensor_layouts);
         let shown = path.map_or_else(|| "the live view".into(), |p| p.display().to_string());
         let mcap_err = |source| McapError::from_mcap(shown.clone(), source);
-        let mut channels = [0u16; CHANNELS];
-        let mut declared = Vec::with_capacity(CHANNELS);
+        let mut channels = vec![0u16; CHANNELS + extra.len()];
+        let mut declared = Vec::with_capacity(CHANNELS + extra.len());
         let mut writer = None;
         if let Some(path) = path {
             let file = OutputFile::create(path).map_err(|source| McapError::Io {
@@ -441,11 +498,20 @@ impl McapRecorder {
                     .add_channel(schema_id, topic, "protobuf", &BTreeMap::new())
                     .map_err(mcap_err)?;
             }
+            for (k, (topic, name, data)) in extra.iter().enumerate() {
+                let schema_id = w.add_schema(name, "protobuf", data).map_err(mcap_err)?;
+                channels[CHANNELS + k] = w
+                    .add_channel(schema_id, topic, "protobuf", &BTreeMap::new())
+                    .map_err(mcap_err)?;
+            }
             writer = Some(w);
         }
         for (k, topic) in CHANNEL_TOPICS.iter().enumerate() {
             let (name, data) = channel_schema(k);
             declared.push((*topic, name, data));
+        }
+        for (topic, name, data) in &extra {
+            declared.push((topic.as_str(), name.clone(), data.clone()));
         }
         let live = match &options.live {
             Some(l) => Some(LiveServer::start(l, &declared)?),
@@ -467,6 +533,7 @@ impl McapRecorder {
                 live,
             },
             encoder: Encoder::new(&geometry),
+            sensors: SensorEncoder::new(sensor_layouts.clone()),
             geometry,
             forces: options.forces,
             force_scale: messages::force_scale(weight),
@@ -516,6 +583,8 @@ impl McapRecorder {
             surface_labels: world.surface_labels(),
             patch_count: world.patches.len(),
             traction_point: model.config().traction_point,
+            feed,
+            sensor_layouts,
             failure: None,
             info,
             options,
@@ -594,7 +663,11 @@ impl McapRecorder {
         if self.filled == self.batch.len() {
             self.batch.push(SampleRecord::default());
         }
-        self.batch[self.filled].fill(ns, s, self.figures.initial_energy);
+        let record = &mut self.batch[self.filled];
+        record.fill(ns, s, self.figures.initial_energy);
+        if let Some(feed) = &mut self.feed {
+            feed.sample(s, ns, self.offset_ns, &mut record.sensors);
+        }
         self.filled += 1;
         if self.filled == BATCH {
             self.send_batch()
@@ -718,6 +791,10 @@ impl McapRecorder {
         put("q_names", json!(self.q_names));
         put("v_names", json!(self.v_names));
         put(
+            "sensors",
+            Value::Array(self.sensor_layouts.iter().map(Layout::metadata).collect()),
+        );
+        put(
             "stats",
             serde_json::to_value(summary.stats).unwrap_or(Value::Null),
         );
@@ -779,7 +856,8 @@ struct Output {
     /// The file (`None` for [`McapRecorder::live_only`]).
     writer: Option<mcap::Writer<BufWriter<OutputFile>>>,
     path: String,
-    channels: [u16; CHANNELS],
+    /// The channel ids: those of [`Ch`], then the sensor topics.
+    channels: Vec<u16>,
     sequence: u32,
     /// The live view, when there is one: it gets every message the file gets.
     live: Option<LiveServer>,
@@ -792,11 +870,19 @@ impl Output {
 
     /// Writes one message of channel `ch` at `ns` (and sends it to the live view).
     fn put(&mut self, ch: Ch, ns: u64, data: &[u8]) -> Result<(), McapError> {
+        self.put_at(ch as usize, ns, data)
+    }
+
+    /// Writes one message of channel number `k` (those of [`Ch`], then the sensor topics).
+    fn put_at(&mut self, k: usize, ns: u64, data: &[u8]) -> Result<(), McapError> {
         if let Some(live) = &self.live {
-            live.log(ch as usize, ns, data);
+            live.log(k, ns, data);
         }
+        let Some(&channel_id) = self.channels.get(k) else {
+            return Ok(());
+        };
         let header = MessageHeader {
-            channel_id: self.channels[ch as usize],
+            channel_id,
             sequence: self.sequence,
             log_time: ns,
             publish_time: ns,
@@ -822,6 +908,8 @@ struct Sink {
     out: Output,
     geometry: Geometry,
     encoder: Encoder,
+    /// Encodes the sensor measurements.
+    sensors: SensorEncoder,
     forces: bool,
     force_scale: f64,
     /// Log time of the next viewer update.
@@ -894,6 +982,10 @@ impl Sink {
         out.put(Ch::Wheels, ns, enc.wheels(g, r))?;
         out.put(Ch::Energy, ns, enc.energy(r))?;
         out.put(Ch::Tf, ns, enc.transforms(g, r))?;
+        if !r.sensors.sensor.is_empty() {
+            self.sensors
+                .encode(&r.sensors, |k, ns, data| out.put_at(CHANNELS + k, ns, data))?;
+        }
         if !self.scene_written {
             self.scene_written = true;
             let mut scene = messages::scene(&self.geometry, ns);
@@ -1064,15 +1156,125 @@ pub fn write_trajectory_with(
     summary: &RunSummary,
     options: RecordOptions,
 ) -> Result<PathBuf, McapError> {
+    write_run(
+        path,
+        model,
+        world,
+        info,
+        FinishedRun {
+            trajectory,
+            summary,
+            sensors: &[],
+            sensor_configs: &[],
+        },
+        options,
+    )
+}
+
+/// A finished run to write with [`write_run`]: its trajectory, how it ended, and the logs of
+/// its sensors (none: no sensor topic), with their configurations where they are known (the
+/// metadata's `rate` of each sensor; `null` for a log without one).
+#[derive(Clone, Copy, Debug)]
+pub struct FinishedRun<'a> {
+    /// The samples.
+    pub trajectory: &'a Trajectory,
+    /// How the run ended (statistics, error).
+    pub summary: &'a RunSummary,
+    /// The sensor logs ([`naxle_core::SimOutput::sensors`]).
+    pub sensors: &'a [SensorLog],
+    /// The sensors' configurations (may be empty).
+    pub sensor_configs: &'a [naxle_core::SensorConfig],
+}
+
+/// [`write_trajectory_with`] for a run with sensors: the trajectory is replayed as there, and
+/// every measurement of `run.sensors` is written on its sensor's topic (`/naxle/sensors/<name>`,
+/// see [`McapRecorder::create_with_sensors`]) at its time, as a recording made while the run
+/// streamed writes it; the values are the logs', bit for bit.
+///
+/// # Errors
+/// Those of [`write_trajectory_with`]; [`McapError::Invalid`] when a log's arrays do not match
+/// its length and widths, or its widths the model's wheels.
+pub fn write_run(
+    path: impl AsRef<Path>,
+    model: &Model,
+    world: &World,
+    info: RunInfo,
+    run: FinishedRun<'_>,
+    options: RecordOptions,
+) -> Result<PathBuf, McapError> {
+    let FinishedRun {
+        trajectory,
+        summary,
+        sensors,
+        sensor_configs,
+    } = run;
     let invalid = |e: naxle_core::NaxleError| McapError::Invalid(e.to_string());
     trajectory.check(model).map_err(invalid)?;
     world.check_model(model).map_err(invalid)?;
-    let mut recorder = McapRecorder::create_with(path, model, world, info, options)?;
+    for log in sensors {
+        check_log(log)?;
+    }
+    let layouts = crate::sensors::layouts(sensors.iter(), sensor_configs);
+    check_layouts(&layouts, model)?;
+    let feed = Feed::logs(sensors.to_vec(), sensor_configs.to_vec());
+    let mut recorder =
+        McapRecorder::create_inner(Some(path.as_ref()), model, world, info, options, Some(feed))?;
     naxle_core::replay(model, world, trajectory, &mut recorder).map_err(invalid)?;
     if let Some(e) = recorder.failure.take() {
         return Err(e);
     }
     recorder.finish(summary)
+}
+
+/// Checks that a log's arrays have its length times its widths, and one width per channel.
+fn check_log(log: &SensorLog) -> Result<(), McapError> {
+    let k = log.len();
+    let channels = log.kind.channels().len();
+    let ok = log.widths.len() == channels
+        && log.values.len() == channels
+        && log.truth.len() == channels
+        && log.widths.iter().enumerate().all(|(c, &w)| {
+            k.checked_mul(w)
+                .is_some_and(|n| log.values[c].len() == n && log.truth[c].len() == n)
+        });
+    if ok {
+        Ok(())
+    } else {
+        Err(McapError::Invalid(format!(
+            "sensor log `{}`: its arrays do not match its {k} measurements and the widths {:?}",
+            log.name, log.widths
+        )))
+    }
+}
+
+/// Checks that the per-wheel channels of `layouts` have the model's number of wheels, the
+/// fixed ones their width, and that the names are unique (one topic each).
+fn check_layouts(layouts: &[Layout], model: &Model) -> Result<(), McapError> {
+    for (i, l) in layouts.iter().enumerate() {
+        let expected: Vec<usize> = l
+            .kind
+            .channels()
+            .iter()
+            .map(|c| match c.width {
+                naxle_core::ChannelWidth::Fixed(n) => n,
+                naxle_core::ChannelWidth::PerWheel => model.n_wheels,
+            })
+            .collect();
+        if l.widths != expected {
+            return Err(McapError::Invalid(format!(
+                "sensor `{}`: channel widths {:?}, expected {expected:?} for this robot ({} \
+                 wheels)",
+                l.name, l.widths, model.n_wheels
+            )));
+        }
+        if l.name.is_empty() || layouts[..i].iter().any(|o| o.name == l.name) {
+            return Err(McapError::Invalid(format!(
+                "sensor name {:?}: must be non-empty and unique (one topic per sensor)",
+                l.name
+            )));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -193,6 +193,14 @@ impl Recording {
         })
     }
 
+    /// The sensor logs of the recording's ``/naxle/sensors/<name>`` topics, as
+    /// ``Trajectory.sensors``: a dict name → ``{"t": (K,), channel: (K, width), ..., "truth":
+    /// {channel: (K, width), ...}}``; empty for a recording without sensors.
+    #[getter]
+    fn sensors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        crate::sensors::logs_dict(py, self.rec.sensors.iter())
+    }
+
     /// Names of the columns of ``q``.
     #[getter]
     fn q_names(&self) -> Vec<String> {

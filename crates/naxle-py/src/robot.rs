@@ -226,6 +226,53 @@ impl Robot {
         Ok((a, b))
     }
 
+    /// The analytic Jacobians of the right-hand side at ``(q, v)`` with the motor inputs
+    /// ``tau`` on ``surface`` over ``terrain`` (default flat) with the surface ``patches``
+    /// (default none): a dict of NumPy arrays ``dqdot_dq`` (nq, nq), ``dqdot_dv`` (nq, nv),
+    /// ``dvdot_dq`` (nv, nq), ``dvdot_dv`` (nv, nv) and ``dvdot_dtau`` (nv, W), rows and columns
+    /// in the order of ``q_names()`` and ``v_names()``.
+    ///
+    /// Exact to round-off (forward-mode derivatives of the same formulas the right-hand side
+    /// evaluates, with the model's structure: O(W) work), where ``linearize`` differences. At a
+    /// kink of the dynamics (traction-table saturation, the slip ratio's ``max``, a wheel
+    /// leaving the ground, the backlash dead zone, the motor envelope) the derivative of the
+    /// branch taken at this point, not an average. ``tau`` is the commanded input, as in
+    /// ``linearize``. ``ConfigError`` naming ``q``, ``v`` or ``tau`` for a wrong size or a
+    /// non-finite entry.
+    #[pyo3(signature = (q, v, tau, surface, terrain = None, *, patches = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn jacobians<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        surface: &Bound<'py, PyAny>,
+        terrain: Option<&Bound<'py, PyAny>>,
+        patches: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let q = vec1(q, "q")?;
+        let v = vec1(v, "v")?;
+        let tau = vec1(tau, "tau")?;
+        let world = world_arg(surface, terrain, patches)?;
+        let j = guarded(|| naxle_core::jacobians(&self.model, &world, &q, &v, &tau))?;
+        let d = PyDict::new(py);
+        for (name, m) in [
+            ("dqdot_dq", &j.dqdot_dq),
+            ("dqdot_dv", &j.dqdot_dv),
+            ("dvdot_dq", &j.dvdot_dq),
+            ("dvdot_dv", &j.dvdot_dv),
+            ("dvdot_dtau", &j.dvdot_dtau),
+        ] {
+            // Column-major in the core: the transpose's storage is row-major.
+            d.set_item(
+                name,
+                array2(py, m.nrows(), m.ncols(), m.transpose().as_slice()),
+            )?;
+        }
+        Ok(d)
+    }
+
     /// ``q' = S(q) v`` (nq,) for ``q`` (nq,) and ``v`` (nv,).
     fn velocity<'py>(
         &self,

@@ -381,6 +381,11 @@ fn finish(py: Python<'_>, job: &Job, outcome: Outcome) -> PyResult<Py<Trajectory
             trajectory: out.trajectory,
             summary: out.summary,
             sensors: out.sensors,
+            sensor_configs: job
+                .sensors
+                .as_ref()
+                .map(|s| s.configs().to_vec())
+                .unwrap_or_default(),
             torque,
             // The stop flag belongs to the call that ran, not to the trajectory.
             options: SimOptions {
@@ -556,8 +561,17 @@ pub(crate) fn simulate<'py>(
     match (live, realtime) {
         (Some(port), _) => {
             let options = live_options(Some(port), live_host, realtime, false, "sim")?;
-            let view = naxle_mcap::McapRecorder::live_only(&job.model, &job.world, options)
-                .map_err(crate::mcap::mcap_err)?;
+            let view = match &job.sensors {
+                // The view measures with a copy of the suite: the same streams, the same values.
+                Some(suite) => naxle_mcap::McapRecorder::live_only_with_sensors(
+                    &job.model,
+                    &job.world,
+                    options,
+                    suite.clone(),
+                ),
+                None => naxle_mcap::McapRecorder::live_only(&job.model, &job.world, options),
+            }
+            .map_err(crate::mcap::mcap_err)?;
             job.live = Some(std::sync::Mutex::new(Some(view)));
         }
         (None, Some(_)) => {
@@ -1026,6 +1040,8 @@ pub struct Trajectory {
     pub(crate) summary: RunSummary,
     /// The sensor logs of a run with `sensors=`.
     pub(crate) sensors: Option<Vec<naxle_core::SensorLog>>,
+    /// The configurations of those sensors (for the metadata of a recording: their rates).
+    pub(crate) sensor_configs: Vec<naxle_core::SensorConfig>,
     /// The torque input as JSON (for the metadata of a recording).
     pub(crate) torque: serde_json::Value,
     /// The options of the run (end time, solver settings, initial state).
@@ -1173,10 +1189,11 @@ impl Trajectory {
 
     /// Writes the trajectory to an MCAP file at ``path``, in the layout of ``naxle run``
     /// (protobuf topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``,
-    /// ``/naxle/energy``, ``/tf``, the scene, the trail and the terrain; a ``naxle`` metadata
-    /// record with the robot, surface, torque and solver configuration; a ``naxle.error``
-    /// record for a failed run; ``docs/recording.md``). ``read_mcap`` reads it back with ``t``,
-    /// ``q``, ``v`` equal bit for bit. ``forces=True`` adds the traction arrows
+    /// ``/naxle/energy``, ``/tf``, the scene, the trail and the terrain; with ``sensors=``, one
+    /// topic ``/naxle/sensors/<name>`` per sensor; a ``naxle`` metadata record with the robot,
+    /// surface, torque and solver configuration; a ``naxle.error`` record for a failed run;
+    /// ``docs/recording.md``). ``read_mcap`` reads it back with ``t``, ``q``, ``v`` and the
+    /// sensor logs equal bit for bit. ``forces=True`` adds the traction arrows
     /// (``/naxle/forces``); ``time_base="wall"`` stamps the messages from now instead of 0.
     /// ``live=PORT`` serves the run on a Foxglove WebSocket (``live_host``, default
     /// ``127.0.0.1``) while it is written, at ``realtime`` times real time (``None``: as fast
@@ -1206,13 +1223,17 @@ impl Trajectory {
         );
         py.detach(|| {
             catch_unwind(AssertUnwindSafe(|| {
-                naxle_mcap::write_trajectory_with(
+                naxle_mcap::write_run(
                     &path,
                     &self.model,
                     &self.world,
                     info,
-                    &self.trajectory,
-                    &self.summary,
+                    naxle_mcap::FinishedRun {
+                        trajectory: &self.trajectory,
+                        summary: &self.summary,
+                        sensors: self.sensors.as_deref().unwrap_or(&[]),
+                        sensor_configs: &self.sensor_configs,
+                    },
                     options,
                 )
             }))

@@ -110,6 +110,7 @@ pub(crate) fn _sweep_run<'py>(
                         trajectory: run.trajectory,
                         summary: run.summary,
                         sensors: None,
+                        sensor_configs: Vec::new(),
                         torque: naxle_mcap::input_json(&run.input),
                         options: run.options,
                     },

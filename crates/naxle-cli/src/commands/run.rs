@@ -71,6 +71,9 @@ pub struct RunArgs {
     /// Pace the run at this many times real time (default: as fast as possible).
     #[arg(long, value_name = "FACTOR", value_parser = scenario::positive_f64)]
     pub realtime: Option<f64>,
+    /// Seed of the sensors' noise (the `[[sensor]]` tables; as `seed=` of `naxle.simulate`).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub seed: u64,
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
@@ -122,6 +125,17 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
     let mut loaded = scenario::load(source)?;
     args.overrides().apply(&mut loaded.config)?;
     let mut sc = loaded.build()?;
+    // The `[[sensor]]` tables, recorded on `/naxle/sensors/<name>` (their periods multiples of
+    // the output grid, as for a run in memory).
+    let sensors = sc
+        .sensor_suite(args.seed)
+        .and_then(|suite| {
+            if let Some(suite) = &suite {
+                suite.check_grid(sc.options.solver.dt_out, "solver.dt_out")?;
+            }
+            Ok(suite)
+        })
+        .map_err(|e| anyhow!("{}: {e}", loaded.source.label()))?;
     // A warning, not an error: the limit is a linear estimate at standstill.
     if let Ok(Some(warning)) = naxle_core::rk4_warning(&sc.model, &sc.world, &sc.options.solver) {
         eprintln!("warning: {warning}");
@@ -187,8 +201,13 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
         }),
         realtime: args.realtime,
     };
-    let mut recorder = McapRecorder::create_with(&output, &sc.model, &sc.world, info, options)
-        .with_context(|| format!("cannot create {}", output.display()))?;
+    let recorder = match sensors {
+        None => McapRecorder::create_with(&output, &sc.model, &sc.world, info, options),
+        Some(suite) => {
+            McapRecorder::create_with_sensors(&output, &sc.model, &sc.world, info, options, suite)
+        }
+    };
+    let mut recorder = recorder.with_context(|| format!("cannot create {}", output.display()))?;
     if let Some(port) = recorder.live_port() {
         // Always shown (also with --quiet): a client needs the address.
         eprintln!(
