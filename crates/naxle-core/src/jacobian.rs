@@ -343,7 +343,9 @@ pub(crate) fn jacobian_into(
     let mv: [[f64; 6]; 6] = std::array::from_fn(|a| std::array::from_fn(|b| m[a][b].v));
     let fv: [f64; 6] = std::array::from_fn(|a| f[a].v);
     let nb = body_rows.len();
-    let (acc, factor) = if model.rigid {
+    // The accelerations exactly as the right-hand side solves for them (the rigid variant's
+    // `x, y, ψ` scattered to their rows).
+    let acc = if model.rigid {
         let Some(a) = body_solve_rigid(&mv, &fv) else {
             return false;
         };
@@ -351,14 +353,14 @@ pub(crate) fn jacobian_into(
         for (i, &row) in body_rows.iter().enumerate() {
             acc[row] = a[i];
         }
-        (acc, BodyFactor::new(&mv, body_rows))
+        acc
     } else {
         let Some(a) = body_solve(&mv, &fv) else {
             return false;
         };
-        (a, BodyFactor::new(&mv, body_rows))
+        a
     };
-    let Some(factor) = factor else {
+    let Some(factor) = BodyFactor::new(&mv, body_rows) else {
         return false;
     };
     let sym = |a: usize, b: usize| if b <= a { m[a][b] } else { m[b][a] };
