@@ -1,9 +1,11 @@
 //! Accuracy against cost of the integration methods (docs/performance.md, issue 16): the final
 //! pose error against an RK45 reference at `rtol = 1e-10` and the cost (right-hand-side
 //! evaluations, best-of-3 wall time) of RK45 at several tolerances, RK4 and the fixed-step
-//! implicit methods (ROS2 and the linearly implicit Euler method) at several steps, on paper case 1 (gravel), case 2 (ice) and a 10 s
-//! straight run on dry asphalt. All rows of a case are measured in one run, side by side:
-//! `cargo run --release -p naxle-benches --example accuracy_cost [case…]`.
+//! implicit methods (ROS2 and the linearly implicit Euler method) at several steps, and RODAS at
+//! several tolerances (with the default `atol = 1e-9` and with `atol = 1e-3 rtol`), on paper case
+//! 1 (gravel), case 2 (ice) and a 10 s straight run on dry asphalt. All rows of a case are
+//! measured in one run, side by side:
+//! `cargo run --release -p naxle-benches --example accuracy_cost [--methods rk45,rodas,…] [case…]`.
 
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -86,7 +88,13 @@ fn measure(sc: &Scenario, reps: usize) -> Result<Measured, Box<dyn std::error::E
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mut methods: Vec<Method> = Method::ALL.to_vec();
+    if let Some(i) = args.iter().position(|a| a == "--methods") {
+        let list = args.get(i + 1).ok_or("--methods needs a list")?.clone();
+        methods = list.split(',').map(str::parse).collect::<Result<_, _>>()?;
+        args.drain(i..i + 2);
+    }
     let cases: Vec<&str> = if args.is_empty() {
         vec!["paper-case1", "paper-case2", "straight-asphalt"]
     } else {
@@ -101,27 +109,43 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("\n{name} (t_end {} s)", base.options.t_end);
         println!("| method | setting | pose error [mm] | yaw error [mrad] | rhs evaluations | rejected | best of 3 wall [ms] |");
         println!("|---|---|---:|---:|---:|---:|---:|");
-        let mut rows: Vec<(Method, f64)> = Vec::new();
+        // (method, rtol or dt, atol relative to rtol: None for the default 1e-9).
+        let mut rows: Vec<(Method, f64, Option<f64>)> = Vec::new();
         for rtol in [1e-3, 1e-4, 1e-6, 1e-8] {
-            rows.push((Method::Rk45, rtol));
+            rows.push((Method::Rk45, rtol, None));
         }
-        rows.push((Method::Rk4, 2.5e-4));
-        rows.push((Method::Rk4, 5e-4));
+        rows.push((Method::Rk4, 2.5e-4, None));
+        rows.push((Method::Rk4, 5e-4, None));
         for method in [Method::Implicit, Method::ImplicitEuler] {
             for dt in [5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2] {
-                rows.push((method, dt));
+                rows.push((method, dt, None));
             }
         }
-        for (method, setting) in rows {
+        for rtol in [1e-3, 1e-4, 1e-5, 1e-6, 1e-8] {
+            rows.push((Method::Rodas, rtol, None));
+        }
+        for rtol in [1e-2, 1e-3, 1e-4, 1e-5] {
+            rows.push((Method::Rodas, rtol, Some(1e-3)));
+        }
+        rows.retain(|r| methods.contains(&r.0));
+        for (method, setting, atol) in rows {
             let mut sc = base.clone();
             sc.options.solver.method = method;
-            match method {
-                Method::Rk45 => sc.options.solver.rtol = setting,
-                _ => sc.options.solver.dt = setting,
+            if let Some(a) = atol {
+                sc.options.solver.atol = a * setting;
             }
             let label = match method {
-                Method::Rk45 => format!("rtol {setting:e}"),
-                _ => format!("dt {} ms", setting * 1e3),
+                Method::Rk45 | Method::Rodas => {
+                    sc.options.solver.rtol = setting;
+                    match atol {
+                        Some(_) => format!("rtol {setting:e}, atol {:e}", sc.options.solver.atol),
+                        None => format!("rtol {setting:e}"),
+                    }
+                }
+                _ => {
+                    sc.options.solver.dt = setting;
+                    format!("dt {} ms", setting * 1e3)
+                }
             };
             match measure(&sc, 3) {
                 Ok(Measured {

@@ -1,6 +1,6 @@
 //! Fixed work for counting instructions with valgrind, which repeats exactly where wall time on a
 //! shared machine does not (docs/performance.md): `instruction_count fd` runs 100 000 forward-dynamics
-//! evaluations of the paper robot, `instruction_count case [METHOD [DT]]` one second of paper case 1
+//! evaluations of the paper robot, `instruction_count case [METHOD [DT | RTOL]]` one second of paper case 1
 //! without recording (RK45, or the method and fixed step given).
 //! `instruction_count sim N` and `instruction_count bare N`: the stepping benchmark of
 //! `benches/benches/step.rs` (paper robot, loose gravel, `dt = 10 ms`, constant torques), `N`
@@ -101,14 +101,19 @@ fn main() {
         }
         println!("{acc}");
     } else {
-        // `case [METHOD [DT]]`: one second of paper case 1 (RK45 by default).
+        // `case [METHOD [DT | RTOL]]`: one second of paper case 1 (RK45 by default).
         let mut config = ScenarioConfig::preset("paper-case1").unwrap();
         config.t_end = 1.0;
         if let Some(method) = std::env::args().nth(2) {
             config.solver.method = method.parse().unwrap();
         }
-        if let Some(dt) = std::env::args().nth(3) {
-            config.solver.dt = dt.parse().unwrap();
+        // The third argument: the step of a fixed-step method, the `rtol` of an adaptive one.
+        if let Some(x) = std::env::args().nth(3) {
+            if config.solver.method.is_fixed_step() {
+                config.solver.dt = x.parse().unwrap();
+            } else {
+                config.solver.rtol = x.parse().unwrap();
+            }
         }
         let sc = config.build().unwrap();
         let mut traj = naxle_core::Trajectory::new(&sc.model);

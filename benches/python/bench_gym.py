@@ -6,9 +6,11 @@
 Each case steps the environment ``--steps`` times with actions drawn beforehand (uniform in the
 action space; episodes end by the goal, a solver failure or the 500-step limit, and are reset
 inside the timed loop as a training loop would); the best of ``--repeat`` rounds is printed, with
-the integrator's right-hand-side evaluations per step and the time of the bare ``Sim.step`` calls
-of the same transitions (what the environment adds is the difference). ``--method`` and ``--rk4-dt``
-select the solver (default: ``naxle.gym.DEFAULT_METHOD``).
+the integrator's right-hand-side evaluations per step and the time of the bare ``Sim.reset`` +
+``Sim.step`` calls of the same transitions with the environment's solver settings (what the
+environment adds is the difference), of the same transitions through ``Sim.transition`` (the one
+call the environment makes) and of the same torques without the per-step restart. ``--method``
+and ``--rk4-dt`` select the solver (default: ``naxle.gym.DEFAULT_METHOD``).
 
 Usage: ``python benches/python/bench_gym.py [--steps 2000] [--repeat 3] [--num-envs 16]``.
 """
@@ -54,8 +56,8 @@ def single(
     transitions: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     run(transitions)
     best = min(run(None) for _ in range(repeat))
-    sim = naxle.Sim(env.robot, "loose_gravel", dt=env.dt,
-                    **{k: v for k, v in solver.items() if v is not None})
+    # The environment's own solver settings (DEFAULT_METHOD when --method is not given).
+    sim = naxle.Sim(env.robot, "loose_gravel", **env._task.sim_kwargs())
     bare, rhs = float("inf"), 0
     for _ in range(repeat):
         rhs = 0
@@ -81,8 +83,20 @@ def single(
                 sim.reset(q, v)
         persistent = min(persistent, (time.perf_counter() - start) / steps)
         rhs_persistent = sim.stats["rhs_evaluations"]
+    # The same transitions through the one-call Sim.transition (reset + step), from lists.
+    lists = [(q.tolist(), v.tolist(), tau.tolist()) for q, v, tau in transitions]
+    one_call = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for q, v, tau in lists:
+            try:
+                sim.transition(q, v, tau)
+            except naxle.SolverError:
+                pass
+        one_call = min(one_call, (time.perf_counter() - start) / steps)
     print(f"  (bare Sim.step without the per-step restart: {persistent * 1e6:.1f} us, "
-          f"{rhs_persistent / steps:.0f} RHS per step)")
+          f"{rhs_persistent / steps:.0f} RHS per step; Sim.transition from lists: "
+          f"{one_call * 1e6:.1f} us)")
     return best, bare, rhs / steps
 
 

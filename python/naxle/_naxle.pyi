@@ -37,6 +37,7 @@ __all__ = [
     "Trajectory",
     "__version__",
     "grid",
+    "load_scenario",
     "read_mcap",
     "scenario",
     "scenarios",
@@ -795,6 +796,25 @@ class Sim:
         ``StepSizeTooSmall``, ``NonFinite``) and leaves the state, ``t`` and the energies at the
         start of the failed step, so the caller may retry with other torques or ``reset``."""
 
+    def transition(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike
+    ) -> tuple[list[float], list[float]]:
+        """The pure transition ``(q, v, tau) -> (q', v')`` of one step in one call: ``reset(q, v)``
+        then ``step(tau)``; returns the new ``(q, v)`` as lists of floats.
+
+        For loops that step from states they hold themselves (``naxle.gym``): every call starts
+        at ``t = 0`` with a fresh integrator, so equal arguments give equal results whatever came
+        before, as ``reset`` + ``step`` do, without their two calls and four array conversions.
+        ``q`` (nq,), ``v`` (nv,) and ``tau`` (W,) are array-likes (lists of floats are the fast
+        path); lists come back because a caller reading a few entries in Python does so faster
+        from a list than from an array (``numpy.asarray`` makes arrays of them). The simulator
+        is left as ``step`` leaves it (``t = dt``; ``q``, ``v``, ``tau``, ``wheels``, ``energy``
+        and ``measurements`` those of the transition).
+
+        ``ConfigError`` naming ``q``/``v``/``tau`` for a wrong size or a NaN/inf (nothing changes
+        then). A failed integration raises the ``SolverError`` subclass and leaves the simulator
+        as ``reset(q, v)`` leaves it."""
+
     def set_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Sets the state to ``(q, v)`` without resetting ``t``, the energy integrals or the
         integrator's step-size proposal (``reset`` restarts all of them)."""
@@ -1012,8 +1032,9 @@ def simulate(
 
     The solver options are those of a scenario's ``[solver]`` table (``solver_options()``
     lists them with their defaults): ``method`` (``"rk45"``, adaptive Dormand–Prince with
-    tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
-    ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step
+    tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; ``"rodas"``,
+    the adaptive L-stable Rosenbrock RODAS4 with the same options, for stiff runs; or
+    ``"rk4"``, ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step
     budget) and ``dt_out`` (output period, dense output). ``None`` (the default of each) means
     the core's default. An RK4 ``dt`` beyond RK4's linear stability limit for the robot and
     surface at standstill (0.1–0.8 ms for the paper robot, by surface) gives a
@@ -1067,13 +1088,13 @@ def simulate_many(
 
 @final
 class Scenario:
-    """A scenario preset: unpacks as ``robot, surface, torque, t_end =
+    """A scenario preset or file: unpacks as ``robot, surface, torque, t_end =
     naxle.scenario(name)`` (as in naxle 0.1), and also carries its ``terrain``, surface
-    ``patches`` and solver ``options``; ``scenario.run()`` simulates all of it."""
+    ``patches``, ``sensors`` and solver ``options``; ``scenario.run()`` simulates all of it."""
 
     @property
     def name(self) -> str:
-        """The preset's name."""
+        """The preset's name (a file's stem for ``load_scenario``)."""
 
     @property
     def robot(self) -> Robot:
@@ -1102,9 +1123,16 @@ class Scenario:
         schema of ``simulate``'s ``patches`` (empty for none)."""
 
     @property
+    def sensors(self) -> list[dict[str, Any]]:
+        """The sensors (the scenario's ``[[sensor]]`` tables) as a list of dicts, the schema of
+        ``simulate``'s ``sensors`` (empty for none; every preset has none)."""
+
+    @property
     def options(self) -> dict[str, Any]:
-        """The keyword arguments of ``simulate`` the scenario sets: ``terrain``, ``patches`` and
-        every solver option of ``solver_options()`` (``None`` for one the scenario leaves unset)."""
+        """The keyword arguments of ``simulate`` the scenario sets: ``terrain``, ``patches``,
+        ``sensors`` (``None`` for none), ``q0`` and ``v0`` (a file's ``[initial]`` state, else
+        ``None``) and every solver option of ``solver_options()`` (``None`` for one the scenario
+        leaves unset)."""
 
     def run(self, **kwargs: Any) -> Trajectory:
         """``simulate(robot, surface, torque, t_end, **options)``; keyword arguments given here
@@ -1124,6 +1152,14 @@ def scenario(name: str) -> Scenario:
     """A scenario preset (``scenarios()``): unpacks as ``(robot, surface, torque, t_end)``,
     ready for ``simulate(*naxle.scenario("paper-case1"))``; a terrain or surface-patch preset
     runs with its terrain and patches by ``naxle.scenario("ridge").run()``."""
+
+def load_scenario(path: str | PathLike[str]) -> Scenario:
+    """Reads a scenario file (the format of ``naxle run``: TOML, or JSON with a ``.json``
+    extension; docs/configuration.md): its robot, surface, torque input or drive controller,
+    terrain (grid files relative to the file), surface patches, sensors, initial state, solver
+    settings and end time, as a ``Scenario``; ``load_scenario(path).run()`` simulates what
+    ``naxle run path`` records. ``OSError`` if the file cannot be read, ``ConfigError`` naming
+    the file and the field if it does not parse or validate."""
 
 def solver_options() -> dict[str, _SolverOption]:
     """The solver options, in documentation order: ``{name: {"default", "kind", "unit", "unset",

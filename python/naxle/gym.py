@@ -159,6 +159,9 @@ class _Task:
         qn, vn = robot_.q_names, robot_.v_names
         self.iq = {k: qn.index(k) for k in ("x", "y", "roll", "pitch", "yaw")}
         self.iv = {k: vn.index(k) for k in ("x_dot", "y_dot", "yaw_dot")}
+        self.ixy_yaw = (self.iq["x"], self.iq["y"], self.iq["yaw"])
+        self.obs_index = (self.iq["yaw"], self.iq["roll"], self.iq["pitch"],
+                          self.iv["x_dot"], self.iv["y_dot"], self.iv["yaw_dot"])
         self.spin = vn.index("theta_w_dot_0")
         cfg = robot_.to_dict()
         self.radius = float(cfg["wheel_radius"])
@@ -282,28 +285,33 @@ class _Task:
         effort ``mean((tau / tau_scale)**2)``; updates the twist PI's ``integral`` (W,) in
         place. Plain floats (a few µs; the same code for the single and the vectorised
         environment)."""
-        a = [min(max(x, -1.0), 1.0) for x in action]
+        # Clipping as min(max(x, -1), 1) does it (NaN stays NaN: the Sim then refuses it).
+        a = [x if -1.0 <= x <= 1.0 else (1.0 if x > 1.0 else (-1.0 if x < -1.0 else x))
+             for x in action]
         if self.action == "torque":
             effort = 0.0
             for x in a:
                 effort += x * x
-            return [x * self.max_torque for x in a], effort / self.W
+            m = self.max_torque
+            return [x * m for x in a], effort / self.W
         # Twist: skid-steer kinematics to wheel-rate set points, then a wheel PI (conditional
         # integration, as naxle's Rust wheel PI) on the measured wheel rates.
         speed, yaw_rate = a[0] * self.max_speed, a[1] * self.max_yaw_rate
         turn = self.chi * self.half_width * yaw_rate
-        kp, ki, limit, dt = self.kp, self.ki, self.tau_max, self.dt
+        kp, ki, limit, dt, radius = self.kp, self.ki, self.tau_max, self.dt, self.radius
         tau, effort = [], 0.0
-        for j in range(self.W):
-            target = (speed - self.side_list[j] * turn) / self.radius
-            error = target - float(v[self.spin + j])
+        j = 0
+        for side, w in zip(self.side_list, v[self.spin:self.spin + self.W]):
+            error = (speed - side * turn) / radius - float(w)
             trial = integral[j] + error * dt
             u = kp * error + ki * trial
             if abs(u) <= limit or error * u < 0.0:
                 integral[j] = trial
-            t = min(max(kp * error + ki * integral[j], -limit), limit)
+            t = kp * error + ki * integral[j]
+            t = limit if t > limit else (-limit if t < -limit else t)  # min(max(t, -l), l)
             tau.append(t)
             effort += (t / limit) * (t / limit)
+            j += 1
         return tau, effort / self.W
 
     def goal_terms(self, q: Sequence[float], goal: Sequence[float]) -> (
@@ -315,8 +323,8 @@ class _Task:
 
         Plain float arithmetic and ``math``, one environment at a time: the single and the
         vectorised environments call this same function, so they agree to the bit."""
-        iq = self.iq
-        x, y, yaw = float(q[iq["x"]]), float(q[iq["y"]]), float(q[iq["yaw"]])
+        ix, iy, iyaw = self.ixy_yaw
+        x, y, yaw = float(q[ix]), float(q[iy]), float(q[iyaw])
         c, s = math.cos(yaw), math.sin(yaw)
         dx, dy = float(goal[0]) - x, float(goal[1]) - y
         dist = math.sqrt(dx * dx + dy * dy)
@@ -329,23 +337,25 @@ class _Task:
         return c * dx + s * dy, c * dy - s * dx, dist, e, d
 
     def observe_one(
-        self, q: Sequence[float], v: Sequence[float], goal: Sequence[float]
+        self, q: Sequence[float], v: Sequence[float], goal: Sequence[float],
+        terms: tuple[float, float, float, float, float] | None = None,
     ) -> list[float]:
-        """The ``truth`` observation of one environment (obs_dim floats)."""
-        xb, yb, dist, e, _ = self.goal_terms(q, goal)
-        iq, iv = self.iq, self.iv
-        yaw = float(q[iq["yaw"]])
+        """The ``truth`` observation of one environment (obs_dim floats); ``terms``: the
+        ``goal_terms(q, goal)`` when the caller has them."""
+        xb, yb, dist, e, _ = self.goal_terms(q, goal) if terms is None else terms
+        iyaw, iroll, ipitch, ixd, iyd, iyawd = self.obs_index
+        yaw = float(q[iyaw])
         c, s = math.cos(yaw), math.sin(yaw)
-        xd, yd = float(v[iv["x_dot"]]), float(v[iv["y_dot"]])
+        xd, yd = float(v[ixd]), float(v[iyd])
         if dist > 0.0:
             sb, cb = yb / dist, xb / dist
         else:
             sb, cb = 0.0, 1.0
         rim = self.rim
-        return [xb, yb, dist, sb, cb, math.sin(e), math.cos(e), c * xd + s * yd,
-                c * yd - s * xd, float(v[iv["yaw_dot"]]), float(q[iq["roll"]]),
-                float(q[iq["pitch"]]),
-                *(float(w) * rim for w in v[self.spin:self.spin + self.W])]
+        out = [xb, yb, dist, sb, cb, math.sin(e), math.cos(e), c * xd + s * yd,
+               c * yd - s * xd, float(v[iyawd]), float(q[iroll]), float(q[ipitch])]
+        out += [float(w) * rim for w in v[self.spin:self.spin + self.W]]
+        return out
 
     def reached(self, dist: float, e: float) -> bool:
         """Whether the goal is reached (distance and, with a heading, yaw error)."""
@@ -353,29 +363,34 @@ class _Task:
 
 
 class _Episodes:
-    """The per-environment episode state of ``n`` environments (arrays with a leading n)."""
+    """The per-environment episode state of ``n`` environments, in plain lists (one entry per
+    environment; ``q``, ``v`` and ``goal`` lists of floats): the maths of a step reads a few
+    entries of each, which Python does faster from lists than from arrays."""
 
     def __init__(self, task: _Task, n: int) -> None:
-        self.q = np.tile(task.q_start, (n, 1))
-        self.v = np.zeros((n, task.robot.nv))
-        self.goal = np.zeros((n, 3))
+        q0, v0 = task.q_start.tolist(), task.v_start.tolist()
+        self.q = [list(q0) for _ in range(n)]
+        self.v = [list(v0) for _ in range(n)]
+        self.goal = [[0.0, 0.0, 0.0] for _ in range(n)]
         self.waypoint = [0] * n
         self.d_prev = [0.0] * n
         self.dist = [0.0] * n
+        # goal_terms(q[i], goal[i]) of the current state and goal (reused by the observation).
+        self.terms: list[tuple[float, float, float, float, float] | None] = [None] * n
         self.integral = [[0.0] * task.W for _ in range(n)]
         self.steps = [0] * n
         self.success = [False] * n
 
     def start(self, task: _Task, i: int, goal: npt.NDArray[np.float64]) -> None:
-        self.q[i] = task.q_start
-        self.v[i] = task.v_start
-        self.goal[i] = goal
+        self.q[i] = task.q_start.tolist()
+        self.v[i] = task.v_start.tolist()
+        self.goal[i] = [float(g) for g in goal]
         self.waypoint[i] = 0
         self.integral[i] = [0.0] * task.W
         self.steps[i] = 0
         self.success[i] = False
-        _, _, self.dist[i], _, self.d_prev[i] = task.goal_terms(self.q[i].tolist(),
-                                                                self.goal[i].tolist())
+        self.terms[i] = terms = task.goal_terms(self.q[i], self.goal[i])
+        self.dist[i], self.d_prev[i] = terms[2], terms[4]
 
     def advance(self, task: _Task, i: int, effort: float, failed: bool) -> tuple[float, bool]:
         """Environment ``i`` has moved to ``q[i], v[i]`` (kept at the step's start if
@@ -385,26 +400,27 @@ class _Episodes:
         self.steps[i] += 1
         if failed:
             return -w["failure"], True
-        _, _, dist, e, d = task.goal_terms(self.q[i].tolist(), self.goal[i].tolist())
+        self.terms[i] = terms = task.goal_terms(self.q[i], self.goal[i])
+        _, _, dist, e, d = terms
         reward = w["progress"] * (self.d_prev[i] - d) - w["effort"] * effort
         self.dist[i], self.d_prev[i] = dist, d
         if not task.reached(dist, e):
             return reward, False
         if task.path is not None and self.waypoint[i] + 1 < len(task.path):
             self.waypoint[i] += 1
-            self.goal[i] = task.path[self.waypoint[i]]
-            _, _, self.dist[i], _, self.d_prev[i] = task.goal_terms(self.q[i].tolist(),
-                                                                self.goal[i].tolist())
+            self.goal[i] = task.path[self.waypoint[i]].tolist()
+            self.terms[i] = terms = task.goal_terms(self.q[i], self.goal[i])
+            self.dist[i], self.d_prev[i] = terms[2], terms[4]
             return reward + w["waypoint"], False
         self.success[i] = True
         return reward + w["goal"], True
 
     def info(self, task: _Task, i: int) -> dict[str, Any]:
-        iq = task.iq
+        ix, iy, iyaw = task.ixy_yaw
         q = self.q[i]
         return {
-            "pose": np.array([q[iq["x"]], q[iq["y"]], q[iq["yaw"]]]),
-            "goal": self.goal[i].copy(),
+            "pose": np.array((q[ix], q[iy], q[iyaw])),
+            "goal": np.array(self.goal[i]),
             "distance": self.dist[i],
             "waypoint": self.waypoint[i],
             "t": self.steps[i] * task.dt,
@@ -500,6 +516,7 @@ class SkidSteerNavEnv(gymnasium.Env[npt.NDArray[Any], npt.NDArray[np.float32]]):
         self._render_size = int(render_size)
         self._trail: list[tuple[float, float]] = []
         self._ep = _Episodes(task, 1)
+        self._action_shape = task.action_space.shape
         self._sensors: list[dict[str, Any]] | None = None
         if observation == "sensors":
             self._sensors = [dict(s) for s in (DEFAULT_SENSORS if sensors is None else sensors)]
@@ -546,15 +563,15 @@ class SkidSteerNavEnv(gymnasium.Env[npt.NDArray[Any], npt.NDArray[np.float32]]):
     @property
     def goal(self) -> npt.NDArray[np.float64]:
         """The current goal ``(x, y, yaw)`` (yaw 0 when the task has no heading)."""
-        return self._ep.goal[0].copy()
+        return np.array(self._ep.goal[0])
 
     @property
     def q(self) -> npt.NDArray[np.float64]:
-        return self._ep.q[0].copy()
+        return np.array(self._ep.q[0])
 
     @property
     def v(self) -> npt.NDArray[np.float64]:
-        return self._ep.v[0].copy()
+        return np.array(self._ep.v[0])
 
     # --- the Gymnasium API ------------------------------------------------------------------
 
@@ -569,11 +586,11 @@ class SkidSteerNavEnv(gymnasium.Env[npt.NDArray[Any], npt.NDArray[np.float32]]):
         self._error = None
         if self._sensors is not None:
             sensor_seed = int(self.np_random.integers(2**63 - 1))
-            self._sim.reset(self._ep.q[0], self._ep.v[0],
+            self._sim.reset(np.array(self._ep.q[0]), np.array(self._ep.v[0]),
                             seed=sensor_seed)  # type: ignore[call-arg]
             self._held = {}
         else:
-            self._sim.reset(self._ep.q[0], self._ep.v[0])
+            self._sim.reset(np.array(self._ep.q[0]), np.array(self._ep.v[0]))
         self._trail = [self._xy()]
         return self._observation(), self._info()
 
@@ -583,40 +600,58 @@ class SkidSteerNavEnv(gymnasium.Env[npt.NDArray[Any], npt.NDArray[np.float32]]):
         """Applies ``action`` for ``dt`` seconds; returns ``(obs, reward, terminated, False,
         info)`` (the time limit of the registered id truncates)."""
         task, ep = self._task, self._ep
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != task.action_space.shape:
-            raise ValueError(f"action of shape {a.shape}, expected {task.action_space.shape}")
-        tau, effort = task.controls(a.tolist(), ep.v[0].tolist(), ep.integral[0])
+        # The common case (a float32/float64 array of the action's shape) without np.asarray.
+        if (type(action) is np.ndarray and action.shape == self._action_shape
+                and action.dtype.char in "fd"):
+            a = action.tolist()
+        else:
+            arr = np.asarray(action, dtype=np.float64)
+            if arr.shape != task.action_space.shape:
+                raise ValueError(
+                    f"action of shape {arr.shape}, expected {task.action_space.shape}")
+            a = arr.tolist()
+        tau, effort = task.controls(a, ep.v[0], ep.integral[0])
         failed = False
         self._error = None
         try:
             if self._sensors is None:
                 # A pure transition of (q, v, action): the integrator starts afresh each step
-                # (as in the vectorised environment; see docs/gym.md).
-                self._sim.reset(ep.q[0], ep.v[0])
-            q, v = self._sim.step(tau)
-            ep.q[0], ep.v[0] = q, v
+                # at t = 0 (Sim.transition = reset(q, v) + step(tau); as in the vectorised
+                # environment; see docs/gym.md).
+                ep.q[0], ep.v[0] = self._sim.transition(ep.q[0], ep.v[0], tau)
+            else:
+                q, v = self._sim.step(tau)
+                ep.q[0], ep.v[0] = q.tolist(), v.tolist()
         except naxle.SolverError as e:  # the state stays at the step's start
             failed = True
             self._error = str(e)
         reward, terminated = ep.advance(task, 0, effort, failed)
         if self.render_mode is not None:
             self._trail.append(self._xy())
-        return self._observation(), reward, terminated, False, self._info()
+        if self._sensors is None:
+            obs = np.array(task.observe_one(ep.q[0], ep.v[0], ep.goal[0], ep.terms[0]),
+                           dtype=task.obs_dtype)
+        else:
+            obs = self._observation()
+        info = ep.info(task, 0)
+        if self._error is not None:
+            info["error"] = self._error
+        return obs, reward, terminated, False, info
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         """A top-down view (``render_size`` square, uint8 RGB) with ``render_mode="rgb_array"``:
         the robot's footprint and wheels, its trail, the goal (and the path)."""
         if self.render_mode != "rgb_array":
             return None
-        return _render(self._task, self._ep.q[0], self._ep.goal[0], self._trail,
-                       self._render_size)
+        return _render(self._task, np.array(self._ep.q[0]), np.array(self._ep.goal[0]),
+                       self._trail, self._render_size)
 
     # --- internals --------------------------------------------------------------------------
 
     def _xy(self) -> tuple[float, float]:
-        iq = self._task.iq
-        return float(self._ep.q[0, iq["x"]]), float(self._ep.q[0, iq["y"]])
+        ix, iy, _ = self._task.ixy_yaw
+        q = self._ep.q[0]
+        return float(q[ix]), float(q[iy])
 
     def _info(self) -> dict[str, Any]:
         info = self._ep.info(self._task, 0)
@@ -627,7 +662,7 @@ class SkidSteerNavEnv(gymnasium.Env[npt.NDArray[Any], npt.NDArray[np.float32]]):
     def _observation(self) -> npt.NDArray[Any]:
         task, ep = self._task, self._ep
         if self._sensors is None:
-            obs = task.observe_one(ep.q[0].tolist(), ep.v[0].tolist(), ep.goal[0].tolist())
+            obs = task.observe_one(ep.q[0], ep.v[0], ep.goal[0], ep.terms[0])
             return np.array(obs, dtype=task.obs_dtype)
         return self._sensor_observation().astype(task.obs_dtype)
 
@@ -666,11 +701,10 @@ class SkidSteerNavEnv(gymnasium.Env[npt.NDArray[Any], npt.NDArray[np.float32]]):
                                      value, self._held.get((name, channel), 0.0))
                 self._held[(name, channel)] = value
         pose = self._estimated_pose()
-        q = np.array(self._ep.q[0])
-        iq = self._task.iq
-        q[iq["x"]], q[iq["y"]], q[iq["yaw"]] = pose
-        truth = self._task.observe_one(q.tolist(), self._ep.v[0].tolist(),
-                                           self._ep.goal[0].tolist())
+        q = list(self._ep.q[0])
+        ix, iy, iyaw = self._task.ixy_yaw
+        q[ix], q[iy], q[iyaw] = pose
+        truth = self._task.observe_one(q, self._ep.v[0], self._ep.goal[0])
         parts = [np.array(truth[:7])]
         for name, channel, size in self._sensor_layout:
             parts.append(self._held.get((name, channel), np.zeros(size)))
@@ -694,7 +728,10 @@ class SkidSteerNavVecEnv(VectorEnv[npt.NDArray[Any], npt.NDArray[np.float32],
     ``max_episode_steps`` and next-step autoreset (``metadata["autoreset_mode"]``), as
     ``gymnasium.vector.SyncVectorEnv`` of ``TimeLimit(SkidSteerNavEnv(...))`` gives them: the
     same seeds and actions give the same transitions. ``threads`` as for ``SimBatch``; the other
-    keywords are those of ``SkidSteerNavEnv`` (``observation="truth"`` only).
+    keywords are those of ``SkidSteerNavEnv``. With ``observation="sensors"`` the environments
+    are ``num_envs`` ``SkidSteerNavEnv`` stepped one after the other in Python (their sensors run
+    on between resets, which ``SimBatch``'s whole-batch reset cannot do; ``threads`` and
+    ``batch`` play no part), with the same transitions.
     """
 
     def __init__(
@@ -709,10 +746,11 @@ class SkidSteerNavVecEnv(VectorEnv[npt.NDArray[Any], npt.NDArray[np.float32],
     ) -> None:
         if int(num_envs) < 1:
             raise ValueError(f"`num_envs` must be >= 1, got {num_envs}")
-        if kwargs.get("observation", "truth") != "truth":
-            raise NotImplementedError(
-                "SkidSteerNavVecEnv supports observation='truth' only (SimBatch has no sensors); "
-                "use gymnasium.vector.SyncVectorEnv of SkidSteerNavEnv for sensors")
+        # observation="sensors": single environments stepped in turn (see the class docstring).
+        self._envs: list[SkidSteerNavEnv] | None = None
+        if kwargs.get("observation", "truth") == "sensors":
+            self._init_envs(int(num_envs), max_episode_steps, render_mode, render_size, kwargs)
+            return
         kwargs.pop("sensors", None)
         kwargs.pop("observation", None)
         solver = {k: kwargs.pop(k, None) for k in _SOLVER_KEYS}
@@ -754,22 +792,50 @@ class SkidSteerNavVecEnv(VectorEnv[npt.NDArray[Any], npt.NDArray[np.float32],
         self._batch = naxle.SimBatch(task.robot, n, task.surface, threads=threads,
                                      **task.sim_kwargs())
         self._ep = _Episodes(task, n)
+        # The states as (n, nq) and (n, nv) arrays for SimBatch.reset (the lists of _ep mirror
+        # them for the per-environment maths).
+        self._q = np.tile(task.q_start, (n, 1))
+        self._v = np.tile(task.v_start, (n, 1))
         self._rngs: list[np.random.Generator] = [seeding.np_random()[0] for _ in range(n)]
         self._seeds: list[int | None] = [None] * n
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._errors: list[str | None] = [None] * n
         self._trails: list[list[tuple[float, float]]] = [[] for _ in range(n)]
 
+    def _init_envs(self, n: int, max_episode_steps: int | None, render_mode: str | None,
+                   render_size: int, kwargs: dict[str, Any]) -> None:
+        self._envs = envs = [SkidSteerNavEnv(render_mode=render_mode, render_size=render_size,
+                                             **kwargs) for _ in range(n)]
+        self._task = envs[0]._task
+        self._batch = None  # type: ignore[assignment]  # (SimBatch with observation="truth")
+        self.num_envs = n
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = render_mode
+        self.metadata = {"render_modes": ["rgb_array"],
+                         "render_fps": envs[0].metadata["render_fps"],
+                         "autoreset_mode": AutoresetMode.NEXT_STEP}
+        self.single_action_space = envs[0].action_space
+        self.single_observation_space = envs[0].observation_space
+        self.action_space = batch_space(self.single_action_space, n)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self._autoreset = np.zeros(n, dtype=np.bool_)
+        self._elapsed = [0] * n
+        space: Any = self.single_observation_space
+        self._obs: list[npt.NDArray[Any]] = [np.zeros(space.shape, space.dtype)
+                                             for _ in range(n)]
+
     @property
-    def batch(self) -> naxle.SimBatch:
+    def batch(self) -> naxle.SimBatch | None:
         """The underlying ``naxle.SimBatch`` (restarted from the environments' states at every
-        step)."""
+        step); ``None`` with ``observation="sensors"``."""
         return self._batch
 
     @property  # type: ignore[misc]
     def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
         """The random generators of the environments (goal sampling), as
         ``SyncVectorEnv.np_random`` gives them."""
+        if self._envs is not None:
+            return tuple(e.np_random for e in self._envs)
         return tuple(self._rngs)
 
     def reset(
@@ -798,6 +864,14 @@ class SkidSteerNavVecEnv(VectorEnv[npt.NDArray[Any], npt.NDArray[np.float32],
             if mask.shape != (n,) or not mask.any():
                 raise ValueError("options['reset_mask'] must be a (num_envs,) bool array "
                                  "with a True")
+        if self._envs is not None:  # as SyncVectorEnv of TimeLimit(SkidSteerNavEnv)
+            infos: dict[str, Any] = {}
+            for j in np.flatnonzero(mask).tolist():
+                self._obs[j], info = self._envs[j].reset(seed=seeds[j], options=options or None)
+                self._elapsed[j] = 0
+                infos = self._add_info(infos, info, j)
+            self._autoreset[mask] = False
+            return np.stack(self._obs), infos
         for i in np.flatnonzero(mask):
             self._reset_one(int(i), seeds[i], options)
         self._autoreset[mask] = False
@@ -809,54 +883,95 @@ class SkidSteerNavVecEnv(VectorEnv[npt.NDArray[Any], npt.NDArray[np.float32],
                npt.NDArray[np.bool_], dict[str, Any]]:
         """Steps every environment by ``dt`` with its row of ``actions`` (those that ended
         in the previous step are reset instead: next-step autoreset)."""
-        task, ep, n = self._task, self._ep, self.num_envs
+        task, n = self._task, self.num_envs
         a = np.asarray(actions, dtype=np.float64).reshape(n, -1)
         if a.shape[1] != task.action_space.shape[0]:
             raise ValueError(f"actions of shape {np.shape(actions)}, expected "
                              f"{self.action_space.shape}")
-        resetting = self._autoreset.copy()
-        for j in np.flatnonzero(resetting).tolist():
-            self._reset_one(j, None, None)
-        idx = np.flatnonzero(~resetting)
+        if self._envs is not None:
+            return self._step_envs(a)
+        ep = self._ep
+        resetting = self._autoreset.tolist()
+        active = []
+        for i, r in enumerate(resetting):
+            if r:
+                self._reset_one(i, None, None)
+            else:
+                active.append(i)
+        # Plain lists per environment (NumPy item access costs more than the maths).
+        rewards = [0.0] * n
+        terminated = [False] * n
+        truncated = [False] * n
+        failed_now = [False] * n
+        self._errors = [None] * n
+        if active:
+            tau = [[0.0] * task.W] * n
+            effort = [0.0] * n
+            a_list = a.tolist()
+            for i in active:
+                tau[i], effort[i] = task.controls(a_list[i], ep.v[i], ep.integral[i])
+            # A pure transition of (q, v, tau) per robot, as in SkidSteerNavEnv.step (the
+            # robots being reset step from their start state with zero torque; discarded).
+            self._batch.reset(self._q, self._v)
+            q, v = self._batch.step(tau)
+            failed_mask = self._batch.failed
+            failed = failed_mask.tolist()
+            if len(active) == n and not any(failed):
+                self._q, self._v = q, v
+            else:
+                ok = ~failed_mask & ~np.array(resetting, dtype=np.bool_)
+                self._q[ok], self._v[ok] = q[ok], v[ok]
+            ep.q, ep.v = self._q.tolist(), self._v.tolist()
+            errors = self._batch.errors if any(failed) else None
+            limit = self.max_episode_steps
+            for i in active:
+                if failed[i]:
+                    failed_now[i] = True
+                    self._errors[i] = errors[i]  # type: ignore[index]
+                rewards[i], terminated[i] = ep.advance(task, i, effort[i], failed[i])
+                if limit is not None:
+                    truncated[i] = ep.steps[i] >= limit
+                if self.render_mode is not None:
+                    self._trails[i].append(self._xy(i))
+        term = np.array(terminated, dtype=np.bool_)
+        trunc = np.array(truncated, dtype=np.bool_)
+        self._autoreset = term | trunc
+        return (self._observations(), np.array(rewards, dtype=np.float64), term, trunc,
+                self._infos(np.array(failed_now, dtype=np.bool_)))
+
+    def _step_envs(
+        self, a: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[Any], npt.NDArray[np.float64], npt.NDArray[np.bool_],
+               npt.NDArray[np.bool_], dict[str, Any]]:
+        """``step`` with ``observation="sensors"``: each environment in turn, as
+        ``SyncVectorEnv`` steps ``TimeLimit(SkidSteerNavEnv)`` with next-step autoreset."""
+        n, envs = self.num_envs, self._envs
+        assert envs is not None
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=np.bool_)
         truncated = np.zeros(n, dtype=np.bool_)
-        failed_now = np.zeros(n, dtype=np.bool_)
-        self._errors = [None] * n
-        if idx.size:
-            tau = np.zeros((n, task.W))
-            effort = []
-            for i in idx.tolist():
-                tau_i, effort_i = task.controls(a[i].tolist(), ep.v[i].tolist(), ep.integral[i])
-                tau[i] = tau_i
-                effort.append(effort_i)
-            # A pure transition of (q, v, tau) per robot, as in SkidSteerNavEnv.step (the
-            # robots being reset step from their start state with zero torque; discarded).
-            self._batch.reset(ep.q, ep.v)
-            q, v = self._batch.step(tau)
-            failed_now = self._batch.failed & ~resetting
-            ok = ~failed_now & ~resetting
-            ep.q[ok], ep.v[ok] = q[ok], v[ok]
-            errors = self._batch.errors if failed_now.any() else []
-            for k, i in enumerate(idx.tolist()):
-                if failed_now[i]:
-                    self._errors[i] = errors[i]
-                rewards[i], terminated[i] = ep.advance(task, i, effort[k],
-                                                       bool(failed_now[i]))
-                if self.max_episode_steps is not None:
-                    truncated[i] = ep.steps[i] >= self.max_episode_steps
-                if self.render_mode is not None:
-                    self._trails[i].append(self._xy(i))
+        infos: dict[str, Any] = {}
+        for i, env in enumerate(envs):
+            if self._autoreset[i]:
+                self._obs[i], info = env.reset()
+                self._elapsed[i] = 0
+            else:
+                self._obs[i], rewards[i], terminated[i], _, info = env.step(a[i])
+                self._elapsed[i] += 1
+                truncated[i] = (self.max_episode_steps is not None
+                                and self._elapsed[i] >= self.max_episode_steps)
+            infos = self._add_info(infos, info, i)
         self._autoreset = terminated | truncated
-        return (self._observations(), rewards, terminated, truncated,
-                self._infos(failed_now))
+        return np.stack(self._obs), rewards, terminated, truncated, infos
 
     def render(self) -> tuple[npt.NDArray[np.uint8], ...] | None:
         """The top-down view of every environment (as ``SkidSteerNavEnv.render``)."""
         if self.render_mode != "rgb_array":
             return None
-        return tuple(_render(self._task, self._ep.q[i], self._ep.goal[i], self._trails[i],
-                             self._render_size) for i in range(self.num_envs))
+        if self._envs is not None:
+            return tuple(e.render() for e in self._envs)  # type: ignore[misc]
+        return tuple(_render(self._task, np.array(self._ep.q[i]), np.array(self._ep.goal[i]),
+                             self._trails[i], self._render_size) for i in range(self.num_envs))
 
     # --- internals --------------------------------------------------------------------------
 
@@ -864,16 +979,17 @@ class SkidSteerNavVecEnv(VectorEnv[npt.NDArray[Any], npt.NDArray[np.float32],
         if seed is not None:
             self._rngs[i], self._seeds[i] = seeding.np_random(seed)
         self._ep.start(self._task, i, self._task.new_goal(self._rngs[i], options))
+        self._q[i], self._v[i] = self._task.q_start, self._task.v_start
         self._trails[i] = [self._xy(i)]
 
     def _xy(self, i: int) -> tuple[float, float]:
-        iq = self._task.iq
-        return float(self._ep.q[i, iq["x"]]), float(self._ep.q[i, iq["y"]])
+        ix, iy, _ = self._task.ixy_yaw
+        q = self._ep.q[i]
+        return float(q[ix]), float(q[iy])
 
     def _observations(self) -> npt.NDArray[Any]:
         ep, task = self._ep, self._task
-        return np.array([task.observe_one(ep.q[i].tolist(), ep.v[i].tolist(),
-                                          ep.goal[i].tolist())
+        return np.array([task.observe_one(ep.q[i], ep.v[i], ep.goal[i], ep.terms[i])
                          for i in range(self.num_envs)], dtype=task.obs_dtype)
 
     def _infos(self, failed: npt.NDArray[np.bool_]) -> dict[str, Any]:
@@ -881,10 +997,10 @@ class SkidSteerNavVecEnv(VectorEnv[npt.NDArray[Any], npt.NDArray[np.float32],
         key)."""
         task, ep, n = self._task, self._ep, self.num_envs
         ones = np.ones(n, dtype=np.bool_)
-        iq = task.iq
+        ix, iy, iyaw = task.ixy_yaw
         infos: dict[str, Any] = {
-            "pose": ep.q[:, [iq["x"], iq["y"], iq["yaw"]]].copy(), "_pose": ones,
-            "goal": ep.goal.copy(), "_goal": ones.copy(),
+            "pose": np.array([(q[ix], q[iy], q[iyaw]) for q in ep.q]), "_pose": ones,
+            "goal": np.array(ep.goal), "_goal": ones.copy(),
             "distance": np.array(ep.dist, dtype=np.float64), "_distance": ones.copy(),
             "waypoint": np.array(ep.waypoint, dtype=np.int64), "_waypoint": ones.copy(),
             "t": np.array([k * task.dt for k in ep.steps]), "_t": ones.copy(),

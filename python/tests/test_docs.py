@@ -34,6 +34,8 @@ def naxle_binary() -> Path:
 
 @pytest.mark.parametrize("path", [p for p in DOCS if blocks(p, "python")], ids=lambda p: p.name)
 def test_python_examples_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The examples run from a scratch folder holding a copy of `examples/` (as the CLI ones do).
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")
     monkeypatch.chdir(tmp_path)
     namespace: dict[str, object] = {"__name__": "__docs__"}
     for i, code in enumerate(blocks(path, "python")):

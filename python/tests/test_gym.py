@@ -211,8 +211,6 @@ def test_sensors_observation() -> None:
     # At rest, the accelerometer reads +g upwards.
     accel_z = names.index("imu.accel_z")
     assert abs(a[0, accel_z] - 9.81) < 0.05, a[0, accel_z]
-    with pytest.raises(NotImplementedError):
-        SkidSteerNavVecEnv(2, observation="sensors")
     with pytest.raises(ValueError, match="action"):
         SkidSteerNavEnv(action="wheels")
 
@@ -336,3 +334,22 @@ def test_default_method_is_one_constant(monkeypatch: pytest.MonkeyPatch) -> None
     env.step(np.zeros(2, dtype=np.float32))
     assert env.sim.stats["accepted_steps"] == 200  # 20 ms of 0.1 ms RK4 steps
     assert SkidSteerNavEnv(method="rk45", **NEAR)._task.solver == {"method": "rk45"}
+
+
+def test_vec_env_with_sensors_equals_sync_vector_env() -> None:
+    # observation="sensors": the same transitions (sensor noise included) as SyncVectorEnv of
+    # TimeLimit(SkidSteerNavEnv), through terminations, truncations and autoresets.
+    counts = compare_vec_with_sync(3, 40, seed=7, max_episode_steps=15, observation="sensors",
+                                   goal_radius=0.25, goal_min_distance=0.12, goal_tolerance=0.1)
+    assert counts["truncated"] >= 1
+    vec = SkidSteerNavVecEnv(2, observation="sensors", render_mode="rgb_array", render_size=32)
+    assert vec.batch is None and len(vec.np_random) == 2
+    obs, _ = vec.reset(seed=0)
+    assert obs.shape == (2, *vec.single_observation_space.shape)
+    frames = vec.render()
+    assert frames is not None and len(frames) == 2 and frames[0].shape == (32, 32, 3)
+    # reset_mask resets only the masked environment.
+    obs1 = vec.step(np.zeros(vec.action_space.shape, dtype=np.float32))[0]
+    obs2, infos = vec.reset(options={"reset_mask": np.array([True, False])})
+    assert np.array_equal(obs2[1], obs1[1])  # kept
+    assert infos["_t"].tolist() == [True, False] and infos["t"][0] == 0.0

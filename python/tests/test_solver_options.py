@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import pytest
 
 import naxle
@@ -215,7 +216,7 @@ def test_bad_values_name_the_option() -> None:
         ({"dt": 0.0}, r"`solver\.dt` = 0: must be finite and > 0"),
         ({"max_steps": 0}, r"`solver\.max_steps` = 0: must be >= 1"),
         ({"dt_out": -1.0}, r"`solver\.dt_out` = -1: must be finite and > 0"),
-        ({"method": "euler"}, "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler"),
+        ({"method": "euler"}, "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler, rodas"),
         ({"rtol": "small"}, "`rtol` must be a number, not str"),
         ({"max_steps": 2.5}, "`max_steps` must be an integer, not float"),
         ({"method": 4}, "`method` must be a string, not int"),
@@ -229,6 +230,22 @@ def test_bad_values_name_the_option() -> None:
         assert "in simulate_many jobs[0]" in str(getattr(info.value, "__notes__", [])), kwargs
     with pytest.raises(naxle.ConfigError, match="unknown key `h_min`; expected one of: .*h0, h_max"):
         naxle.simulate_many([dict(robot=robot, surface="ice", torque="paper", t_end=1.0, h_min=1.0)])
+
+
+def test_rodas_runs_stiff_cases_in_few_steps_and_agrees_with_rk45() -> None:
+    robot = naxle.Robot()
+    ref = naxle.simulate(robot, "ice", "paper", 1.0, rtol=1e-10, atol=1e-12)
+    rk45 = naxle.simulate(robot, "ice", "paper", 1.0, rtol=1e-3)
+    rodas = naxle.simulate(robot, "ice", "paper", 1.0, method="rodas", rtol=1e-3)
+    err = float(np.hypot(*(rodas.q[-1, :2] - ref.q[-1, :2])))
+    assert err < 1e-3, err
+    # RK45's step is held by the stiff modes; RODAS's follows the accuracy.
+    assert 10 * rodas.stats["accepted_steps"] < rk45.stats["accepted_steps"], (rodas.stats, rk45.stats)
+    # The stepping API too.
+    sim = naxle.Sim(robot, "ice", dt=0.05, method="rodas", rtol=1e-4)
+    for _ in range(4):
+        sim.step([1.0, 1.5, 1.0, 1.5])
+    assert sim.t == pytest.approx(0.2) and sim.q[0] > 0.0
 
 
 def test_an_rk4_step_beyond_the_stability_limit_warns() -> None:

@@ -1,6 +1,6 @@
 //! Loading a scenario from a file or a preset, with the command-line overrides.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{anyhow, Context, Result};
 use naxle_core::{Method, Scenario, ScenarioConfig, SolverSettings, SurfaceConfig};
@@ -71,20 +71,7 @@ pub fn load(source: Source) -> Result<Loaded> {
         Source::File(path) => {
             let text = naxle_core::config::read_config_text(path)
                 .with_context(|| format!("cannot read scenario file {}", path.display()))?;
-            let label = path.display().to_string();
-            let config = if is_json(path) {
-                ScenarioConfig::from_json_str(&text, &label)
-            } else {
-                ScenarioConfig::from_toml_str(&text, &label)
-            }
-            .map_err(|e| anyhow!("{e}"))?;
-            // Grid files of the terrain are relative to the scenario file.
-            let mut config = config;
-            config.base_dir = Some(
-                path.parent()
-                    .filter(|d| !d.as_os_str().is_empty())
-                    .map_or_else(|| PathBuf::from("."), Path::to_path_buf),
-            );
+            let config = ScenarioConfig::from_file_text(path, &text).map_err(|e| anyhow!("{e}"))?;
             Ok(Loaded {
                 source,
                 config,
@@ -92,11 +79,6 @@ pub fn load(source: Source) -> Result<Loaded> {
             })
         }
     }
-}
-
-fn is_json(path: &Path) -> bool {
-    path.extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
 }
 
 /// The solver flags of `naxle run`, one per option of [`naxle_core::SOLVER_OPTIONS`] (a test

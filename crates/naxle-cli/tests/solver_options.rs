@@ -291,7 +291,7 @@ fn every_solver_option_has_a_flag_with_the_cores_help() {
         let flag = option.flag();
         assert!(help.contains(&format!("{flag} <")), "no {flag} in: {help}");
     }
-    assert!(help.contains("Hairer's automatic"), "{help}");
+    assert!(help.contains("an automatic initial step"), "{help}");
 }
 
 #[test]
@@ -338,7 +338,7 @@ fn invalid_solver_values_are_rejected_by_the_one_check() {
         (
             "--method",
             "euler",
-            "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler",
+            "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler, rodas",
         ),
     ] {
         let arg = format!("{flag}={value}");

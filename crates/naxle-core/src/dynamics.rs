@@ -199,6 +199,50 @@ pub(crate) fn normal_load(model: &Model, j: usize, springs: &SpringState) -> f64
     }
 }
 
+/// Switching functions per wheel of [`kink_switches`]: the contact law's
+/// ([`Surface::N_SWITCHES`]), the contact `N = 0` and the backlash's dead zone.
+pub(crate) const SWITCHES_PER_WHEEL: usize = Surface::N_SWITCHES + 2;
+
+/// The switching functions of the right-hand side at `(q, v)` in `world` into `g` (size
+/// `SWITCHES_PER_WHEEL · W`, wheel by wheel), for kink events (`integrate::events`): each is
+/// continuous and changes sign exactly where a branch of the right-hand side switches. Per
+/// wheel: the contact law's ([`Surface::switches`], with the wheel's contact speeds and load;
+/// under a surface patch the base surface's, an approximation), then `F_l + m_w g` (the
+/// contact opens where it crosses 0, [`normal_load`]; 0 for the rigid variant) and
+/// `|θw − θm| − β/2` (the dead zone's edges, [`Model::dead_zone`]; 0 without backlash).
+/// The motor envelope's corners are not described. Inputs unchecked; allocates nothing.
+pub(crate) fn kink_switches(model: &Model, q: &[f64], v: &[f64], world: &World, g: &mut [f64]) {
+    let w = model.n_wheels;
+    let (ql, vl) = (model.q_layout, model.v_layout);
+    let vb = body_velocities(model, v);
+    let bk = BodyKinematics::new(q, vb);
+    for (j, gj) in g.chunks_exact_mut(SWITCHES_PER_WHEEL).take(w).enumerate() {
+        let (h, h_dot) = particle(model, q, v, j);
+        let geo = wheel_geometry(model, j, q, &bk, h, h_dot, &world.terrain);
+        let load = normal_load(model, j, &geo.springs);
+        let spin_rate = v[vl.spin + j];
+        let (contact, rest) = gj.split_at_mut(Surface::N_SWITCHES);
+        world.surface.switches(
+            geo.contact.rho_dot,
+            geo.contact.eta_dot,
+            spin_rate,
+            model.wheel_radius,
+            load,
+            contact,
+        );
+        rest[0] = if model.rigid {
+            0.0
+        } else {
+            geo.springs.lower_force + model.wheel_mass * model.gravity
+        };
+        rest[1] = if model.backlash == 0.0 {
+            0.0
+        } else {
+            (q[ql.spin + j] - q[ql.motor + j]).abs() - 0.5 * model.backlash
+        };
+    }
+}
+
 /// Particle height and rate of wheel `j` (held for the rigid variant).
 #[inline]
 pub(crate) fn particle(model: &Model, q: &[f64], v: &[f64], j: usize) -> (f64, f64) {

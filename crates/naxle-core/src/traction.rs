@@ -585,6 +585,66 @@ impl Surface {
         }
     }
 
+    /// The rolling speed `r θw'`, the slip ratio `κ = (r θw' − ρ') / max(|r θw'|, |ρ'|, v_ε)`
+    /// and the lateral denominator `max(|ρ'|, v_ε)` (MODEL.md §8.2): the one definition.
+    #[inline(always)]
+    fn slip_parts<T: Real>(&self, rho_dot: T, spin_rate: T, radius: f64) -> (T, T, T) {
+        let v_eps = T::cst(self.v_eps);
+        let rolling = spin_rate * radius;
+        let slip_velocity = rolling - rho_dot;
+        let slip_ratio = slip_velocity / rolling.abs().max(rho_dot.abs()).max(v_eps);
+        let den = rho_dot.abs().max(v_eps);
+        (rolling, slip_ratio, den)
+    }
+
+    /// Number of switching functions of the contact law ([`Surface::switches`]).
+    pub(crate) const N_SWITCHES: usize = 4;
+
+    /// The switching functions of the contact law of one wheel (arguments as for
+    /// [`Surface::contact`]) into `g` (at least [`Surface::N_SWITCHES`] long): continuous
+    /// functions whose sign changes exactly where a branch of the law switches, for kink events
+    /// (`integrate::events`). `g[0] = max(|r θw'|, |ρ'|) − v_ε` (where the slip ratio's
+    /// denominator leaves `v_ε`), `g[1] = |ρ'| − v_ε` (the lateral one, `max(|ρ'|, v_ε)`); then
+    /// the model's own: for `table`, `g[2] = |κ| − κ_p` and `g[3] = |η'| − tan α_p ·
+    /// max(|ρ'|, v_ε)` (the saturations); for `dugoff`, `g[2] = μN − 2ν` (the `λ < 1` switch).
+    /// Unused entries are 0 (a zero never counts as a sign change); the smooth models
+    /// (`magic_formula`, `linear`) have only the first two. The switch `|r θw'| = |ρ'|` of the
+    /// denominator's `max` (above `v_ε`) is left out on purpose: where `r θw'` and `ρ'` have
+    /// the same sign `κ` is continuously differentiable across it (both branches have the
+    /// slopes `±1/|ρ'|` there), and it is crossed at every sign change of the slip, which would
+    /// cut steps for nothing. Where they have opposite signs (`|κ| = 2`, a wheel spinning
+    /// against its travel) it is a kink, not described (the table is saturated there).
+    pub(crate) fn switches(
+        &self,
+        rho_dot: f64,
+        eta_dot: f64,
+        spin_rate: f64,
+        radius: f64,
+        normal_load: f64,
+        g: &mut [f64],
+    ) {
+        let Some(g) = g.get_mut(..Self::N_SWITCHES) else {
+            return;
+        };
+        let (rolling, slip_ratio, den) = self.slip_parts(rho_dot, spin_rate, radius);
+        let v_eps = self.v_eps;
+        g[0] = rolling.abs().max(rho_dot.abs()) - v_eps;
+        g[1] = rho_dot.abs() - v_eps;
+        g[2] = 0.0;
+        g[3] = 0.0;
+        match &self.model {
+            TractionModel::Table(p) => {
+                g[2] = slip_ratio.abs() - p.lon_peak_slip;
+                g[3] = eta_dot.abs() - p.lat_peak_tan * den;
+            }
+            TractionModel::Dugoff(p) => {
+                let nu = (slip_ratio * p.cx).hypot(eta_dot / den * p.cy);
+                g[2] = normal_load * p.mu - 2.0 * nu;
+            }
+            TractionModel::MagicFormula(_) | TractionModel::Linear(_) => {}
+        }
+    }
+
     /// The contact law over any scalar: `[κ, α, F_x, F_y, M]`.
     #[inline(always)]
     fn contact_generic<T: Real, const ANGLE: bool>(
@@ -595,11 +655,7 @@ impl Surface {
         radius: f64,
         normal_load: T,
     ) -> [T; 5] {
-        let v_eps = T::cst(self.v_eps);
-        let rolling = spin_rate * radius;
-        let slip_velocity = rolling - rho_dot;
-        let slip_ratio = slip_velocity / rolling.abs().max(rho_dot.abs()).max(v_eps);
-        let den = rho_dot.abs().max(v_eps);
+        let (rolling, slip_ratio, den) = self.slip_parts(rho_dot, spin_rate, radius);
         let mut slip = Slip::<T, ANGLE> {
             ratio: slip_ratio,
             eta_dot,

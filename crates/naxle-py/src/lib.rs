@@ -34,6 +34,7 @@ fn _naxle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sim::scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(sim::solver_options, m)?)?;
     m.add_function(wrap_pyfunction!(robot::wheel_quantities, m)?)?;

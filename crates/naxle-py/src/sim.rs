@@ -416,6 +416,11 @@ fn is_short(job: &Job) -> bool {
     let (step, stages) = match settings.method {
         Method::Rk4 => (settings.dt, 7.0),
         Method::Rk45 => (settings.h_max.unwrap_or(f64::INFINITY).min(5e-4), 7.0),
+        // RODAS's steps follow the accuracy; the floor assumes RK45's step and the Jacobian.
+        Method::Rodas => (
+            settings.h_max.unwrap_or(f64::INFINITY).min(5e-4),
+            (job.model.nq + job.model.nv + 8) as f64,
+        ),
         Method::Implicit | Method::ImplicitEuler => {
             (settings.dt, (job.model.nq + job.model.nv + 2) as f64)
         }
@@ -467,8 +472,9 @@ fn is_short(job: &Job) -> bool {
 ///
 /// The solver options are those of a scenario's ``[solver]`` table (``solver_options()``
 /// lists them with their defaults): ``method`` (``"rk45"``, adaptive Dormand–Prince with
-/// tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; or ``"rk4"``,
-/// ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step
+/// tolerances ``rtol``/``atol``, first step ``h0``, largest step ``h_max``; ``"rodas"``,
+/// the adaptive L-stable Rosenbrock RODAS4 with the same options, for stiff runs; or
+/// ``"rk4"``, ``"implicit"`` (ROS2) or ``"implicit_euler"``, fixed step ``dt``), ``max_steps`` (step
 /// budget) and ``dt_out`` (output period, dense output). ``None`` (the default of each) means
 /// the core's default. An RK4 ``dt`` beyond RK4's linear stability limit for the robot and
 /// surface at standstill (0.1–0.8 ms for the paper robot, by surface) gives a
@@ -804,9 +810,9 @@ pub(crate) fn simulate_many<'py>(
     }
 }
 
-/// A scenario preset: unpacks as ``robot, surface, torque, t_end =
+/// A scenario preset or file: unpacks as ``robot, surface, torque, t_end =
 /// naxle.scenario(name)`` (as in naxle 0.1), and also carries its ``terrain``, surface
-/// ``patches`` and solver ``options``; ``scenario.run()`` simulates all of it.
+/// ``patches``, ``sensors`` and solver ``options``; ``scenario.run()`` simulates all of it.
 #[pyclass(module = "naxle._naxle", frozen, sequence)]
 pub struct Scenario {
     name: String,
@@ -819,9 +825,49 @@ pub struct Scenario {
     /// The surface patches (`[[surface_patch]]`).
     patches: naxle_core::SurfacePatches,
     solver: SolverSettings,
+    /// The `[[sensor]]` tables.
+    sensors: Vec<naxle_core::sensors::SensorConfig>,
+    /// The initial state of a scenario file's `[initial]` table.
+    q0: Option<Vec<f64>>,
+    v0: Option<Vec<f64>>,
 }
 
 impl Scenario {
+    /// The Python scenario of a built one, named `name`.
+    fn from_core(py: Python<'_>, name: String, s: naxle_core::Scenario) -> PyResult<Scenario> {
+        Ok(Scenario {
+            name,
+            robot: Py::new(py, Robot::from_model(Arc::new(s.model)))?,
+            surface: Py::new(
+                py,
+                Surface {
+                    surface: Arc::new(s.world.surface),
+                },
+            )?,
+            torque: match &s.input {
+                naxle_core::ScenarioInput::Schedule(t) => {
+                    Py::new(py, TorqueSchedule::from_core(t))?.into_any()
+                }
+                naxle_core::ScenarioInput::Drive(d) => {
+                    let value = serde_json::to_value(d.config()).unwrap_or_default();
+                    from_json(py, &value)?.unbind()
+                }
+            },
+            t_end: s.options.t_end,
+            terrain: Py::new(
+                py,
+                Terrain {
+                    terrain: Arc::new(s.world.terrain),
+                },
+            )?,
+            patches: s.world.patches,
+            solver: s.options.solver,
+            sensors: s.config.sensors,
+            q0: s.options.q0,
+            v0: s.options.v0,
+        })
+    }
+
     fn items(&self, py: Python<'_>) -> [Py<PyAny>; 4] {
         [
             self.robot.clone_ref(py).into_any(),
@@ -836,7 +882,7 @@ impl Scenario {
 
 #[pymethods]
 impl Scenario {
-    /// The preset's name.
+    /// The preset's name (a file's stem for ``load_scenario``).
     #[getter]
     fn name(&self) -> String {
         self.name.clone()
@@ -880,13 +926,31 @@ impl Scenario {
         patches_list(py, &self.patches)
     }
 
-    /// The keyword arguments of ``simulate`` the scenario sets: ``terrain``, ``patches`` and
-    /// every solver option of ``solver_options()`` (``None`` for one the scenario leaves unset).
+    /// The sensors (the scenario's ``[[sensor]]`` tables) as a list of dicts, the schema of
+    /// ``simulate``'s ``sensors`` (empty for none; every preset has none).
+    #[getter]
+    fn sensors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let value = serde_json::to_value(&self.sensors)
+            .map_err(|e| config_error(format!("the scenario's sensors: {e}")))?;
+        from_json(py, &value)
+    }
+
+    /// The keyword arguments of ``simulate`` the scenario sets: ``terrain``, ``patches``,
+    /// ``sensors`` (``None`` for none), ``q0`` and ``v0`` (a file's ``[initial]`` state, else
+    /// ``None``) and every solver option of ``solver_options()`` (``None`` for one the scenario
+    /// leaves unset).
     #[getter]
     fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("terrain", self.terrain.clone_ref(py))?;
         d.set_item("patches", self.patches(py)?)?;
+        if self.sensors.is_empty() {
+            d.set_item("sensors", py.None())?;
+        } else {
+            d.set_item("sensors", self.sensors(py)?)?;
+        }
+        d.set_item("q0", self.q0.clone())?;
+        d.set_item("v0", self.v0.clone())?;
         for o in SOLVER_OPTIONS {
             d.set_item(o.name, from_json(py, &self.solver.get(o.name))?)?;
         }
@@ -964,34 +1028,24 @@ impl Scenario {
 #[pyfunction]
 pub(crate) fn scenario(py: Python<'_>, name: &str) -> PyResult<Scenario> {
     let s = guarded(|| ScenarioConfig::preset(name)?.build())?;
-    Ok(Scenario {
-        name: name.to_owned(),
-        robot: Py::new(py, Robot::from_model(Arc::new(s.model)))?,
-        surface: Py::new(
-            py,
-            Surface {
-                surface: Arc::new(s.world.surface),
-            },
-        )?,
-        torque: match &s.input {
-            naxle_core::ScenarioInput::Schedule(t) => {
-                Py::new(py, TorqueSchedule::from_core(t))?.into_any()
-            }
-            naxle_core::ScenarioInput::Drive(d) => {
-                let value = serde_json::to_value(d.config()).unwrap_or_default();
-                from_json(py, &value)?.unbind()
-            }
-        },
-        t_end: s.options.t_end,
-        terrain: Py::new(
-            py,
-            Terrain {
-                terrain: Arc::new(s.world.terrain),
-            },
-        )?,
-        patches: s.world.patches,
-        solver: s.options.solver,
-    })
+    Scenario::from_core(py, name.to_owned(), s)
+}
+
+/// Reads a scenario file (the format of ``naxle run``: TOML, or JSON with a ``.json``
+/// extension; docs/configuration.md): its robot, surface, torque input or drive controller,
+/// terrain (grid files relative to the file), surface patches, sensors, initial state, solver
+/// settings and end time, as a ``Scenario``; ``load_scenario(path).run()`` simulates what
+/// ``naxle run path`` records. ``OSError`` if the file cannot be read, ``ConfigError`` naming
+/// the file and the field if it does not parse or validate.
+#[pyfunction]
+pub(crate) fn load_scenario(py: Python<'_>, path: PathBuf) -> PyResult<Scenario> {
+    let text = naxle_core::config::read_config_text(&path).map_err(PyErr::from)?;
+    let s = guarded(|| ScenarioConfig::from_file_text(&path, &text)?.build())?;
+    let name = path.file_stem().map_or_else(
+        || "scenario".to_owned(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    Scenario::from_core(py, name, s)
 }
 
 /// The solver options, in documentation order: ``{name: {"default", "kind", "unit", "unset",

@@ -10,7 +10,7 @@ use naxle_core::{SolverSettings, World};
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
 
 use crate::convert::{array2, vec1};
 use crate::errors::{config_error, guarded};
@@ -188,6 +188,48 @@ impl Sim {
         ))
     }
 
+    /// The pure transition ``(q, v, tau) -> (q', v')`` of one step in one call: ``reset(q, v)``
+    /// then ``step(tau)``; returns the new ``(q, v)`` as lists of floats.
+    ///
+    /// For loops that step from states they hold themselves (``naxle.gym``): every call starts at
+    /// ``t = 0`` with a fresh integrator, so equal arguments give equal results whatever came
+    /// before, as ``reset`` + ``step`` do, without their two calls and four array conversions.
+    /// ``q`` (nq,), ``v`` (nv,) and ``tau`` (W,) are array-likes (lists of floats are the fast
+    /// path); lists come back because a caller reading a few entries in Python does so faster
+    /// from a list than from an array (``numpy.asarray`` makes arrays of them). The simulator
+    /// is left as ``step`` leaves it (``t = dt``; ``q``, ``v``, ``tau``, ``wheels``, ``energy``
+    /// and ``measurements`` those of the transition).
+    ///
+    /// ``ConfigError`` naming ``q``/``v``/``tau`` for a wrong size or a NaN/inf (nothing changes
+    /// then). A failed integration raises the ``SolverError`` subclass and leaves the simulator
+    /// as ``reset(q, v)`` leaves it.
+    fn transition<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyList>, Bound<'py, PyList>)> {
+        let (nq, nv, w) = {
+            let m = self.sim.model();
+            (m.nq, m.nv, m.n_wheels)
+        };
+        let q = floats(q, "q")?;
+        let v = floats(v, "v")?;
+        let tau = floats(tau, "tau")?;
+        guarded(|| {
+            check_floats("q", &q, nq)?;
+            check_floats("v", &v, nv)?;
+            check_floats("tau", &tau, w)?;
+            self.sim.reset(Some(&q), Some(&v))?;
+            self.sim.step(&tau)
+        })?;
+        Ok((
+            PyList::new(py, self.sim.q())?,
+            PyList::new(py, self.sim.v())?,
+        ))
+    }
+
     /// Sets the state to ``(q, v)`` without resetting ``t``, the energy integrals or the
     /// integrator's step-size proposal (``reset`` restarts all of them).
     fn set_state(&mut self, q: &Bound<'_, PyAny>, v: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -293,6 +335,42 @@ impl Sim {
             self.sim.t()
         )
     }
+}
+
+/// A 1-D float64 copy of `obj` as [`vec1`] gives it, with a fast path for a list of Python
+/// floats (the lists `Sim.transition` returns); anything else goes through `vec1`.
+fn floats(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    if let Ok(list) = obj.cast::<PyList>() {
+        let mut out = Vec::with_capacity(list.len());
+        for item in list.iter() {
+            match item.cast::<PyFloat>() {
+                Ok(x) => out.push(x.value()),
+                Err(_) => return vec1(obj, what),
+            }
+        }
+        return Ok(out);
+    }
+    vec1(obj, what)
+}
+
+/// The size and finiteness of an argument of `Sim.transition`, as the core checks them but
+/// naming the Python argument.
+fn check_floats(what: &str, x: &[f64], expected: usize) -> naxle_core::Result<()> {
+    if x.len() != expected {
+        return Err(CoreError::DimensionMismatch {
+            what: what.into(),
+            expected,
+            found: x.len(),
+        });
+    }
+    if let Some((index, &value)) = x.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(CoreError::NonFiniteInput {
+            what: what.into(),
+            index,
+            value,
+        });
+    }
+    Ok(())
 }
 
 /// A float64 array of shape `(n, m)` or `(m,)` (broadcast to `n` rows), flat row-major; `what`

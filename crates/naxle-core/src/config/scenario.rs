@@ -442,6 +442,32 @@ impl ScenarioConfig {
         })
     }
 
+    /// The scenario of the file at `path` whose text is `text` (read by the caller, e.g. with
+    /// [`crate::config::read_config_text`]): JSON when the extension is `.json` (any case),
+    /// TOML otherwise; the terrain's grid files are looked up relative to the file's directory
+    /// (`base_dir`). The one reader of scenario files for `naxle run` and Python's
+    /// `naxle.load_scenario`.
+    ///
+    /// # Errors
+    /// [`NaxleError::Parse`] naming the file for text that does not parse.
+    pub fn from_file_text(path: &std::path::Path, text: &str) -> Result<ScenarioConfig> {
+        let label = path.display().to_string();
+        let json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let mut config = if json {
+            ScenarioConfig::from_json_str(text, &label)?
+        } else {
+            ScenarioConfig::from_toml_str(text, &label)?
+        };
+        config.base_dir = Some(
+            path.parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .map_or_else(|| PathBuf::from("."), std::path::Path::to_path_buf),
+        );
+        Ok(config)
+    }
+
     /// Parses TOML; `source_name` (a file name) appears in errors.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<ScenarioConfig> {
         toml::from_str(text).map_err(|e| NaxleError::Parse {

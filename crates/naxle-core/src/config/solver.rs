@@ -16,8 +16,8 @@ use serde_json::Value;
 
 use crate::error::{invalid, NaxleError, Result};
 use crate::integrate::{
-    Dopri5, Integrator, Observer, OdeSystem, Rk4, Rosenbrock, Scheme, SolverConfig, SolverError,
-    Stats, Tolerance,
+    Dopri5, Integrator, Observer, OdeSystem, Rk4, Rodas, Rosenbrock, Scheme, SolverConfig,
+    SolverError, Stats, Tolerance,
 };
 
 /// Integration method.
@@ -35,31 +35,38 @@ pub enum Method {
     /// Fixed-step linearly implicit Euler method, order 1, L-stable and strongly damping (step
     /// `dt`): the robust choice at steps of 5–20 ms (reinforcement learning).
     ImplicitEuler,
+    /// Adaptive, L-stable Rosenbrock method RODAS4 (order 4, embedded order 3; `rtol`, `atol`,
+    /// `h0`, `h_max`), with the analytic Jacobian: steps set by the accuracy, not by the stiff
+    /// modes ([`crate::integrate::Rodas`]).
+    Rodas,
 }
 
 impl Method {
     /// Every method, in the order the error messages list them.
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::Rk45,
         Method::Rk4,
         Method::Implicit,
         Method::ImplicitEuler,
+        Method::Rodas,
     ];
 
     /// The name in configurations, on the command line and in Python (`rk45`, `rk4`,
-    /// `implicit`, `implicit_euler`).
+    /// `implicit`, `implicit_euler`, `rodas`).
     pub fn name(self) -> &'static str {
         match self {
             Method::Rk45 => "rk45",
             Method::Rk4 => "rk4",
             Method::Implicit => "implicit",
             Method::ImplicitEuler => "implicit_euler",
+            Method::Rodas => "rodas",
         }
     }
 
-    /// Whether the method steps with the fixed step `dt` (all but RK45) rather than adaptively.
+    /// Whether the method steps with the fixed step `dt` (all but RK45 and RODAS) rather than
+    /// adaptively.
     pub fn is_fixed_step(self) -> bool {
-        !matches!(self, Method::Rk45)
+        !matches!(self, Method::Rk45 | Method::Rodas)
     }
 }
 
@@ -105,11 +112,11 @@ impl Serialize for Method {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolverSettings {
-    /// `rk45` (default), `rk4`, `implicit` or `implicit_euler`.
+    /// `rk45` (default), `rk4`, `implicit`, `implicit_euler` or `rodas`.
     pub method: Method,
-    /// Relative tolerance of RK45 (default 1e-6).
+    /// Relative tolerance of the adaptive methods, RK45 and RODAS (default 1e-6).
     pub rtol: f64,
-    /// Absolute tolerance of RK45 (default 1e-9).
+    /// Absolute tolerance of the adaptive methods (default 1e-9).
     pub atol: f64,
     /// Step of the fixed-step methods (`rk4`, `implicit`, `implicit_euler`) [s] (default 1e-4).
     pub dt: f64,
@@ -117,12 +124,20 @@ pub struct SolverSettings {
     pub dt_out: f64,
     /// Largest number of attempted steps (default 10 000 000).
     pub max_steps: u64,
-    /// Largest RK45 step [s] (default unbounded).
+    /// Largest step of RK45 and RODAS [s] (default unbounded).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub h_max: Option<f64>,
-    /// First step of RK45 [s] (default: Hairer's automatic initial step).
+    /// First step of RK45 and RODAS [s] (default: automatic; Hairer's for RK45).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub h0: Option<f64>,
+    /// Kink events (`[solver] events = true`, default `false`; RK45 only): RK45 ends its steps
+    /// just past every kink of the right-hand side (the traction table's saturations, the slip
+    /// ratio's `max`, `N = 0`, the dead zone's edges; [`crate::integrate::events`]), so that no
+    /// step straddles one. Not yet in [`SOLVER_OPTIONS`] (no command-line flag or Python
+    /// keyword; it needs a boolean option kind there), and serialized only when on, so that
+    /// the settings of a run without it are unchanged.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub events: bool,
 }
 
 impl Default for SolverSettings {
@@ -136,6 +151,7 @@ impl Default for SolverSettings {
             max_steps: 10_000_000,
             h_max: None,
             h0: None,
+            events: false,
         }
     }
 }
@@ -181,38 +197,44 @@ pub const SOLVER_OPTIONS: &[SolverOption] = &[
         doc: "integration method: `rk45` (adaptive Dormand–Prince 5(4), error-controlled), \
               `rk4` (fixed-step classical Runge–Kutta 4; its stability limit is 0.1–0.8 ms on \
               the paper robot, by surface, and a larger `dt` is warned about), `implicit` (fixed-step L-stable Rosenbrock ROS2 of order 2, \
-              accurate at steps up to about 2 ms) or `implicit_euler` (fixed-step linearly \
+              accurate at steps up to about 2 ms), `implicit_euler` (fixed-step linearly \
               implicit Euler, order 1, strongly damping: robust at steps of 5–20 ms, for \
-              reinforcement learning)",
+              reinforcement learning) or `rodas` (adaptive L-stable Rosenbrock RODAS4 of order 4 \
+              with the analytic Jacobian, error-controlled: its step follows the accuracy, not \
+              the stiff modes; use it with `rtol` 1e-3–1e-4, where it is up to 9× faster than \
+              RK45 at pose errors ≤ 1 mm, while at 1e-6 and tighter RK45 is faster)",
     },
     SolverOption {
         name: "rtol",
         kind: "number",
         unit: "",
         unset: "",
-        doc: "relative tolerance of RK45; finite, > 0 (ignored by the fixed-step methods)",
+        doc: "relative tolerance of RK45 and RODAS; finite, > 0 (ignored by the fixed-step \
+              methods)",
     },
     SolverOption {
         name: "atol",
         kind: "number",
         unit: "",
         unset: "",
-        doc: "absolute tolerance of RK45; finite, ≥ 0 (ignored by the fixed-step methods)",
+        doc: "absolute tolerance of RK45 and RODAS; finite, ≥ 0 (ignored by the fixed-step \
+              methods)",
     },
     SolverOption {
         name: "h0",
         kind: "number",
         unit: "s",
         unset: "automatic",
-        doc: "first step of RK45; finite, > 0, capped by `h_max`. Omit it for Hairer's automatic \
-              initial step (ignored by the fixed-step methods)",
+        doc: "first step of RK45 and RODAS; finite, > 0, capped by `h_max`. Omit it for an \
+              automatic initial step (ignored by the fixed-step methods)",
     },
     SolverOption {
         name: "h_max",
         kind: "number",
         unit: "s",
         unset: "unbounded",
-        doc: "largest RK45 step; > 0. Omit it for no limit (ignored by the fixed-step methods)",
+        doc: "largest step of RK45 and RODAS; > 0. Omit it for no limit (ignored by the \
+              fixed-step methods)",
     },
     SolverOption {
         name: "dt",
@@ -220,7 +242,7 @@ pub const SOLVER_OPTIONS: &[SolverOption] = &[
         unit: "s",
         unset: "",
         doc: "step of the fixed-step methods `rk4`, `implicit` and `implicit_euler`; finite, > 0 \
-              (ignored by RK45)",
+              (ignored by RK45 and RODAS)",
     },
     SolverOption {
         name: "max_steps",
@@ -325,6 +347,16 @@ impl SolverSettings {
         if let Some(h) = self.h0 {
             pos("h0", h)?;
         }
+        if self.events && self.method != Method::Rk45 {
+            return Err(invalid(
+                "solver.events",
+                self.events,
+                format!(
+                    "kink events are supported by the method rk45 only, not `{}`",
+                    self.method
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -358,6 +390,7 @@ impl SolverSettings {
             h_init: self.h0,
             h_max: self.h_max.unwrap_or(f64::INFINITY),
             max_steps: self.max_steps,
+            events: self.events,
             ..SolverConfig::default()
         }
     }
@@ -387,6 +420,7 @@ impl SolverSettings {
                 self.dt,
                 self.max_steps,
             )?),
+            Method::Rodas => MethodIntegrator::Rodas(Rodas::new(dim, self.dopri5_config())?),
         })
     }
 }
@@ -403,6 +437,8 @@ pub enum MethodIntegrator {
     Rk4(Rk4),
     /// Fixed-step linearly implicit: ROS2 or Euler.
     Implicit(Rosenbrock),
+    /// Adaptive Rosenbrock RODAS4.
+    Rodas(Rodas),
 }
 
 impl MethodIntegrator {
@@ -412,6 +448,7 @@ impl MethodIntegrator {
             MethodIntegrator::Rk45(i) => i.reset_stats(),
             MethodIntegrator::Rk4(i) => i.reset_stats(),
             MethodIntegrator::Implicit(i) => i.reset_stats(),
+            MethodIntegrator::Rodas(i) => i.reset_stats(),
         }
     }
 }
@@ -429,6 +466,7 @@ impl Integrator for MethodIntegrator {
             MethodIntegrator::Rk45(i) => i.integrate(sys, t0, t1, y, obs),
             MethodIntegrator::Rk4(i) => i.integrate(sys, t0, t1, y, obs),
             MethodIntegrator::Implicit(i) => i.integrate(sys, t0, t1, y, obs),
+            MethodIntegrator::Rodas(i) => i.integrate(sys, t0, t1, y, obs),
         }
     }
 
@@ -437,6 +475,7 @@ impl Integrator for MethodIntegrator {
             MethodIntegrator::Rk45(i) => i.restart(),
             MethodIntegrator::Rk4(i) => i.restart(),
             MethodIntegrator::Implicit(i) => i.restart(),
+            MethodIntegrator::Rodas(i) => i.restart(),
         }
     }
 
@@ -445,6 +484,7 @@ impl Integrator for MethodIntegrator {
             MethodIntegrator::Rk45(i) => i.stats(),
             MethodIntegrator::Rk4(i) => i.stats(),
             MethodIntegrator::Implicit(i) => i.stats(),
+            MethodIntegrator::Rodas(i) => i.stats(),
         }
     }
 
@@ -453,6 +493,7 @@ impl Integrator for MethodIntegrator {
             MethodIntegrator::Rk45(i) => i.dim(),
             MethodIntegrator::Rk4(i) => i.dim(),
             MethodIntegrator::Implicit(i) => i.dim(),
+            MethodIntegrator::Rodas(i) => i.dim(),
         }
     }
 }
@@ -475,6 +516,32 @@ mod tests {
             "dt_out" => json!(0.01),
             other => panic!("no test value for solver option `{other}`: add one"),
         }
+    }
+
+    /// `events` is read from a `[solver]` table, reaches the integrator's configuration, is
+    /// serialized only when on, and is refused, naming the field, for the fixed-step methods.
+    #[test]
+    fn events_are_a_setting_of_rk45() {
+        let s: SolverSettings = toml::from_str("events = true").unwrap();
+        assert!(s.events && s.dopri5_config().events);
+        s.validate().unwrap();
+        assert_eq!(s.to_json_value()["events"], json!(true));
+        assert!(SolverSettings::default()
+            .to_json_value()
+            .get("events")
+            .is_none());
+        assert!(!SolverSettings::default().dopri5_config().events);
+        for method in ["rk4", "implicit", "implicit_euler"] {
+            let s: SolverSettings =
+                toml::from_str(&format!("events = true\nmethod = \"{method}\"")).unwrap();
+            let e = s.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("solver.events") && e.contains(method),
+                "{method}: {e}"
+            );
+        }
+        let e = toml::from_str::<SolverSettings>("events = 1").unwrap_err();
+        assert!(e.to_string().contains("events"), "{e}");
     }
 
     #[test]
@@ -541,7 +608,7 @@ mod tests {
         let e = "euler".parse::<Method>().unwrap_err();
         assert_eq!(
             e.to_string(),
-            "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler"
+            "unknown method `euler`; expected one of: rk45, rk4, implicit, implicit_euler, rodas"
         );
         let e = SolverSettings::from_json_value(json!({"method": "euler"}), "test").unwrap_err();
         assert!(

@@ -1,23 +1,31 @@
 //! Generic explicit integrators for first-order ODE systems `y' = f(t, y)`.
 //!
-//! Three methods share one interface, [`Integrator`]:
+//! Four methods share one interface, [`Integrator`]:
 //!
 //! * [`Dopri5`]: the adaptive Dormand–Prince 5(4) pair with FSAL, PI step-size control, Hairer's
 //!   automatic initial step and the 4th-order continuous extension (dense output). It follows the
 //!   Fortran code `DOPRI5` of Hairer & Wanner step by step.
 //! * [`Rk4`]: the classical fixed-step Runge–Kutta method of order 4 with a cubic Hermite dense
 //!   output.
-//! * [`Rosenbrock`]: fixed-step, L-stable, linearly implicit methods with a finite-difference
-//!   Jacobian, the two-stage ROS2 of order 2 or the linearly implicit Euler method
-//!   ([`rosenbrock::Scheme`]), for stiff systems at a fixed step (real-time and
-//!   reinforcement-learning loops).
+//! * [`Rosenbrock`]: fixed-step, L-stable, linearly implicit methods, the two-stage ROS2 of
+//!   order 2 or the linearly implicit Euler method ([`rosenbrock::Scheme`]), for stiff systems
+//!   at a fixed step (real-time and reinforcement-learning loops).
+//! * [`Rodas`]: the adaptive, L-stable Rosenbrock method RODAS4 (order 4, embedded order 3,
+//!   error-controlled), for stiff systems at the accuracy asked for.
+//!
+//! The implicit methods use the system's Jacobian ([`OdeSystem::jacobian`]; forward
+//! differences for systems without one) and its block structure
+//! ([`OdeSystem::jacobian_blocks`]) for their linear solves (`linear.rs`).
 //!
 //! All integrate in place, allocate all their work space in their constructors and allocate
 //! nothing while integrating. An [`Observer`] sees every accepted step ([`AcceptedStep`]) and can
 //! evaluate the continuous extension on it or stop the integration.
 //!
 //! A call to [`Integrator::integrate`] assumes that the right-hand side is smooth on `[t0, t1]`:
-//! known discontinuities (a new control input, an impact) belong at segment ends. Consecutive calls
+//! known discontinuities (a new control input, an impact) belong at segment ends. Kinks that
+//! depend on the state (a saturation, a contact that opens) can be described by switching
+//! functions ([`OdeSystem::switches`]); with [`SolverConfig::events`], [`Dopri5`] then ends its
+//! steps at them ([`events`]). Consecutive calls
 //! continue where the last one stopped, reusing the last step-size proposal and (when `t0` and `y`
 //! are exactly where the previous call left them) the FSAL derivative; after a discontinuous change
 //! of the system at `t0`, call [`Integrator::restart`] first so that the derivative is evaluated
@@ -34,12 +42,17 @@
 
 use std::ops::ControlFlow;
 
+pub mod events;
+pub(crate) mod linear;
 pub mod rk4;
 pub mod rk45;
+pub mod rodas;
 pub mod rosenbrock;
 
+pub use events::EventLocator;
 pub use rk4::Rk4;
 pub use rk45::Dopri5;
+pub use rodas::Rodas;
 pub use rosenbrock::{Rosenbrock, Scheme};
 
 /// A first-order ODE system `y' = f(t, y)`.
@@ -66,6 +79,27 @@ pub trait OdeSystem {
     /// it in closed form: `Some(true)`, or `Some(false)` when it cannot be evaluated there.
     /// `None` (the default): it has none, and implicit methods difference `f` instead.
     fn jacobian(&mut self, _t: f64, _y: &[f64], _jac: &mut [f64]) -> Option<bool> {
+        None
+    }
+    /// Number of switching functions of [`OdeSystem::switches`] (default 0: `f` is smooth, or
+    /// its kinks are not described).
+    fn n_switches(&self) -> usize {
+        0
+    }
+    /// The switching functions at `(t, y)` into `g` (`g.len() == n_switches()`): continuous
+    /// functions whose sign tells which branch of a non-smooth `f` applies (a saturation, a
+    /// `max`, a contact that opens), so that a sign change marks a kink of `f`. With events on
+    /// ([`SolverConfig::events`]) [`Dopri5`] ends its steps just past every kink ([`events`]). Must not allocate. A component that is zero, or that changes sign where
+    /// `f` has no kink, costs only a shortened step. The default writes nothing.
+    fn switches(&mut self, _t: f64, _y: &[f64], _g: &mut [f64]) {}
+    /// The block structure of `∂f/∂y`, when it has one: disjoint sets of indices of `y`
+    /// ("blocks") whose rows and columns couple only to themselves and to the indices in no
+    /// block (the "border"), never to another block — a robot's wheels, coupled only through
+    /// its body. Implicit methods then solve their linear systems block by block, in time
+    /// linear in the number of blocks (`integrate::linear`); entries of the Jacobian that
+    /// couple two blocks are ignored. Called once per integrator, at its first step. `None`
+    /// (the default): dense solves.
+    fn jacobian_blocks(&self) -> Option<Vec<Vec<usize>>> {
         None
     }
 }
@@ -117,6 +151,10 @@ pub struct SolverConfig {
     /// Exponent of the PI (Lund) stabilisation, in `[0, 0.2)`; `0` gives the classical controller.
     /// Default `0.04`.
     pub beta: f64,
+    /// Kink events: end every step just past the first sign change of the system's switching
+    /// functions ([`OdeSystem::switches`], located by [`events::EventLocator`]), so that no
+    /// accepted step straddles a kink of the right-hand side. Default `false`.
+    pub events: bool,
 }
 
 impl Default for SolverConfig {
@@ -132,6 +170,7 @@ impl Default for SolverConfig {
             fac_min: 0.2,
             fac_max: 10.0,
             beta: 0.04,
+            events: false,
         }
     }
 }

@@ -7,8 +7,8 @@
 //! [`crate::integrate`] for the references. Stiffness detection of `DOPRI5` is not implemented.
 
 use super::{
-    check_call, first_non_finite, invalid, AcceptedStep, Integrator, Observer, OdeSystem,
-    SolverConfig, SolverError, Stats, Tolerance,
+    check_call, first_non_finite, invalid, AcceptedStep, EventLocator, Integrator, Observer,
+    OdeSystem, SolverConfig, SolverError, Stats, Tolerance,
 };
 use std::ops::ControlFlow;
 
@@ -77,6 +77,17 @@ const MAX_NON_FINITE_RETRIES: u32 = 5;
 /// Initial value of the PI controller's memory `facold` (as in `DOPRI5`).
 const FACOLD_INIT: f64 = 1e-4;
 
+/// Kink events: the location tolerance, a fraction of the trial step.
+const EVENT_TOL: f64 = 1e-9;
+
+/// Kink events: a crossing located within this fraction of the trial step from either end is
+/// left inside the step (shortening the step would gain nothing).
+const EVENT_MIN_FRACTION: f64 = 1e-3;
+
+/// Kink events: the most consecutive shortenings of one step (then the step is taken as the
+/// error test says, kink or not).
+const MAX_EVENT_RETAKES: u32 = 3;
+
 /// `x / sk`, with `0 / 0 = 0` (a zero tolerance on an exactly zero quantity contributes nothing).
 fn scaled(x: f64, sk: f64) -> f64 {
     if x == 0.0 {
@@ -99,6 +110,15 @@ fn scaled(x: f64, sk: f64) -> f64 {
 /// `h / min(1/fac_min, fac11 / safety)`. A step that would end within `1.01 h` of `t1` is
 /// stretched or shortened to end exactly at `t1`; the unshortened proposal is kept for the next
 /// call.
+///
+/// With kink events ([`SolverConfig::events`]) and a system with switching functions
+/// ([`OdeSystem::switches`]), every finite trial step is checked for a sign change; a kink
+/// located (on the trial's continuous extension, [`EventLocator::locate`]) more than `1e-3 h`
+/// from either end, and for a step that failed the error test nearer than the retry the
+/// controller would propose, is the end of a retaken step (at most three times per step; each
+/// discarded trial counts as rejected and in [`Dopri5::event_steps`]). The next step's size is the
+/// controller's proposal from the shortened step. The event work space is allocated at the
+/// first such call.
 #[derive(Clone, Debug)]
 pub struct Dopri5 {
     dim: usize,
@@ -128,6 +148,12 @@ pub struct Dopri5 {
     /// Whether the last attempted step was rejected (`REJECT`).
     reject: bool,
     stats: Stats,
+    /// Kink events: the switching functions and the root finder's work space, allocated at the
+    /// first call with events on ([`SolverConfig::events`]) for a system with switching
+    /// functions.
+    events: Option<EventLocator>,
+    /// Trial steps shortened to end just past a located kink (each also counted as rejected).
+    event_steps: u64,
 }
 
 impl Dopri5 {
@@ -161,7 +187,16 @@ impl Dopri5 {
             facold: FACOLD_INIT,
             reject: false,
             stats: Stats::default(),
+            events: None,
+            event_steps: 0,
         })
+    }
+
+    /// Trial steps shortened to end just past a kink located with events on
+    /// ([`SolverConfig::events`]); each is also counted in [`Stats::rejected_steps`] (it was
+    /// attempted and discarded), so the rejections of the error test are the difference.
+    pub fn event_steps(&self) -> u64 {
+        self.event_steps
     }
 
     /// The controller settings.
@@ -178,6 +213,7 @@ impl Dopri5 {
     /// Reset the statistics, and with them the step budget `max_steps`.
     pub fn reset_stats(&mut self) {
         self.stats = Stats::default();
+        self.event_steps = 0;
     }
 
     /// One Dormand–Prince step of fixed size `h > 0` from `(t, y)`, without error control: on
@@ -357,6 +393,13 @@ impl Dopri5 {
 
     /// Accept the trial step of size `h`: dense-output coefficients, `y <- y_new`, FSAL swap.
     fn accept(&mut self, h: f64, y: &mut [f64]) {
+        self.fill_cont(h, y);
+        y.copy_from_slice(&self.y_new);
+        self.k.swap(0, 6);
+    }
+
+    /// The dense-output coefficients `r0..r4` of the trial step of size `h` from `y`.
+    fn fill_cont(&mut self, h: f64, y: &[f64]) {
         let n = self.dim;
         let (r0, rest) = self.cont.split_at_mut(n);
         let (r1, rest) = rest.split_at_mut(n);
@@ -370,7 +413,7 @@ impl Dopri5 {
             &mut r3[..n],
             &mut r4[..n],
         );
-        let (y_new, y) = (&self.y_new[..n], &mut y[..n]);
+        let (y_new, y) = (&self.y_new[..n], &y[..n]);
         for i in 0..n {
             let mut acc = 0.0;
             for j in 0..7 {
@@ -385,8 +428,19 @@ impl Dopri5 {
             r2[i] = bspl;
             r3[i] = -h * k[6][i] + ydiff - bspl;
         }
-        y.copy_from_slice(y_new);
-        self.k.swap(0, 6);
+    }
+
+    /// The event locator for `sys` when events are on and it has switching functions (taken out
+    /// of `self` for the call; allocated at the first call, or when the count changes).
+    fn take_events<S: OdeSystem + ?Sized>(&mut self, sys: &S) -> Option<EventLocator> {
+        let n = sys.n_switches();
+        if !self.config.events || n == 0 {
+            return None;
+        }
+        match self.events.take() {
+            Some(ev) if ev.len() == n => Some(ev),
+            _ => Some(EventLocator::new(n, self.dim)),
+        }
     }
 
     /// Hairer's `HINIT` (order 5), with `k[0] = f(t, y)`; uses `k[1]`, `k[2]` as work space and
@@ -466,6 +520,17 @@ impl Integrator for Dopri5 {
         }
         .min(h_max);
 
+        // Kink events: the switching functions at the start, and the state of the step being
+        // shortened to a kink (`forced`: its size was set by the event, not the controller; the
+        // controller's proposal from the shortened step is kept for the next one, which
+        // measured fewer rejections than restoring the longer step tried before the event).
+        let mut events = self.take_events(sys);
+        if let Some(ev) = events.as_mut() {
+            ev.start(sys, t0, y);
+        }
+        let mut event_retakes = 0u32;
+        let mut forced = false;
+
         let mut t = t0;
         // Index of the last non-finite trial step, while no finite step has followed it.
         let mut pending_non_finite: Option<usize> = None;
@@ -486,7 +551,11 @@ impl Integrator for Dopri5 {
                 });
             }
             let h_unshortened = h;
-            let last = t + 1.01 * h - t1 > 0.0;
+            let last = if forced {
+                t + h >= t1
+            } else {
+                t + 1.01 * h - t1 > 0.0
+            };
             if last {
                 h = t1 - t;
             }
@@ -508,6 +577,7 @@ impl Integrator for Dopri5 {
                     }
                     pending_non_finite = Some(index);
                     self.reject = true;
+                    forced = false;
                     h *= self.config.fac_min;
                     continue;
                 }
@@ -516,6 +586,34 @@ impl Integrator for Dopri5 {
             non_finite_retries = 0;
 
             let fac11 = err.powf(expo1);
+            if let Some(ev) = events.as_mut() {
+                if ev.check(sys, t_new, &self.y_new) && event_retakes < MAX_EVENT_RETAKES {
+                    // A kink inside the step: locate it on the step's continuous extension and
+                    // take the step again to end just past it, unless the kink is nearer an
+                    // end than `margin` or, for a step that fails the error test, farther than
+                    // the retry the controller proposes (which then ends before the kink).
+                    self.fill_cont(h, y);
+                    let (y_new, cont) = (&self.y_new, &self.cont);
+                    let t_star = ev.locate(sys, t, t_new, EVENT_TOL * h, |s, out| {
+                        AcceptedStep::new(t, t_new, y_new, cont).interpolate(s, out)
+                    });
+                    let margin = EVENT_MIN_FRACTION * h;
+                    let h_retry = if err <= 1.0 {
+                        h
+                    } else {
+                        h / facc1.min(fac11 / safety)
+                    };
+                    if t_star > t + margin && t_star < t_new - margin && t_star - t < h_retry {
+                        event_retakes += 1;
+                        self.event_steps += 1;
+                        self.stats.rejected_steps += 1;
+                        forced = true;
+                        h = t_star - t;
+                        continue;
+                    }
+                }
+            }
+
             // Lund stabilisation; we require fac_min <= h_new / h <= fac_max.
             let fac = (fac11 / self.facold.powf(beta) / safety)
                 .min(facc1)
@@ -525,6 +623,9 @@ impl Integrator for Dopri5 {
                 self.facold = err.max(1e-4);
                 self.stats.accepted_steps += 1;
                 self.accept(h, y);
+                if let Some(ev) = events.as_mut() {
+                    ev.accept();
+                }
                 let t_old = t;
                 t = t_new;
                 h_new = h_new.min(h_max);
@@ -535,6 +636,8 @@ impl Integrator for Dopri5 {
                     // Do not let a step shortened to hit t1 shrink the next call's first step.
                     h_new = h_new.max(h_unshortened).min(h_max);
                 }
+                forced = false;
+                event_retakes = 0;
                 self.reject = false;
                 h = h_new;
                 let step = AcceptedStep::new(t_old, t, y, &self.cont);
@@ -547,9 +650,11 @@ impl Integrator for Dopri5 {
             } else {
                 h /= facc1.min(fac11 / safety);
                 self.reject = true;
+                forced = false;
                 self.stats.rejected_steps += 1;
             }
         };
+        self.events = events;
         self.h = Some(h);
         self.remember(t, y);
         result
@@ -571,6 +676,113 @@ impl Integrator for Dopri5 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `y0' = −y0`, `y1' = max(0.5 − y0, 0)` from `(1, 0)`: a kink of `f` at `t* = ln 2`, where
+    /// `y0 = 0.5`; after it `y1 = 0.5 (t − ln 2) + e^{−t} − 0.5`.
+    struct Kinked;
+    impl OdeSystem for Kinked {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = -y[0];
+            dy[1] = (0.5 - y[0]).max(0.0);
+        }
+        fn n_switches(&self) -> usize {
+            1
+        }
+        fn switches(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+            g[0] = y[0] - 0.5;
+        }
+    }
+
+    /// An integration of [`Kinked`] over `[0, 2]`: the steps `(t_old, t)`, the number of them
+    /// that straddle the kink (the switching function `y0 − 0.5` of the continuous extension
+    /// changes sign between `t_old + m` and `t − m`, `m = EVENT_MIN_FRACTION h`: the steps end
+    /// within `m` of the kink of the numerical solution, located on a trial step's extension),
+    /// the result and the integrator.
+    fn kinked(events: bool) -> (Vec<(f64, f64)>, usize, [f64; 2], Dopri5) {
+        let config = SolverConfig {
+            rtol: 1e-6,
+            atol: Tolerance::Scalar(1e-9),
+            events,
+            ..SolverConfig::default()
+        };
+        let mut solver = Dopri5::new(2, config).unwrap();
+        let mut y = [1.0, 0.0];
+        let mut steps = Vec::new();
+        let mut straddling = 0;
+        let mut obs = |s: &AcceptedStep<'_>| {
+            steps.push((s.t_old(), s.t()));
+            let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+            let m = EVENT_MIN_FRACTION * s.h();
+            s.interpolate(s.t_old() + m, &mut a);
+            s.interpolate(s.t() - m, &mut b);
+            if (a[0] - 0.5).signum() != (b[0] - 0.5).signum() {
+                straddling += 1;
+            }
+            ControlFlow::Continue(())
+        };
+        solver
+            .integrate(&mut Kinked, 0.0, 2.0, &mut y, &mut obs)
+            .unwrap();
+        (steps, straddling, y, solver)
+    }
+
+    #[test]
+    fn events_end_a_step_just_past_the_kink() {
+        let t_star = 2f64.ln();
+        let exact = 0.5 * (2.0 - t_star) + (-2f64).exp() - 0.5;
+        let (_, straddling, y, solver) = kinked(false);
+        assert_eq!(straddling, 1, "without events one step straddles the kink");
+        assert_eq!(solver.event_steps(), 0);
+        let error_off = (y[1] - exact).abs();
+
+        let (steps, straddling, y, solver) = kinked(true);
+        assert_eq!(straddling, 0, "{steps:?}");
+        let events = solver.event_steps();
+        assert!((1..=2).contains(&events), "{events} event steps");
+        // The step that ends at the event: at the kink of the numerical solution, which is
+        // within the solution's error (rtol 1e-6) of the analytic one.
+        let (_, t_event) = *steps
+            .iter()
+            .find(|(_, b)| *b >= t_star - 1e-6)
+            .expect("a step ends past the kink");
+        assert!(
+            (t_event - t_star).abs() < 1e-7,
+            "event at {t_event}, kink at {t_star}"
+        );
+        let error_on = (y[1] - exact).abs();
+        assert!(error_on < 1e-7, "{error_on}");
+        assert!(error_on < error_off, "{error_on} vs {error_off}");
+    }
+
+    /// A system without switching functions integrates bit for bit as without events.
+    #[test]
+    fn events_without_switching_functions_change_nothing() {
+        struct Smooth;
+        impl OdeSystem for Smooth {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+                dy[0] = -y[0] + t.sin();
+            }
+        }
+        let run = |events| {
+            let config = SolverConfig {
+                events,
+                ..SolverConfig::default()
+            };
+            let mut solver = Dopri5::new(1, config).unwrap();
+            let mut y = [1.0];
+            solver
+                .integrate(&mut Smooth, 0.0, 3.0, &mut y, &mut ())
+                .unwrap();
+            (y, solver.stats())
+        };
+        assert_eq!(run(false), run(true));
+    }
 
     #[test]
     fn tableau_is_consistent() {

@@ -48,6 +48,7 @@
 //! applied to photochemical dispersion problems*, SIAM J. Sci. Comput. 20 (1999) 1456–1480,
 //! Sec. 2 (the method, its W-method order and L-stability).
 
+use super::linear::{JacobianSource, ShiftedLu};
 use super::{
     check_call, first_non_finite, fixed_grid, hermite, invalid, start_derivative, FixedStep,
     Integrator, Observer, OdeSystem, SolverError, Stats,
@@ -98,16 +99,12 @@ pub struct Rosenbrock {
     jac: Vec<f64>,
     /// Steps taken with the current Jacobian; `None`: no valid Jacobian.
     jac_age: Option<u32>,
-    /// The LU factors of `I − γ h J`, row-major, for `h = lu_h` (NaN: none).
-    lu: Vec<f64>,
+    /// The factors of `I − γ h J` (block-structured where the system declares blocks,
+    /// [`OdeSystem::jacobian_blocks`]) for `h = lu_h` (NaN: none).
+    lu: ShiftedLu,
     lu_h: f64,
-    /// Row permutation of the LU factorisation.
-    piv: Vec<usize>,
-    /// Which columns of the Jacobian are evaluated ([`OdeSystem::enters_rhs`]).
-    columns: Vec<bool>,
-    columns_known: bool,
-    /// Whether the system is autonomous ([`OdeSystem::is_autonomous`]).
-    autonomous: bool,
+    /// Where the Jacobian comes from (the system's own, or differences).
+    source: JacobianSource,
     /// `∂f/∂t` with the Jacobian (zero for an autonomous system).
     ft: Vec<f64>,
     /// Hermite coefficients of the last accepted step, `4 * dim`.
@@ -116,10 +113,6 @@ pub struct Rosenbrock {
     t_last: f64,
     fsal_valid: bool,
     stats: Stats,
-    /// Whether the system's own Jacobian ([`OdeSystem::jacobian`]) is used when it has one.
-    use_system_jacobian: bool,
-    /// Jacobians evaluated (by the system or by differences).
-    jacobian_evaluations: u64,
 }
 
 impl Rosenbrock {
@@ -177,34 +170,29 @@ impl Rosenbrock {
             jacobian_every,
             jac: vec![0.0; dim * dim],
             jac_age: None,
-            lu: vec![0.0; dim * dim],
+            lu: ShiftedLu::new(dim),
             lu_h: f64::NAN,
-            piv: vec![0; dim],
-            columns: vec![true; dim],
-            columns_known: false,
-            autonomous: false,
+            source: JacobianSource::new(dim),
             ft: zeros(),
             cont: vec![0.0; 4 * dim],
             y_last: zeros(),
             t_last: f64::NAN,
             fsal_valid: false,
             stats: Stats::default(),
-            use_system_jacobian: true,
-            jacobian_evaluations: 0,
         })
     }
 
     /// Difference `f` for the Jacobian even where the system has its own
     /// ([`OdeSystem::jacobian`]): for comparisons.
     pub fn with_finite_differences(mut self) -> Self {
-        self.use_system_jacobian = false;
+        self.source.use_system = false;
         self
     }
 
     /// The number of Jacobians evaluated since construction (each costs `dim` evaluations of
     /// `f` when differenced; the `rhs_evaluations` of [`Integrator::stats`] count those).
     pub fn jacobian_evaluations(&self) -> u64 {
-        self.jacobian_evaluations
+        self.source.evaluations
     }
 
     /// The step size.
@@ -229,13 +217,7 @@ impl Rosenbrock {
         t: f64,
         y: &[f64],
     ) -> Result<(), SolverError> {
-        if !self.columns_known {
-            for (j, c) in self.columns.iter_mut().enumerate() {
-                *c = sys.enters_rhs(j);
-            }
-            self.autonomous = sys.is_autonomous();
-            self.columns_known = true;
-        }
+        self.source.learn(sys, &mut self.lu);
         if self.fsal_valid && t == self.t_last && y == self.y_last.as_slice() {
             return Ok(());
         }
@@ -254,7 +236,6 @@ impl Rosenbrock {
         h: f64,
         y: &[f64],
     ) -> Result<(), usize> {
-        let n = self.dim;
         let fresh = match self.jac_age {
             Some(age) if age < self.jacobian_every => false,
             _ => {
@@ -266,77 +247,30 @@ impl Rosenbrock {
         let same_h = (h - self.lu_h).abs() <= 1e-9 * h;
         if fresh || !same_h {
             self.lu_h = f64::NAN;
-            let scale = -self.scheme.gamma() * h;
-            for (l, j) in self.lu.iter_mut().zip(&self.jac) {
-                *l = scale * j;
-            }
-            for i in 0..n {
-                self.lu[i * n + i] += 1.0;
-            }
-            lu_factorise(&mut self.lu, &mut self.piv, n)?;
+            self.lu.factorise(&self.jac, -self.scheme.gamma() * h)?;
             self.lu_h = h;
         }
         self.jac_age = self.jac_age.map(|a| a + 1);
         Ok(())
     }
 
-    /// `jac = ∂f/∂y` (and `ft = ∂f/∂t` unless autonomous) at `(t, y)`: the system's own
-    /// ([`OdeSystem::jacobian`]) where it has one, forward differences otherwise (and for `ft`).
+    /// `jac = ∂f/∂y` and `ft = ∂f/∂t` at `(t, y)` ([`JacobianSource::evaluate`]).
     fn jacobian<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
         t: f64,
         y: &[f64],
     ) -> Result<(), usize> {
-        let n = self.dim;
         self.jac_age = None;
-        self.jacobian_evaluations += 1;
-        let own = if self.use_system_jacobian {
-            sys.jacobian(t, y, &mut self.jac)
-        } else {
-            None
-        };
-        match own {
-            Some(false) => {
-                let bad = self.jac.iter().position(|x| !x.is_finite());
-                return Err(bad.map_or(0, |k| k / n));
-            }
-            Some(true) => {}
-            None => {
-                self.jac.fill(0.0);
-                self.y_stage.copy_from_slice(y);
-                for j in 0..n {
-                    if !self.columns[j] {
-                        continue;
-                    }
-                    // Hairer & Wanner's RADAU5 increment: sqrt(eps * max(1e-5, |y_j|)).
-                    let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
-                    self.y_stage[j] = y[j] + delta;
-                    let delta = self.y_stage[j] - y[j];
-                    sys.rhs(t, &self.y_stage, &mut self.f_new);
-                    self.stats.rhs_evaluations += 1;
-                    self.y_stage[j] = y[j];
-                    if let Some(i) = first_non_finite(&self.f_new) {
-                        return Err(i);
-                    }
-                    for i in 0..n {
-                        self.jac[i * n + j] = (self.f_new[i] - self.f0[i]) / delta;
-                    }
-                }
-            }
-        }
-        if !self.autonomous {
-            let dt = (f64::EPSILON * t.abs().max(1e-5)).sqrt();
-            let dt = (t + dt) - t;
-            sys.rhs(t + dt, y, &mut self.f_new);
-            self.stats.rhs_evaluations += 1;
-            if let Some(i) = first_non_finite(&self.f_new) {
-                return Err(i);
-            }
-            for ((ft, f), f0) in self.ft.iter_mut().zip(&self.f_new).zip(&self.f0) {
-                *ft = (f - f0) / dt;
-            }
-        }
+        self.source.evaluate(
+            sys,
+            t,
+            y,
+            &self.f0,
+            &mut self.jac,
+            &mut self.ft,
+            &mut self.stats,
+        )?;
         self.jac_age = Some(0);
         Ok(())
     }
@@ -352,12 +286,11 @@ impl Rosenbrock {
         y: &[f64],
     ) -> Result<(), usize> {
         self.factorise(sys, t, h, y)?;
-        let n = self.dim;
         let c = self.scheme.gamma() * h;
         for ((k1, f0), ft) in self.k1.iter_mut().zip(&self.f0).zip(&self.ft) {
             *k1 = f0 + c * ft;
         }
-        lu_solve(&self.lu, &self.piv, n, &mut self.k1);
+        self.lu.solve(&mut self.k1);
         if self.scheme == Scheme::Euler {
             for ((yn, yi), k) in self.y_new.iter_mut().zip(y).zip(&self.k1) {
                 *yn = yi + h * k;
@@ -372,7 +305,7 @@ impl Rosenbrock {
         for ((k2, k1), ft) in self.k2.iter_mut().zip(&self.k1).zip(&self.ft) {
             *k2 -= 2.0 * k1 + c * ft;
         }
-        lu_solve(&self.lu, &self.piv, n, &mut self.k2);
+        self.lu.solve(&mut self.k2);
         for (i, yn) in self.y_new.iter_mut().enumerate() {
             *yn = y[i] + h * (1.5 * self.k1[i] + 0.5 * self.k2[i]);
         }
@@ -397,66 +330,6 @@ impl Rosenbrock {
         hermite(&mut self.cont, h, y, &self.y_new, &self.f0, &self.f_new);
         y.copy_from_slice(&self.y_new);
         std::mem::swap(&mut self.f0, &mut self.f_new);
-    }
-}
-
-/// In-place LU factorisation with partial pivoting of the row-major `n × n` matrix `a`
-/// (`P a = L U`, unit lower `L` below the diagonal, `U` on and above it). Returns the column of
-/// a zero or non-finite pivot as the error.
-fn lu_factorise(a: &mut [f64], piv: &mut [usize], n: usize) -> Result<(), usize> {
-    for k in 0..n {
-        let (mut p, mut best) = (k, a[k * n + k].abs());
-        for i in k + 1..n {
-            let v = a[i * n + k].abs();
-            if v > best {
-                (p, best) = (i, v);
-            }
-        }
-        piv[k] = p;
-        if !(best.is_finite() && best > 0.0) {
-            return Err(k);
-        }
-        if p != k {
-            for j in 0..n {
-                a.swap(k * n + j, p * n + j);
-            }
-        }
-        let inv = 1.0 / a[k * n + k];
-        let (top, bottom) = a.split_at_mut((k + 1) * n);
-        let pivot_tail = &top[k * n + k + 1..(k + 1) * n];
-        for row in bottom.chunks_exact_mut(n) {
-            let (head, tail) = row.split_at_mut(k + 1);
-            let l = head[k] * inv;
-            head[k] = l;
-            // The Jacobians of mechanical systems are sparse: most eliminations are no-ops.
-            if l != 0.0 {
-                for (r, p) in tail.iter_mut().zip(pivot_tail) {
-                    *r -= l * p;
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Solves `A x = b` in place (`b` becomes `x`) with the factors of [`lu_factorise`].
-fn lu_solve(a: &[f64], piv: &[usize], n: usize, b: &mut [f64]) {
-    for k in 0..n {
-        b.swap(k, piv[k]);
-    }
-    for i in 1..n {
-        let row = &a[i * n..i * n + i];
-        let s: f64 = row.iter().zip(&b[..i]).map(|(l, x)| l * x).sum();
-        b[i] -= s;
-    }
-    for i in (0..n).rev() {
-        let row = &a[i * n..(i + 1) * n];
-        let s: f64 = row[i + 1..]
-            .iter()
-            .zip(&b[i + 1..])
-            .map(|(u, x)| u * x)
-            .sum();
-        b[i] = (b[i] - s) / row[i];
     }
 }
 
@@ -714,24 +587,5 @@ mod tests {
             .integrate(&mut Prothero(-1.0), 0.0, 1.0, &mut y, &mut ())
             .unwrap_err();
         assert!(matches!(e, SolverError::NonFinite { index: 0, .. }), "{e}");
-    }
-
-    #[test]
-    fn lu_solves_a_system_that_needs_pivoting() {
-        let n = 3;
-        let a0 = [0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
-        let x = [1.0, -2.0, 0.5];
-        let mut b: Vec<f64> = (0..n)
-            .map(|i| (0..n).map(|j| a0[i * n + j] * x[j]).sum())
-            .collect();
-        let mut a = a0.to_vec();
-        let mut piv = vec![0; n];
-        lu_factorise(&mut a, &mut piv, n).unwrap();
-        lu_solve(&a, &piv, n, &mut b);
-        for (bi, xi) in b.iter().zip(x) {
-            assert!((bi - xi).abs() < 1e-14, "{b:?}");
-        }
-        let mut singular = vec![1.0, 2.0, 2.0, 4.0];
-        assert_eq!(lu_factorise(&mut singular, &mut piv[..2], 2), Err(1));
     }
 }

@@ -194,6 +194,18 @@ impl OdeSystem for RobotOde<'_> {
         enters_rhs(self.model, j)
     }
 
+    fn n_switches(&self) -> usize {
+        n_switches(self.model)
+    }
+
+    fn switches(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+        robot_switches(self.model, self.world, y, g);
+    }
+
+    fn jacobian_blocks(&self) -> Option<Vec<Vec<usize>>> {
+        Some(jacobian_blocks(self.model))
+    }
+
     fn is_autonomous(&self) -> bool {
         true
     }
@@ -232,6 +244,43 @@ pub(crate) fn robot_jacobian(
         None,
         true,
     )
+}
+
+/// The wheels' blocks of the Jacobian of [`robot_rhs`] over `y = (q, v, W_in, W_diss)`
+/// ([`OdeSystem::jacobian_blocks`]): wheel `j`'s coordinates and rates (`h_j, θw_j, θm_j, η_j,
+/// ρ_j` and their rates in `v`) couple only to themselves and to the body's (MODEL.md §7), so
+/// the implicit methods solve block by block.
+pub(crate) fn jacobian_blocks(model: &Model) -> Vec<Vec<usize>> {
+    let (ql, vl, nq) = (model.q_layout, model.v_layout, model.nq);
+    (0..model.n_wheels)
+        .map(|j| {
+            let mut b = vec![
+                ql.height + j,
+                ql.spin + j,
+                ql.motor + j,
+                ql.eta + j,
+                ql.rho + j,
+                nq + vl.spin + j,
+                nq + vl.motor + j,
+            ];
+            b.extend(vl.height.map(|o| nq + o + j));
+            b
+        })
+        .collect()
+}
+
+/// Number of switching functions of [`robot_switches`] ([`OdeSystem::n_switches`]).
+pub(crate) fn n_switches(model: &Model) -> usize {
+    crate::dynamics::SWITCHES_PER_WHEEL * model.n_wheels
+}
+
+/// The switching functions of [`robot_rhs`] at `y = (q, v, W_in, W_diss)` into `g` (size
+/// [`n_switches`]), for kink events ([`OdeSystem::switches`]): the traction table's saturations,
+/// the slip ratio's `max`, `N = 0` and the dead zone's edges of every wheel
+/// (`dynamics::kink_switches`). Allocates nothing.
+pub(crate) fn robot_switches(model: &Model, world: &World, y: &[f64], g: &mut [f64]) {
+    let (nq, nv) = (model.nq, model.nv);
+    crate::dynamics::kink_switches(model, &y[..nq], &y[nq..nq + nv], world, g);
 }
 
 /// Whether component `j` of `y = (q, v, W_in, W_diss)` enters the right-hand side: all but the

@@ -74,6 +74,18 @@ impl OdeSystem for StepOde<'_> {
         super::enters_rhs(self.model, j)
     }
 
+    fn n_switches(&self) -> usize {
+        super::n_switches(self.model)
+    }
+
+    fn switches(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+        super::robot_switches(self.model, self.world, y, g);
+    }
+
+    fn jacobian_blocks(&self) -> Option<Vec<Vec<usize>>> {
+        Some(super::jacobian_blocks(self.model))
+    }
+
     fn is_autonomous(&self) -> bool {
         true
     }
