@@ -20,7 +20,11 @@ import pytest
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
 PRELUDE = """
-import json, sys, time
+import json, signal, sys, time
+# A shell that starts the test run in the background (`cmd &` without job control) makes its
+# children ignore SIGINT, and an interpreter that starts with SIGINT ignored installs no
+# KeyboardInterrupt handler: restore Python's, as an interactive session has it.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import naxle
 robot = naxle.Robot()
 def report(**kw):
