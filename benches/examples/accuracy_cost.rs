@@ -7,39 +7,10 @@
 //! measured in one run, side by side:
 //! `cargo run --release -p naxle-benches --example accuracy_cost [--methods rk45,rodas,…] [case…]`.
 
-use std::ops::ControlFlow;
 use std::time::Instant;
 
-use naxle_core::{
-    run, Method, Sample, SampleObserver, Scenario, ScenarioConfig, ScenarioInput, Surface,
-    TorqueSchedule, World,
-};
-
-/// Keeps the last sample's pose `(x, y, yaw)`.
-struct LastPose {
-    yaw: usize,
-    pose: [f64; 3],
-}
-
-impl SampleObserver for LastPose {
-    fn on_sample(&mut self, s: &Sample<'_>) -> ControlFlow<()> {
-        self.pose = [s.q[0], s.q[1], s.q[self.yaw]];
-        ControlFlow::Continue(())
-    }
-}
-
-fn scenario(name: &str) -> Result<Scenario, Box<dyn std::error::Error>> {
-    if name != "straight-asphalt" {
-        return Ok(ScenarioConfig::preset(name)?.build()?);
-    }
-    // The paper robot from rest on dry asphalt, 0.5 N·m on every wheel, 10 s.
-    let mut sc = ScenarioConfig::preset("paper-case1")?.build()?;
-    sc.world = World::flat(Surface::preset("dry_asphalt")?);
-    let w = sc.model.n_wheels;
-    sc.input = ScenarioInput::Schedule(TorqueSchedule::new(vec![(0.0, vec![0.5; w])], w)?);
-    sc.options.t_end = 10.0;
-    Ok(sc)
-}
+use naxle_benches::{accuracy_case, LastPose};
+use naxle_core::{run, Method, Scenario};
 
 /// What one method did on one case.
 struct Measured {
@@ -53,14 +24,10 @@ struct Measured {
 
 /// Runs `sc` `reps` times.
 fn measure(sc: &Scenario, reps: usize) -> Result<Measured, Box<dyn std::error::Error>> {
-    let yaw = if sc.model.rigid { 2 } else { 5 };
     let mut best = f64::INFINITY;
     let mut out = ([0.0; 3], 0, 0);
     for _ in 0..reps {
-        let mut obs = LastPose {
-            yaw,
-            pose: [f64::NAN; 3],
-        };
+        let mut obs = LastPose::new(&sc.model);
         let t0 = Instant::now();
         let summary = run(
             &sc.model,
@@ -101,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         args.iter().map(String::as_str).collect()
     };
     for name in cases {
-        let base = scenario(name)?;
+        let base = accuracy_case(name)?;
         let mut reference = base.clone();
         reference.options.solver.rtol = 1e-10;
         reference.options.solver.atol = 1e-12;

@@ -5,43 +5,14 @@
 //! an RK45 reference at `rtol = 1e-10` (without events) and the best-of-3 wall time.
 //! `cargo run --release -p naxle-benches --example kink_events [case…]`.
 
-use std::ops::ControlFlow;
 use std::time::Instant;
 
+use naxle_benches::{accuracy_case, LastPose};
 use naxle_core::integrate::{Dopri5, Integrator, OdeSystem};
 use naxle_core::simulate::RobotOde;
-use naxle_core::{
-    equilibrium, run, Sample, SampleObserver, Scenario, ScenarioConfig, ScenarioInput, Surface,
-    TorqueSchedule, World,
-};
-
-/// Keeps the last sample's pose `(x, y, yaw)`.
-struct LastPose {
-    yaw: usize,
-    pose: [f64; 3],
-}
-
-impl SampleObserver for LastPose {
-    fn on_sample(&mut self, s: &Sample<'_>) -> ControlFlow<()> {
-        self.pose = [s.q[0], s.q[1], s.q[self.yaw]];
-        ControlFlow::Continue(())
-    }
-}
+use naxle_core::{equilibrium, run, Scenario};
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
-
-fn scenario(name: &str) -> Res<Scenario> {
-    if name != "straight-asphalt" {
-        return Ok(ScenarioConfig::preset(name)?.build()?);
-    }
-    // The paper robot from rest on dry asphalt, 0.5 N·m on every wheel, 10 s.
-    let mut sc = ScenarioConfig::preset("paper-case1")?.build()?;
-    sc.world = World::flat(Surface::preset("dry_asphalt")?);
-    let w = sc.model.n_wheels;
-    sc.input = ScenarioInput::Schedule(TorqueSchedule::new(vec![(0.0, vec![0.5; w])], w)?);
-    sc.options.t_end = 10.0;
-    Ok(sc)
-}
 
 /// What one run did.
 struct Measured {
@@ -59,14 +30,10 @@ struct Measured {
 /// integrator for its count of event steps (the same steps: the driver restarts at the same
 /// breakpoints and never shortens a step for its output).
 fn measure(sc: &Scenario, reps: usize) -> Res<Measured> {
-    let yaw = if sc.model.rigid { 2 } else { 5 };
     let mut best = f64::INFINITY;
     let mut out = None;
     for _ in 0..reps {
-        let mut obs = LastPose {
-            yaw,
-            pose: [f64::NAN; 3],
-        };
+        let mut obs = LastPose::new(&sc.model);
         let t0 = Instant::now();
         let summary = run(
             &sc.model,
@@ -123,7 +90,7 @@ fn main() -> Res<()> {
         args.iter().map(String::as_str).collect()
     };
     for name in cases {
-        let base = scenario(name)?;
+        let base = accuracy_case(name)?;
         let mut reference = base.clone();
         reference.options.solver.rtol = 1e-10;
         reference.options.solver.atol = 1e-12;

@@ -201,3 +201,47 @@ pub fn patch_worlds(base: &Surface) -> [World; 2] {
         World::flat(base.clone()).with_patches(blends),
     ]
 }
+
+/// Keeps the last sample's pose `(x, y, yaw)`: the end pose of a run, for the accuracy
+/// studies (`examples/accuracy_cost.rs`, `examples/kink_events.rs`).
+pub struct LastPose {
+    /// Index of the yaw in `q` (5, or 2 for the rigid variant).
+    pub yaw: usize,
+    /// The last sample's `(x, y, yaw)` (NaN before the first).
+    pub pose: [f64; 3],
+}
+
+impl LastPose {
+    /// For runs of `model`.
+    pub fn new(model: &Model) -> LastPose {
+        LastPose {
+            yaw: if model.rigid { 2 } else { 5 },
+            pose: [f64::NAN; 3],
+        }
+    }
+}
+
+impl naxle_core::SampleObserver for LastPose {
+    fn on_sample(&mut self, s: &naxle_core::Sample<'_>) -> std::ops::ControlFlow<()> {
+        self.pose = [s.q[0], s.q[1], s.q[self.yaw]];
+        std::ops::ControlFlow::Continue(())
+    }
+}
+
+/// The cases of the accuracy studies: a scenario preset by name, or `straight-asphalt`, the paper
+/// robot from rest on dry asphalt with 0.5 N·m on every wheel for 10 s.
+///
+/// # Errors
+/// An unknown preset name.
+pub fn accuracy_case(name: &str) -> Result<naxle_core::Scenario, Box<dyn std::error::Error>> {
+    use naxle_core::{ScenarioConfig, ScenarioInput, TorqueSchedule};
+    if name != "straight-asphalt" {
+        return Ok(ScenarioConfig::preset(name)?.build()?);
+    }
+    let mut sc = ScenarioConfig::preset("paper-case1")?.build()?;
+    sc.world = World::flat(Surface::preset("dry_asphalt")?);
+    let w = sc.model.n_wheels;
+    sc.input = ScenarioInput::Schedule(TorqueSchedule::new(vec![(0.0, vec![0.5; w])], w)?);
+    sc.options.t_end = 10.0;
+    Ok(sc)
+}

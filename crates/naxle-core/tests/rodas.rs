@@ -29,17 +29,22 @@ fn final_pose(out: &SimOutput) -> (f64, f64) {
     (q[0], q[1])
 }
 
-#[test]
-fn the_power_balance_holds_over_paper_case1() {
-    let (_, out) = case("paper-case1", Method::Rodas, 1e-8, 1e-10, 4.0);
+/// The largest |energy balance residual| over the samples, and the input work at the end.
+fn worst_balance(out: &SimOutput) -> (f64, f64) {
     let tr = &out.trajectory;
-    let scale = tr.input_work.last().unwrap().abs();
-    assert!(scale > 100.0, "the motors do work: {scale}");
     let worst = tr
         .balance_residual()
         .iter()
         .map(|r| r.abs())
         .fold(0.0, f64::max);
+    (worst, tr.input_work.last().unwrap().abs())
+}
+
+#[test]
+fn the_power_balance_holds_over_paper_case1() {
+    let (_, out) = case("paper-case1", Method::Rodas, 1e-8, 1e-10, 4.0);
+    let (worst, scale) = worst_balance(&out);
+    assert!(scale > 100.0, "the motors do work: {scale}");
     assert!(
         worst / scale <= 1e-6,
         "energy balance residual {worst:e} J of {scale:e} J"
@@ -52,14 +57,8 @@ fn its_dense_output_keeps_the_balance_between_long_steps() {
     // the step ends come from the continuous extension. A Hermite interpolant of the end
     // derivatives put the balance off by ~60 J there; the stage-based extension keeps it.
     let (_, out) = case("paper-case2", Method::Rodas, 1e-3, 1e-9, 4.0);
-    let tr = &out.trajectory;
     assert!(out.summary.stats.accepted_steps < 400);
-    let scale = tr.input_work.last().unwrap().abs();
-    let worst = tr
-        .balance_residual()
-        .iter()
-        .map(|r| r.abs())
-        .fold(0.0, f64::max);
+    let (worst, scale) = worst_balance(&out);
     assert!(
         worst / scale <= 5e-4,
         "energy balance residual {worst:e} J of {scale:e} J"

@@ -287,7 +287,6 @@ impl Rodas {
         let n = self.dim;
         let gh = GAMMA * h;
         self.lu.factorise(&self.jac, -gh).map_err(|_| usize::MAX)?;
-        self.stats.rhs_evaluations += (STAGES - 1) as u64;
         for i in 0..STAGES {
             let (done, rest) = self.k.split_at_mut(i);
             let ki = &mut rest[0];
@@ -304,6 +303,7 @@ impl Rodas {
                     }
                 }
                 sys.rhs(t + ALPHA[i] * h, &self.y_stage, ki);
+                self.stats.rhs_evaluations += 1;
                 if let Some(bad) = first_non_finite(ki) {
                     return Err(bad);
                 }
