@@ -1,25 +1,15 @@
 //! The paper's case 1 end to end: 4 s from rest at `rtol = 1e-6`, `atol = 1e-9`, without
 //! recording (a no-op observer), with an in-memory trajectory every 1 ms, and with MCAP recording
 //! every 1 ms (`naxle_mcap::McapRecorder`, zstd chunks, into a file under the system temp
-//! directory, finished and removed each iteration).
+//! directory, finished and removed each iteration): the default layout (the exact record, the
+//! viewer topics at 25 Hz) and the viewer topics at every sample.
 
 use std::hint::black_box;
-use std::ops::ControlFlow;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use naxle_core::{run, simulate, Sample, SampleObserver, ScenarioConfig};
-use naxle_mcap::{McapRecorder, RunInfo};
-
-/// Discards every sample.
-struct NoOp;
-
-impl SampleObserver for NoOp {
-    fn on_sample(&mut self, sample: &Sample<'_>) -> ControlFlow<()> {
-        black_box(sample.t);
-        ControlFlow::Continue(())
-    }
-}
+use naxle_benches::NoOp;
+use naxle_core::{run, simulate, ScenarioConfig};
 
 fn case1(c: &mut Criterion) {
     let config = ScenarioConfig::preset("paper-case1").expect("the paper-case1 preset");
@@ -56,24 +46,23 @@ fn case1(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("naxle-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a temporary directory");
     let path = dir.join("case1.mcap");
-    group.bench_function("mcap_1ms", |b| {
-        b.iter(|| {
-            let info = RunInfo::from_scenario("paper-case1", &config).expect("run info");
-            let mut rec =
-                McapRecorder::create(&path, &sc.model, &sc.world, info).expect("an MCAP file");
-            let summary = run(
-                &sc.model,
-                &sc.world,
-                sc.torque_input(),
-                &sc.options,
-                &mut rec,
-            )
-            .expect("a run");
-            assert!(summary.error.is_none());
-            let written = rec.finish(&summary).expect("a finished MCAP file");
-            black_box(&written);
-        })
-    });
+    for (name, view_rate) in [
+        ("mcap_1ms", naxle_mcap::DEFAULT_VIEW_RATE),
+        // The viewer topics at every sample (`--view-rate all`), for comparison.
+        ("mcap_1ms_every_sample", f64::INFINITY),
+    ] {
+        let options = naxle_mcap::RecordOptions {
+            view_rate,
+            ..Default::default()
+        };
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let written = naxle_benches::record_run(&path, &config, &sc, options.clone())
+                    .expect("a recorded run");
+                black_box(written);
+            })
+        });
+    }
     group.finish();
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,18 +1,10 @@
 //! Solver statistics and one wall-clock time of each of the paper's cases (docs/performance.md):
 //! `cargo run --release -p naxle-benches --example case_stats`.
 
-use std::ops::ControlFlow;
 use std::time::Instant;
 
-use naxle_core::{run, Sample, SampleObserver, ScenarioConfig};
-
-struct NoOp;
-
-impl SampleObserver for NoOp {
-    fn on_sample(&mut self, _sample: &Sample<'_>) -> ControlFlow<()> {
-        ControlFlow::Continue(())
-    }
-}
+use naxle_benches::NoOp;
+use naxle_core::{run, ScenarioConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| case | rhs evaluations | accepted steps | rejected steps | mean accepted h [µs] | best of 5 wall [ms] |");

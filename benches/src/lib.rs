@@ -245,3 +245,36 @@ pub fn accuracy_case(name: &str) -> Result<naxle_core::Scenario, Box<dyn std::er
     sc.options.t_end = 10.0;
     Ok(sc)
 }
+
+/// Discards every sample (the observer of the runs "without recording").
+pub struct NoOp;
+
+impl naxle_core::SampleObserver for NoOp {
+    fn on_sample(&mut self, sample: &naxle_core::Sample<'_>) -> std::ops::ControlFlow<()> {
+        std::hint::black_box(sample.t);
+        std::ops::ControlFlow::Continue(())
+    }
+}
+
+/// Runs the scenario `sc` (built from `config`) recorded to an MCAP file at `path` with
+/// `options`, and finishes the file: the recorded run of the recording benchmarks.
+pub fn record_run(
+    path: &std::path::Path,
+    config: &naxle_core::ScenarioConfig,
+    sc: &naxle_core::Scenario,
+    options: naxle_mcap::RecordOptions,
+) -> Result<std::path::PathBuf, Box<dyn std::error::Error>> {
+    let info = naxle_mcap::RunInfo::from_scenario("paper-case1", config)?;
+    let mut rec = naxle_mcap::McapRecorder::create_with(path, &sc.model, &sc.world, info, options)?;
+    let summary = naxle_core::run(
+        &sc.model,
+        &sc.world,
+        sc.torque_input(),
+        &sc.options,
+        &mut rec,
+    )?;
+    if let Some(e) = &summary.error {
+        return Err(e.to_string().into());
+    }
+    Ok(rec.finish(&summary)?)
+}

@@ -561,10 +561,12 @@ class Trajectory:
         live: int | None = None,
         live_host: str = "127.0.0.1",
         realtime: float | None = None,
+        view_rate: float = 25.0,
     ) -> None:
         """Writes the trajectory to an MCAP file at ``path``, in the layout of ``naxle run``
-        (protobuf topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``,
-        ``/naxle/energy``, ``/tf``, the scene, the trail and the terrain; with ``sensors=``, one
+        (protobuf topics: the exact record ``/naxle/trajectory``, the viewer topics
+        ``/naxle/body``, ``/naxle/wheels``, ``/naxle/energy`` and ``/tf``, the scene, the trail
+        and the terrain; with ``sensors=``, one
         topic ``/naxle/sensors/<name>`` per sensor; a ``naxle`` metadata record with the robot,
         surface, torque and solver configuration; a ``naxle.error`` record for a failed run;
         ``docs/recording.md``). ``read_mcap`` reads it back with ``t``, ``q``, ``v`` and the
@@ -572,8 +574,10 @@ class Trajectory:
         (``/naxle/forces``); ``time_base="wall"`` stamps the messages from now instead of 0.
         ``live=PORT`` serves the run on a Foxglove WebSocket (``live_host``, default
         ``127.0.0.1``) while it is written, at ``realtime`` times real time (``None``: as fast
-        as possible). Raises ``RecordingError`` (an ``OSError``) when the file cannot be written
-        and ``ValueError`` for a bad option."""
+        as possible). ``view_rate`` is the rate in Hz of the viewer topics (``/tf``,
+        ``/naxle/body``, ``/naxle/wheels``, …; ``float("inf")``: every sample); the exact
+        record ``/naxle/trajectory`` has every sample. Raises ``RecordingError`` (an
+        ``OSError``) when the file cannot be written and ``ValueError`` for a bad option."""
 
 @final
 class Recording:
@@ -643,6 +647,11 @@ class Recording:
     @property
     def robot(self) -> Robot | None:
         """The recorded robot, rebuilt from the metadata (``None`` if it cannot be)."""
+
+    @property
+    def warnings(self) -> list[str]:
+        """What could not be read as it should though the rest could (for example per-wheel
+        outputs that could not be recomputed from the exact record); empty for a sound file."""
 
     def __len__(self) -> int:
         """Number of samples ``T``."""

@@ -23,18 +23,21 @@ T_END = 0.3
 DT_OUT = 0.01
 N_SAMPLES = 31  # 0, 0.01, ..., 0.3
 N_WHEELS = 4
-# Per-sample topics: schema, messages per sample.
+VIEW_PERIOD = 0.04  # the viewer topics' default rate, 25 Hz
+N_VIEWED = 8  # 0, 0.04, ..., 0.28
+# The viewer topics, one message per viewed sample: schema.
 TOPICS = {
-    "/naxle/state": ("naxle.State", 1),
-    "/naxle/body": ("naxle.Body", 1),
-    "/naxle/wheels": ("naxle.Wheels", 1),
-    "/naxle/energy": ("naxle.Energy", 1),
-    "/tf": ("foxglove.FrameTransforms", 1),
+    "/naxle/body": "naxle.Body",
+    "/naxle/wheels": "naxle.Wheels",
+    "/naxle/energy": "naxle.Energy",
+    "/tf": "foxglove.FrameTransforms",
 }
-# Once per run: the scene (body and wheels, frame-locked) and the terrain mesh.
-RUN_TOPICS = {"/scene": ("foxglove.SceneUpdate", 1), "/terrain": ("foxglove.SceneUpdate", 1)}
-# The path trail, one segment every 20 ms of simulated time.
-VIEWER_TOPICS = {"/naxle/trail": ("foxglove.SceneUpdate", round(T_END / 0.02))}
+# Once per run: the scene (body and wheels, frame-locked) and the terrain mesh; the exact
+# record, one block of up to 1000 samples.
+RUN_TOPICS = {"/scene": ("foxglove.SceneUpdate", 1), "/terrain": ("foxglove.SceneUpdate", 1),
+              "/naxle/trajectory": ("naxle.TrajectoryBlock", 1)}
+# The path trail, one segment per viewer update and one to the last sample.
+VIEWER_TOPICS = {"/naxle/trail": ("foxglove.SceneUpdate", N_VIEWED)}
 
 
 def naxle_binary() -> Path:
@@ -77,6 +80,31 @@ def read_all(path: Path) -> tuple[Any, list[tuple[Any, Any, Any, Any]], list[Any
     return summary, messages, metadata, attachments
 
 
+def decode_block(block: Any) -> Any:
+    """The values of a `naxle.TrajectoryBlock` (columns × samples), with NumPy alone: the byte
+    planes recombined, un-zigzagged, three cumulative sums (docs/recording.md)."""
+    import numpy as np
+
+    n, c = block.samples, block.columns
+    assert block.order == 3
+    planes = np.frombuffer(block.data, np.uint8).reshape(c, 8, n).astype(np.uint64)
+    z = np.zeros((c, n), np.uint64)
+    for b in range(8):
+        z |= planes[:, b, :] << np.uint64(8 * b)
+    r = (z >> np.uint64(1)) ^ (np.uint64(0) - (z & np.uint64(1)))
+    for _ in range(3):
+        r = np.cumsum(r, axis=1, dtype=np.uint64)
+    return r.view(np.float64)
+
+
+def exact_record(messages: list[Any]) -> Any:
+    """Every block of `/naxle/trajectory` decoded, joined: (columns, samples)."""
+    import numpy as np
+
+    return np.concatenate([decode_block(p) for _, c, _, p in messages
+                           if c.topic == "/naxle/trajectory"], axis=1)
+
+
 def stamp_ns(stamp: Any) -> int:
     # Foxglove's Timestamp is google.protobuf.Timestamp on the wire.
     return stamp.seconds * 1_000_000_000 + stamp.nanos
@@ -85,7 +113,7 @@ def stamp_ns(stamp: Any) -> int:
 def test_every_topic_is_present_with_one_message_per_grid_point(recording: Path) -> None:
     summary, messages, _, _ = read_all(recording)
     topics = {c.topic: c for c in summary.channels.values()}
-    every = {**TOPICS, **RUN_TOPICS, **VIEWER_TOPICS}
+    every = {**{t: (s, N_VIEWED) for t, s in TOPICS.items()}, **RUN_TOPICS, **VIEWER_TOPICS}
     # `/naxle/forces` is declared; it has messages only with `--forces`.
     assert set(topics) == set(every) | {"/naxle/forces"}
     for topic, (schema_name, _) in every.items():
@@ -94,10 +122,9 @@ def test_every_topic_is_present_with_one_message_per_grid_point(recording: Path)
         schema = summary.schemas[channel.schema_id]
         assert (schema.name, schema.encoding) == (schema_name, "protobuf")
     counts = Counter(channel.topic for _, channel, _, _ in messages)
-    for topic, (_, per_sample) in TOPICS.items():
-        assert counts[topic] == N_SAMPLES * per_sample, topic
-    for topic, (_, n) in {**RUN_TOPICS, **VIEWER_TOPICS}.items():
+    for topic, (_, n) in every.items():
         assert counts[topic] == n, topic
+    assert exact_record(messages).shape == (1 + 26 + 18 + N_WHEELS + 2, N_SAMPLES)
     assert counts["/naxle/forces"] == 0
     assert summary.statistics.message_count == len(messages)
     assert summary.statistics.chunk_count >= 1
@@ -111,16 +138,22 @@ def test_timestamps_are_simulated_time_and_monotonic(recording: Path) -> None:
     assert times == sorted(times), "messages in non-decreasing log_time"
     terrain = [m.log_time for _, c, m, _ in messages if c.topic == "/terrain"]
     assert terrain == [0]
-    state = [(m, p) for _, c, m, p in messages if c.topic == "/naxle/state"]
-    for k, (m, proto) in enumerate(state):
+    body = [(m, p) for _, c, m, p in messages if c.topic == "/naxle/body"]
+    assert len(body) == N_VIEWED
+    for k, (m, proto) in enumerate(body):
         assert m.log_time == m.publish_time
-        assert m.log_time == round(k * DT_OUT * 1e9)
+        assert m.log_time == round(k * VIEW_PERIOD * 1e9)
         assert stamp_ns(proto.timestamp) == m.log_time
-        assert math.isclose(proto.t, k * DT_OUT, rel_tol=0, abs_tol=1e-12)
+        assert math.isclose(proto.t, k * VIEW_PERIOD, rel_tol=0, abs_tol=1e-12)
+    # The exact record: its samples on the output grid, the block stamped with its first.
+    t = exact_record(messages)[0]
+    assert [round(x / DT_OUT) for x in t] == list(range(N_SAMPLES))
+    block = [(m, p) for _, c, m, p in messages if c.topic == "/naxle/trajectory"][0]
+    assert block[0].log_time == 0 and stamp_ns(block[1].timestamp) == 0
     for _, c, m, proto in messages:
         if c.topic == "/tf":
             stamps = [t.timestamp for t in proto.transforms]
-        elif c.topic in RUN_TOPICS or c.topic in VIEWER_TOPICS:
+        elif c.topic != "/naxle/trajectory" and (c.topic in RUN_TOPICS or c.topic in VIEWER_TOPICS):
             stamps = [e.timestamp for e in proto.entities]
         else:
             stamps = [proto.timestamp]
@@ -130,9 +163,9 @@ def test_timestamps_are_simulated_time_and_monotonic(recording: Path) -> None:
 
 def test_every_message_decodes_with_the_fields_of_its_schema(recording: Path) -> None:
     _, messages, _, _ = read_all(recording)
-    state = [p for _, c, _, p in messages if c.topic == "/naxle/state"]
-    assert len(state[0].q) == 6 + 5 * N_WHEELS
-    assert len(state[0].tau) == N_WHEELS
+    block = [p for _, c, _, p in messages if c.topic == "/naxle/trajectory"][0]
+    assert (block.samples, block.columns, block.order) == (N_SAMPLES, 1 + 26 + 18 + N_WHEELS + 2, 3)
+    assert len(block.data) == 8 * block.samples * block.columns
     tf = [p for _, c, _, p in messages if c.topic == "/tf"]
     for proto in tf:
         assert [t.child_frame_id for t in proto.transforms] == (
@@ -174,10 +207,13 @@ def test_read_mcap_returns_the_recorded_state(recording: Path) -> None:
     if not hasattr(naxle, "read_mcap"):
         pytest.skip("naxle.read_mcap is not in this build of the Python module yet")
     _, messages, _, _ = read_all(recording)
-    state = [p for _, c, _, p in messages if c.topic == "/naxle/state"]
+    exact = exact_record(messages)
     rec = naxle.read_mcap(str(recording))
-    assert [list(row) for row in rec.q] == [list(s.q) for s in state]
-    assert [list(row) for row in rec.v] == [list(s.v) for s in state]
+    nq, nv = len(rec.q_names), len(rec.v_names)
+    assert (exact[0] == rec.t).all()
+    assert (exact[1:1 + nq].T == rec.q).all()
+    assert (exact[1 + nq:1 + nq + nv].T == rec.v).all()
+    assert rec.warnings == []
 
 
 def test_to_mcap_then_read_mcap_round_trips_exactly(tmp_path: Path) -> None:
@@ -208,28 +244,40 @@ def test_to_mcap_then_read_mcap_round_trips_exactly(tmp_path: Path) -> None:
     by_topic: dict[str, list[Any]] = {}
     for _, c, _, p in messages:
         by_topic.setdefault(c.topic, []).append(p)
-    state = by_topic["/naxle/state"]
-    assert len(state) == 21
-    assert [s.t for s in state] == list(traj.t)
-    assert [list(s.q) for s in state] == traj.q.tolist()
-    assert [list(s.v) for s in state] == traj.v.tolist()
-    assert [list(s.tau) for s in state] == traj.tau.tolist()
+    # The exact record: every sample, bit for bit.
+    exact = exact_record(messages)
+    nq, nv = traj.q.shape[1], traj.v.shape[1]
+    assert exact.shape == (1 + nq + nv + N_WHEELS + 2, 21)
+    assert (exact[0] == traj.t).all()
+    assert (exact[1:1 + nq].T == traj.q).all()
+    assert (exact[1 + nq:1 + nq + nv].T == traj.v).all()
+    assert (exact[1 + nq + nv:1 + nq + nv + N_WHEELS].T == traj.tau).all()
+    assert (exact[-2] == traj.energy["input_work"]).all()
+    assert (exact[-1] == traj.energy["dissipated"]).all()
+    # The viewer topics: the samples at 0, 0.04, …, 0.2 (every 4th), each the trajectory's.
+    viewed = slice(0, 21, 4)
     body = by_topic["/naxle/body"]
+    assert len(body) == 6
     for k, name in enumerate(["x", "y", "z", "roll", "pitch", "yaw"]):
-        assert [getattr(b, name) for b in body] == traj.q[:, k].tolist(), name
+        assert [getattr(b, name) for b in body] == traj.q[viewed, k].tolist(), name
     wheels = by_topic["/naxle/wheels"]
     for name, values in traj.wheels.items():
         got = [[getattr(w, name) for w in msg.wheels] for msg in wheels]
-        assert got == values.tolist(), name
+        assert got == values[viewed].tolist(), name
     spin = traj.q_names.index("theta_w_0")
     assert [[w.theta_w for w in msg.wheels] for msg in wheels] == (
-        traj.q[:, spin:spin + N_WHEELS].tolist())
+        traj.q[viewed, spin:spin + N_WHEELS].tolist())
     energy = by_topic["/naxle/energy"]
     for name, values in traj.energy.items():
         if name in {"kinetic", "potential", "input_work", "dissipated"}:
-            assert [getattr(e, name) for e in energy] == values.tolist(), name
+            assert [getattr(e, name) for e in energy] == values[viewed].tolist(), name
     tf = by_topic["/tf"]
-    assert [t.transforms[0].translation.x for t in tf] == traj.q[:, 0].tolist()
+    assert [t.transforms[0].translation.x for t in tf] == traj.q[viewed, 0].tolist()
+    # read_mcap recomputes what the exact record does not hold, as the run computed it.
+    for name, values in traj.energy.items():
+        assert (rec.energy[name] == values).all(), name
+    for name, values in traj.wheels.items():
+        assert (rec.wheels[name] == values).all(), name
 
 
 def test_a_failed_run_round_trips_with_its_error(tmp_path: Path) -> None:
@@ -271,12 +319,12 @@ def test_to_mcap_options_forces_time_base_and_bad_values(tmp_path: Path) -> None
     traj.to_mcap(path, forces=True, time_base="wall")
     _, messages, metadata, _ = read_all(path)
     forces = [(m, p) for _, c, m, p in messages if c.topic == "/naxle/forces"]
-    assert len(forces) == 6, "every 20 ms of simulated time"
+    assert len(forces) == 3, "every 40 ms of simulated time"
     arrows = forces[-1][1].entities[0].arrows  # (at rest at t = 0: no force, no arrow)
     assert len(arrows) == N_WHEELS and all(a.shaft_length > 0 for a in arrows)
-    state = [m for _, c, m, _ in messages if c.topic == "/naxle/state"]
+    state = [m for _, c, m, _ in messages if c.topic == "/naxle/body"]
     assert state[0].log_time >= before
-    assert state[-1].log_time - state[0].log_time == 100_000_000
+    assert state[-1].log_time - state[0].log_time == 80_000_000
     meta = {m.name: m.metadata for m in metadata}["naxle"]
     assert meta["time_base"] == "wall" and int(meta["time_offset_ns"]) == state[0].log_time
     rec = naxle.read_mcap(path)
@@ -285,7 +333,14 @@ def test_to_mcap_options_forces_time_base_and_bad_values(tmp_path: Path) -> None
         traj.to_mcap(tmp_path / "x.mcap", time_base="gps")
     with pytest.raises(ValueError, match="realtime"):
         traj.to_mcap(tmp_path / "x.mcap", realtime=0.0)
+    with pytest.raises(ValueError, match="view_rate"):
+        traj.to_mcap(tmp_path / "x.mcap", view_rate=0.0)
     assert not (tmp_path / "x.mcap").exists()
+    # The viewer topics at every sample on request; the exact record is the same.
+    traj.to_mcap(tmp_path / "all.mcap", view_rate=float("inf"))
+    _, every, _, _ = read_all(tmp_path / "all.mcap")
+    assert sum(c.topic == "/naxle/wheels" for _, c, _, _ in every) == len(traj) == 11
+    assert (exact_record(every) == exact_record(messages)).all()
 
 
 def free_port() -> int:
@@ -412,7 +467,7 @@ def test_docs_recording_names_every_field_of_every_naxle_message(recording: Path
     for schema, c, _, p in messages:
         if schema.name.startswith("naxle."):
             seen[schema.name] = p
-    assert set(seen) == {"naxle.State", "naxle.Body", "naxle.Wheels", "naxle.Energy"}
+    assert set(seen) == {"naxle.TrajectoryBlock", "naxle.Body", "naxle.Wheels", "naxle.Energy"}
     names = set()
     for proto in seen.values():
         names |= {f.name for f in proto.DESCRIPTOR.fields}

@@ -75,8 +75,10 @@ fn run_preset_writes_a_recording_and_a_summary() {
     assert_eq!(rec.metadata["status"], "ok");
     assert_eq!(rec.metadata["scenario"], "paper-case1");
     assert!(rec.attachments.is_empty());
+    // The exact record in one block; the viewer topics at 25 Hz: t = 0, 0.04, …, 0.2.
+    assert_eq!(rec.count(naxle_mcap::TRAJECTORY_TOPIC), 1);
     for topic in naxle_mcap::TOPICS {
-        assert_eq!(rec.count(topic), 21, "{topic}");
+        assert_eq!(rec.count(topic), 6, "{topic}");
     }
     assert_eq!(rec.count("/scene"), 1);
 }
@@ -218,7 +220,7 @@ fn info_export_and_plot_read_a_recording() {
     for needle in [
         "paper-case1",
         "201 samples",
-        "/naxle/state",
+        "/naxle/trajectory",
         "/tf",
         "/scene",
         "accepted",
@@ -229,18 +231,35 @@ fn info_export_and_plot_read_a_recording() {
 
     let o = naxle(dir.path(), &["export", "r.mcap", "--csv", "csv"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let state = std::fs::read_to_string(dir.path().join("csv/naxle_state.csv")).unwrap();
-    let mut lines = state.lines();
+    // The exact record: one row per sample, every value as recorded (shortest round-trip
+    // decimal), the recomputed per-wheel outputs beside the state.
+    let samples = std::fs::read_to_string(dir.path().join("csv/naxle_trajectory.csv")).unwrap();
+    let mut lines = samples.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header[0], "log_time_ns");
-    assert!(header.contains(&"q_0") && header.contains(&"q_25") && header.contains(&"v_17"));
-    assert!(header.contains(&"tau_3") && header.contains(&"t"));
-    assert_eq!(lines.count(), 201);
+    assert_eq!(header[0], "t");
+    for column in [
+        "q.x",
+        "q.h_3",
+        "v.h_dot_3",
+        "tau.3",
+        "dissipated",
+        "slip_ratio.3",
+    ] {
+        assert!(header.contains(&column), "{column}: {header:?}");
+    }
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 201);
+    let rec = naxle_mcap::read_recording(dir.path().join("r.mcap")).unwrap();
+    let x = header.iter().position(|&c| c == "q.x").unwrap();
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[x].parse::<f64>().unwrap(), rec.trajectory.q_at(k)[0]);
+    }
+    // The viewer topics at 25 Hz (0, 40, …, 200 ms).
     for name in ["naxle_body", "naxle_wheels", "naxle_energy", "tf"] {
         let text = std::fs::read_to_string(dir.path().join(format!("csv/{name}.csv"))).unwrap();
-        assert!(text.lines().count() > 200, "{name}");
+        assert_eq!(text.lines().count(), 1 + 6, "{name}");
     }
-    // One FrameTransforms per sample, with every frame; the scene once.
+    // One FrameTransforms per viewer sample, with every frame; the scene once.
     let tf = std::fs::read_to_string(dir.path().join("csv/tf.csv")).unwrap();
     assert!(tf
         .lines()
@@ -316,7 +335,7 @@ fn a_failed_run_exits_1_and_leaves_a_readable_partial_file() {
     // The last sample is the last accepted state, at the failure time.
     let t_fail: f64 = error["t"].parse().unwrap();
     assert_eq!(*rec.trajectory.t.last().unwrap(), t_fail);
-    assert_eq!(rec.count("/naxle/state"), rec.len() as u64);
+    assert_eq!(rec.metadata["samples"], rec.len());
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

@@ -235,23 +235,53 @@ fn real() -> Crafted {
     config.solver.dt_out = 0.005;
     let sc = config.build().unwrap();
     let info = RunInfo::from_scenario("paper-case1", &config).unwrap();
-    let mut recorder = McapRecorder::create(&path, &sc.model, &sc.world, info).unwrap();
+    // The viewer topics at every sample, and `/naxle/state` (the JSON files' exact record) from
+    // the exact record of the recording: the layout of format 1, in JSON.
+    let options = naxle_mcap::RecordOptions {
+        view_rate: f64::INFINITY,
+        ..Default::default()
+    };
+    let mut recorder =
+        McapRecorder::create_with(&path, &sc.model, &sc.world, info, options).unwrap();
     let input = sc.torque_input();
     let summary = run(&sc.model, &sc.world, input, &sc.options, &mut recorder).unwrap();
     recorder.finish(&summary).unwrap();
     let rec = read_recording(&path).unwrap();
     let mut c = Crafted::default();
+    let state = c.topic("/naxle/state");
     for t in &rec.topics {
-        c.topic(&t.topic);
+        if t.topic != naxle_mcap::TRAJECTORY_TOPIC {
+            c.topic(&t.topic);
+        }
+    }
+    let tr = &rec.trajectory;
+    let w = tr.n_wheels;
+    for k in 0..tr.len() {
+        let ns = (tr.t[k] * 1e9).round() as u64;
+        let m = json!({
+            "timestamp": {"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000},
+            "t": tr.t[k], "q": tr.q_at(k), "v": tr.v_at(k), "tau": &tr.tau[k * w..(k + 1) * w],
+        });
+        c.messages
+            .push((state, ns, serde_json::to_vec(&m).unwrap()));
     }
     visit_messages(&path, |topic, log_time, data| {
-        let i = c.topic(topic);
-        c.messages
-            .push((i, log_time, serde_json::to_vec(data).unwrap()));
+        if topic != naxle_mcap::TRAJECTORY_TOPIC {
+            let i = c.topic(topic);
+            c.messages
+                .push((i, log_time, serde_json::to_vec(data).unwrap()));
+        }
         Ok(())
     })
     .unwrap();
-    for (k, v) in rec.metadata.as_object().unwrap() {
+    c.messages.sort_by_key(|m| m.1);
+    // The metadata of a file without the exact record.
+    let mut metadata = rec.metadata.clone();
+    if let Some(m) = metadata.as_object_mut() {
+        m.remove("world");
+        m.remove("trajectory_columns");
+    }
+    for (k, v) in metadata.as_object().unwrap() {
         c.set(k, v.clone());
     }
     c

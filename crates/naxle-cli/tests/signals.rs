@@ -68,14 +68,14 @@ fn naxle_mcap_read(path: &Path) -> usize {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
+    // "duration   0 s → 44.4 s of t_end = 100 s, 44471 samples"
     let line = text
         .lines()
-        .find(|l| l.contains("/naxle/state"))
-        .unwrap_or_else(|| panic!("no /naxle/state in: {text}"));
-    line.split_whitespace()
-        .filter_map(|w| w.parse::<usize>().ok())
-        .next()
-        .unwrap_or(0)
+        .find(|l| l.starts_with("duration"))
+        .unwrap_or_else(|| panic!("no duration in: {text}"));
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let at = words.iter().position(|&w| w == "samples").unwrap();
+    words[at - 1].parse().unwrap()
 }
 
 #[test]

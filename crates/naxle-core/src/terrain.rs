@@ -374,6 +374,35 @@ impl Terrain {
         &self.config
     }
 
+    /// The components with every grid's heights inline (a grid read from a file gets its
+    /// `heights`, no `file`): a description that rebuilds this terrain anywhere
+    /// ([`Terrain::new`] with no base directory gives the same heights, bit for bit).
+    pub fn resolved_config(&self) -> Vec<TerrainConfig> {
+        let mut grids = self.components.iter().filter_map(|c| match c {
+            Component::Grid(g) => Some(g),
+            _ => None,
+        });
+        self.config
+            .iter()
+            .map(|c| match c {
+                TerrainConfig::Grid {
+                    origin, spacing, ..
+                } => {
+                    let heights = grids
+                        .next()
+                        .map(|g| g.heights.chunks(g.nx.max(1)).map(<[f64]>::to_vec).collect());
+                    TerrainConfig::Grid {
+                        origin: *origin,
+                        spacing: *spacing,
+                        heights,
+                        file: None,
+                    }
+                }
+                other => other.clone(),
+            })
+            .collect()
+    }
+
     /// Whether the terrain is the plane `z = 0` (no component other than `flat`).
     #[inline]
     pub fn is_flat(&self) -> bool {
@@ -981,6 +1010,35 @@ impl World {
     /// Checks that `model` can live in this world: a rigid robot needs flat ground (MODEL.md §9).
     pub fn check_model(&self, model: &crate::Model) -> Result<()> {
         check_terrain(model, &self.terrain)
+    }
+
+    /// The world as JSON, `{"surface": …, "terrain": […], "patches": […]}`: the base surface's
+    /// configuration, the terrain's components with grids inline
+    /// ([`Terrain::resolved_config`]) and the patches' configurations. [`World::from_json_value`]
+    /// rebuilds the same world from it (what a recording keeps of its world).
+    pub fn to_json_value(&self) -> serde_json::Value {
+        serde_json::json!({
+            "surface": self.surface.config().to_json_value(),
+            "terrain": serde_json::to_value(self.terrain.resolved_config())
+                .unwrap_or(serde_json::Value::Null),
+            "patches": serde_json::to_value(self.patches.config())
+                .unwrap_or(serde_json::Value::Null),
+        })
+    }
+
+    /// The world of a [`World::to_json_value`]; errors name the field (`world.surface`, …) and
+    /// what is wrong.
+    pub fn from_json_value(value: &serde_json::Value) -> Result<World> {
+        fn part<T: serde::de::DeserializeOwned>(value: &serde_json::Value, key: &str) -> Result<T> {
+            let v = value.get(key).cloned().unwrap_or(serde_json::Value::Null);
+            serde_json::from_value(v)
+                .map_err(|e| invalid(format!("world.{key}"), e, "a valid configuration"))
+        }
+        let surface = crate::traction::Surface::new(&part(value, "surface")?)?;
+        let terrain: Vec<TerrainConfig> = part(value, "terrain")?;
+        let patches: Vec<crate::patches::PatchConfig> = part(value, "patches")?;
+        let patches = crate::patches::SurfacePatches::new(&patches, &surface, "world.patches")?;
+        Ok(World::new(surface, Terrain::new(&terrain, None)?).with_patches(patches))
     }
 }
 

@@ -14,14 +14,14 @@
 //!
 //! | topic           | schema                     | messages                                     |
 //! |-----------------|----------------------------|----------------------------------------------|
-//! | `/naxle/state`  | `naxle.State`              | 1 per sample (`t`, `q`, `v`, `tau`: exact)   |
-//! | `/naxle/body`   | `naxle.Body`               | 1 per sample                                 |
-//! | `/naxle/wheels` | `naxle.Wheels`             | 1 per sample                                 |
-//! | `/naxle/energy` | `naxle.Energy`             | 1 per sample                                 |
-//! | `/tf`           | `foxglove.FrameTransforms` | 1 per sample (world→base_link, base_link→wheel_j) |
+//! | `/naxle/trajectory` | `naxle.TrajectoryBlock` | the exact record: every sample's `t`, `q`, `v`, `tau`, `input_work`, `dissipated`, bit for bit, 1000 samples per message (the `blocks` module's code) |
+//! | `/naxle/body`   | `naxle.Body`               | 1 per viewer update ([`RecordOptions::view_rate`], default 25 Hz) |
+//! | `/naxle/wheels` | `naxle.Wheels`             | 1 per viewer update                          |
+//! | `/naxle/energy` | `naxle.Energy`             | 1 per viewer update                          |
+//! | `/tf`           | `foxglove.FrameTransforms` | 1 per viewer update (world→base_link, base_link→wheel_j) |
 //! | `/scene`        | `foxglove.SceneUpdate`     | 1 per run: body and wheels, frame-locked; the surface patches on the ground (`patch_k`) |
-//! | `/naxle/trail`  | `foxglove.SceneUpdate`     | ≤ 50 Hz: one more segment of the path of `G` |
-//! | `/naxle/forces` | `foxglove.SceneUpdate`     | ≤ 50 Hz, with [`RecordOptions::forces`]: traction arrows |
+//! | `/naxle/trail`  | `foxglove.SceneUpdate`     | 1 per viewer update: one more segment of the path of `G` |
+//! | `/naxle/forces` | `foxglove.SceneUpdate`     | 1 per viewer update, with [`RecordOptions::forces`]: traction arrows |
 //! | `/terrain`      | `foxglove.SceneUpdate`     | 1 per run                                    |
 //! | `/naxle/sensors/<name>` | `naxle.<Kind>Measurement` | 1 per measurement of the sensor, at its time |
 //! | `/naxle/sensors/<name>/pose`, `/truth_pose` | `foxglove.PoseInFrame` | odometry: 1 per measurement |
@@ -56,9 +56,11 @@
 //! semi-transparent fills a few millimetres above the ground, coloured by surface, clipped to a
 //! box around the start (`docs/recording.md`, "Surface patches").
 //!
-//! [`read_recording`] reads both formats: the protobuf files of format 2 and the JSON files
-//! (`jsonschema` schemas, one `foxglove.FrameTransform` per transform, `/scene` every sample)
-//! that naxle wrote before.
+//! [`read_recording`] reads every layout naxle has written: the exact record (the per-wheel
+//! outputs and the kinetic and potential energies recomputed from its states in the world of
+//! the metadata's `world`), the protobuf files of format 2 before it (`/naxle/state` and every
+//! topic at every sample), and the JSON files of format 1 (`jsonschema` schemas, one
+//! `foxglove.FrameTransform` per transform, `/scene` every sample).
 //!
 //! ```
 //! use naxle_core::{run, ScenarioConfig};
@@ -80,6 +82,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod blocks;
 mod figures;
 mod info;
 mod live;
@@ -91,6 +94,7 @@ mod sensors;
 mod terrain;
 mod writer;
 
+pub use blocks::{trajectory_columns, TRAJECTORY_TOPIC};
 pub use figures::Figures;
 pub use info::{input_json, schedule_json, RunInfo, ScenarioFile};
 pub use live::LiveOptions;
@@ -98,19 +102,14 @@ pub use reader::{read_recording, visit_messages, Recording, TopicInfo, MAX_RECOR
 pub use sensors::SENSOR_TOPIC_PREFIX;
 pub use writer::{
     temporary_path, write_run, write_trajectory, write_trajectory_with, FinishedRun, McapRecorder,
-    OutputFile, RecordOptions, TimeBase, VIEWER_PERIOD_NS,
+    OutputFile, RecordOptions, TimeBase, DEFAULT_VIEW_RATE,
 };
 
-/// The per-sample topics of a recording, in the order they are written for one sample (the
-/// recording also has `/scene` once, the viewer topics `/naxle/trail` and `/naxle/forces` at
-/// ≤ 50 Hz, and [`TERRAIN_TOPIC`], one message per run).
-pub const TOPICS: &[&str] = &[
-    "/naxle/state",
-    "/naxle/body",
-    "/naxle/wheels",
-    "/naxle/energy",
-    "/tf",
-];
+/// The viewer topics of a sample, in the order they are written, at
+/// [`RecordOptions::view_rate`] (the recording also has the exact record
+/// [`TRAJECTORY_TOPIC`], `/scene` once, `/naxle/trail` and `/naxle/forces` at the viewer rate
+/// too, and [`TERRAIN_TOPIC`], one message per run).
+pub const TOPICS: &[&str] = &["/naxle/body", "/naxle/wheels", "/naxle/energy", "/tf"];
 
 /// The version of the recording format, written to the `naxle` metadata record as `format`:
 /// 2 for protobuf files with one `/scene` per run (files without the key are format 1, JSON).

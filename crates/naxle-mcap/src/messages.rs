@@ -249,15 +249,6 @@ impl Encoder {
         o
     }
 
-    /// `/naxle/state`.
-    pub fn state(&mut self, r: &SampleRecord) -> &[u8] {
-        let mut o = self.start(r);
-        o.doubles(FIRST, &r.q);
-        o.doubles(FIRST + 1, &r.v);
-        o.doubles(FIRST + 2, &r.tau);
-        &self.buf
-    }
-
     /// `/naxle/body`, fields in [`crate::proto::BODY_FIELDS`] order.
     pub fn body(&mut self, g: &Geometry, r: &SampleRecord) -> &[u8] {
         let q = &r.q;
@@ -509,10 +500,6 @@ mod reference {
     //! form), to check [`super::Encoder`] against.
     use super::*;
 
-    pub(crate) fn state(ns: u64, s: &Sample<'_>) -> Value {
-        json!({ "timestamp": stamp(ns), "t": s.t, "q": s.q, "v": s.v, "tau": s.tau })
-    }
-
     pub(crate) fn body(g: &Geometry, ns: u64, s: &Sample<'_>) -> Value {
         let q = s.q;
         let vb = g.body_velocity(s.v);
@@ -729,10 +716,6 @@ mod tests {
         };
         let mut enc = Encoder::new(&g);
         assert_eq!(
-            decode(crate::proto::state(), enc.state(&r)),
-            reference::state(ns, &s)
-        );
-        assert_eq!(
             decode(crate::proto::body(), enc.body(&g, &r)),
             reference::body(&g, ns, &s)
         );
@@ -751,24 +734,6 @@ mod tests {
             serde_json::to_value(&tf).unwrap(),
             json!({ "transforms": reference::transforms(&g, ns, &s) })
         );
-        // Bit for bit, signed zeros included (`Value` equality compares -0.0 == 0.0).
-        let state: Value = decode(crate::proto::state(), enc.state(&r));
-        let bits = |key: &str| -> Vec<Option<u64>> {
-            state[key]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().map(f64::to_bits))
-                .collect()
-        };
-        let expect = |xs: &[f64]| -> Vec<Option<u64>> {
-            xs.iter()
-                .map(|x| x.is_finite().then(|| x.to_bits()))
-                .collect()
-        };
-        assert_eq!(bits("q"), expect(s.q));
-        assert_eq!(bits("v"), expect(s.v));
-        assert_eq!(bits("tau"), expect(s.tau));
         // The translation of every transform, bit for bit too.
         for (k, t) in tf.transforms.iter().enumerate() {
             let want = reference::transforms(&g, ns, &s)[k]["translation"].clone();

@@ -32,6 +32,8 @@ pub(crate) enum Kind {
     Uint32,
     /// `string`.
     Str,
+    /// `bytes`.
+    Bytes,
     /// `google.protobuf.Timestamp` (`{sec, nsec}` in the JSON form, as Foxglove writes it).
     Stamp,
     /// `repeated` of the nested message `nested[k]` of the spec.
@@ -174,6 +176,21 @@ pub(crate) fn energy() -> &'static Spec {
     })
 }
 
+/// `naxle.TrajectoryBlock`: consecutive samples of the exact record (`crate::blocks`).
+pub(crate) fn trajectory_block() -> &'static Spec {
+    static S: OnceLock<Spec> = OnceLock::new();
+    S.get_or_init(|| Spec {
+        name: "TrajectoryBlock".into(),
+        fields: with_head(fields(&[
+            ("samples", Kind::Uint32),
+            ("columns", Kind::Uint32),
+            ("order", Kind::Uint32),
+            ("data", Kind::Bytes),
+        ])),
+        nested: vec![],
+    })
+}
+
 /// The message of a measurement of a sensor of `kind` (`naxle.ImuMeasurement`, …), derived
 /// from [`SensorKind::channels`], the one list of a kind's channels: `timestamp`, `t`, `truth`
 /// (a nested `Truth` with the same channel fields, the ground truth), then one field per
@@ -243,7 +260,7 @@ pub(crate) fn sensor_kind_of_schema(name: &str) -> Option<SensorKind> {
 /// The spec of the naxle message named `name` (`naxle.State`, …, `naxle.ImuMeasurement`, …).
 pub(crate) fn by_schema_name(name: &str) -> Option<&'static Spec> {
     let short = name.strip_prefix("naxle.")?;
-    [state(), body(), wheels(), energy()]
+    [state(), body(), wheels(), energy(), trajectory_block()]
         .into_iter()
         .chain(SensorKind::ALL.into_iter().map(sensor))
         .find(|s| s.name == short)
@@ -280,6 +297,7 @@ fn descriptor(spec: &Spec, scope: &str) -> DescriptorProto {
                     Kind::Doubles => (Type::Double, Label::Repeated, None),
                     Kind::Uint32 => (Type::Uint32, Label::Optional, None),
                     Kind::Str => (Type::String, Label::Optional, None),
+                    Kind::Bytes => (Type::Bytes, Label::Optional, None),
                     Kind::Stamp => (
                         Type::Message,
                         Label::Optional,
@@ -388,6 +406,7 @@ pub(crate) fn decode(spec: &Spec, mut data: &[u8]) -> Result<Value, String> {
             Kind::Double => number(0.0),
             Kind::Uint32 => Value::from(0u32),
             Kind::Str => Value::String(String::new()),
+            Kind::Bytes => Value::Array(Vec::new()),
             Kind::Stamp => serde_json::json!({ "sec": 0, "nsec": 0 }),
             Kind::Doubles | Kind::Messages(_) => Value::Array(Vec::new()),
             // The nested message's defaults (decoding nothing cannot fail).
@@ -461,6 +480,10 @@ pub(crate) fn decode(spec: &Spec, mut data: &[u8]) -> Result<Value, String> {
                         .map_err(|_| format!("field `{name}` is not UTF-8"))?
                         .to_string(),
                 );
+            }
+            (Kind::Bytes, WireType::LengthDelimited) => {
+                let body = delimited(&mut data)?;
+                out[k] = Value::Array(body.iter().map(|&b| Value::from(b)).collect());
             }
             (Kind::Stamp, WireType::LengthDelimited) => {
                 let mut body = delimited(&mut data)?;

@@ -35,10 +35,14 @@ pub struct Recording {
     pub metadata: Value,
     /// The `naxle.error` metadata record (`message`, `t`, `kind`) when the run failed.
     pub error: Option<BTreeMap<String, String>>,
-    /// The samples of `/naxle/state`, `/naxle/energy` and `/naxle/wheels` (per-wheel
-    /// quantities absent from older files: `terrain_height` is 0 in files written before v2,
-    /// which were on flat ground, `surface` 0 in files written before surface patches, which
-    /// had the base surface everywhere; any other is NaN).
+    /// The samples of the run. From the exact record `/naxle/trajectory` when the file has one
+    /// (every sample: `t`, `q`, `v`, `tau` and the energies bit for bit, the per-wheel outputs
+    /// recomputed from the states in the recorded world, which gives the run's values bit for
+    /// bit, or NaN with a [`Recording::warnings`] entry when the world cannot be rebuilt);
+    /// otherwise (files written before the exact record) from `/naxle/state`, `/naxle/energy`
+    /// and `/naxle/wheels` (per-wheel quantities absent from older files: `terrain_height` is 0
+    /// in files written before v2, which were on flat ground, `surface` 0 in files written
+    /// before surface patches, which had the base surface everywhere; any other is NaN).
     pub trajectory: Trajectory,
     /// Names of the entries of `q`.
     pub q_names: Vec<String>,
@@ -52,6 +56,9 @@ pub struct Recording {
     pub sensors: Vec<SensorLog>,
     /// Every channel with its message count, in channel-id order.
     pub topics: Vec<TopicInfo>,
+    /// What could not be read as it should, though the rest could (e.g. per-wheel outputs that
+    /// could not be recomputed); empty for a sound file.
+    pub warnings: Vec<String>,
     /// Attachments (the scenario file, when the run had one).
     pub attachments: Vec<ScenarioFile>,
     /// Number of chunks.
@@ -61,6 +68,35 @@ pub struct Recording {
 }
 
 impl Recording {
+    /// The recorded robot, rebuilt from the metadata's `robot`; an error says why it cannot be
+    /// (no valid configuration, or other sizes than the recording's).
+    pub fn model(&self) -> Result<naxle_core::Model, String> {
+        let mut robot = self.metadata["robot"].clone();
+        if let Value::Object(map) = &mut robot {
+            // The display name of a preset, beside its resolved configuration.
+            map.remove("preset");
+        }
+        let config = naxle_core::RobotConfig::from_json_value(robot)
+            .map_err(|e| format!("the metadata's `robot` is not a robot configuration ({e})"))?;
+        let model = naxle_core::Model::new(&config)
+            .map_err(|e| format!("the metadata's `robot` does not build ({e})"))?;
+        let t = &self.trajectory;
+        if (model.nq, model.nv, model.n_wheels) != (t.nq, t.nv, t.n_wheels) {
+            return Err("the metadata's `robot` has other sizes than the recording".into());
+        }
+        Ok(model)
+    }
+
+    /// The recorded world, rebuilt from the metadata's `world` ([`naxle_core::World::to_json_value`]:
+    /// written since the exact record `/naxle/trajectory`); an error says why it cannot be.
+    pub fn world(&self) -> Result<naxle_core::World, String> {
+        if self.metadata["world"].is_null() {
+            return Err("the metadata has no `world`".into());
+        }
+        naxle_core::World::from_json_value(&self.metadata["world"])
+            .map_err(|e| format!("the metadata's `world` does not build ({e})"))
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.trajectory.len()
@@ -242,6 +278,14 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         rec.trajectory.nv,
         rec.trajectory.n_wheels,
     );
+    // A file with the exact record (`/naxle/trajectory`) reads its trajectory from there; the
+    // per-sample topics are then the viewer's copies, at the view rate.
+    let exact = summary
+        .channels
+        .values()
+        .any(|c| c.topic == crate::TRAJECTORY_TOPIC);
+    let columns = 1 + nq + nv + w + crate::blocks::ENERGY_COLUMNS.len();
+    let mut blocks = BlockColumns::new(columns);
     let traj = &mut rec.trajectory;
     let mut balance_residual = Vec::new();
     let mut wheel_messages = 0usize;
@@ -260,6 +304,12 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
             serde_json::from_value(v).map_err(|e| e.to_string())
         }
         match topic {
+            crate::TRAJECTORY_TOPIC => {
+                let block = crate::blocks::decode_block(m.data).map_err(bad)?;
+                blocks.add(block).map_err(bad)?;
+            }
+            // The viewer's copies of samples of the exact record.
+            "/naxle/state" | "/naxle/energy" | "/naxle/wheels" if exact => {}
             "/naxle/state" => {
                 let s: StateMsg = parse(value()?).map_err(bad)?;
                 if s.q.len() != nq || s.v.len() != nv || s.tau.len() != w {
@@ -326,17 +376,45 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         }
         Ok(())
     })?;
-    // Every sample has one message on each of the three topics (the writer writes them
-    // together): arrays of other lengths would not be one trajectory.
-    let samples = traj.t.len();
-    for (topic, n) in [
-        ("/naxle/energy", balance_residual.len()),
-        ("/naxle/wheels", wheel_messages),
-    ] {
-        if n != samples {
-            return Err(format(format!(
-                "{samples} samples on /naxle/state but {n} on {topic}: the topics disagree"
-            )));
+    if exact {
+        let samples: usize = blocks.blocks.iter().map(|b| b.samples).sum();
+        if let Some(declared) = rec.metadata["samples"].as_u64() {
+            if declared != samples as u64 {
+                return Err(format(format!(
+                    "{samples} samples on {} but the metadata says {declared}: they disagree",
+                    crate::TRAJECTORY_TOPIC
+                )));
+            }
+        }
+        let (nq, nv, w) = (traj.nq, traj.nv, traj.n_wheels);
+        *traj = Trajectory {
+            nq,
+            nv,
+            n_wheels: w,
+            ..Default::default()
+        };
+        blocks.fill(traj);
+        let initial = rec.metadata["initial_energy"].as_f64();
+        if let Err(why) = derive_outputs(&mut rec) {
+            rec.warnings.push(format!(
+                "the per-wheel outputs and the kinetic and potential energies are NaN: they are \
+                 recomputed from the exact states in the recorded world, and {why}"
+            ));
+        }
+        balance_residual = rec.trajectory.balance_residual_against(initial);
+    } else {
+        // Every sample has one message on each of the three topics (the writer writes them
+        // together): arrays of other lengths would not be one trajectory.
+        let samples = traj.t.len();
+        for (topic, n) in [
+            ("/naxle/energy", balance_residual.len()),
+            ("/naxle/wheels", wheel_messages),
+        ] {
+            if n != samples {
+                return Err(format(format!(
+                    "{samples} samples on /naxle/state but {n} on {topic}: the topics disagree"
+                )));
+            }
         }
     }
     rec.balance_residual = balance_residual;
@@ -367,6 +445,90 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         (first, last)
     };
     Ok(rec)
+}
+
+/// The exact record's columns, gathered block by block (column-major per block).
+struct BlockColumns {
+    columns: usize,
+    /// Per block: its samples and its values (column-major).
+    blocks: Vec<crate::blocks::Block>,
+}
+
+impl BlockColumns {
+    fn new(columns: usize) -> BlockColumns {
+        BlockColumns {
+            columns,
+            blocks: Vec::new(),
+        }
+    }
+
+    fn add(&mut self, block: crate::blocks::Block) -> Result<(), String> {
+        if block.columns != self.columns {
+            return Err(format!(
+                "the block has {} columns; the metadata's sizes give {}",
+                block.columns, self.columns
+            ));
+        }
+        self.blocks.push(block);
+        Ok(())
+    }
+
+    /// Moves the samples into `traj` (its per-wheel outputs and kinetic and potential energies
+    /// NaN: [`derive_outputs`] recomputes them).
+    fn fill(self, traj: &mut Trajectory) {
+        let (nq, nv, w) = (traj.nq, traj.nv, traj.n_wheels);
+        for b in &self.blocks {
+            let col = |c: usize| &b.values[c * b.samples..(c + 1) * b.samples];
+            let energy = 1 + nq + nv + w;
+            traj.t.extend_from_slice(col(0));
+            for i in 0..b.samples {
+                traj.q.extend((0..nq).map(|c| col(1 + c)[i]));
+                traj.v.extend((0..nv).map(|c| col(1 + nq + c)[i]));
+                traj.tau.extend((0..w).map(|c| col(1 + nq + nv + c)[i]));
+            }
+            traj.input_work.extend_from_slice(col(energy));
+            traj.dissipated.extend_from_slice(col(energy + 1));
+        }
+        let n = traj.t.len();
+        traj.kinetic = vec![f64::NAN; n];
+        traj.potential = vec![f64::NAN; n];
+        for column in traj.wheels.columns_mut() {
+            column.clear();
+            column.resize(n * w, f64::NAN);
+        }
+    }
+}
+
+/// Recomputes the per-wheel outputs and the kinetic and potential energies of `traj` from its
+/// exact states, with the robot and in the world of the metadata ([`Recording::model`],
+/// [`Recording::world`]), as the run computed them: the same function of the state
+/// ([`naxle_core::replay`]), so the values are the run's, bit for bit. An error says why the
+/// robot or the world cannot be rebuilt.
+fn derive_outputs(rec: &mut Recording) -> Result<(), String> {
+    let (model, world) = (rec.model()?, rec.world()?);
+    let traj = &mut rec.trajectory;
+    #[derive(Default)]
+    struct Collect {
+        wheels: WheelOutputs,
+        kinetic: Vec<f64>,
+        potential: Vec<f64>,
+    }
+    impl naxle_core::SampleObserver for Collect {
+        fn on_sample(&mut self, s: &naxle_core::Sample<'_>) -> std::ops::ControlFlow<()> {
+            self.wheels.extend_from(s.wheels);
+            self.kinetic.push(s.energy.kinetic);
+            self.potential.push(s.energy.potential);
+            std::ops::ControlFlow::Continue(())
+        }
+    }
+    let mut out = Collect {
+        wheels: WheelOutputs::with_capacity(traj.t.len() * traj.n_wheels),
+        ..Default::default()
+    };
+    naxle_core::replay(&model, &world, traj, &mut out)
+        .map_err(|e| format!("replaying the states failed ({e})"))?;
+    (traj.wheels, traj.kinetic, traj.potential) = (out.wheels, out.kinetic, out.potential);
+    Ok(())
 }
 
 /// The empty logs of the sensors the metadata lists (`sensors`: name, kind, topic), with the

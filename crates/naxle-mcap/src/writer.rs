@@ -20,6 +20,7 @@ use naxle_core::{
 };
 use serde_json::{json, Value};
 
+use crate::blocks::{trajectory_columns, BlockWriter, TRAJECTORY_TOPIC};
 use crate::figures::Figures;
 use crate::info::RunInfo;
 use crate::live::{LiveOptions, LiveServer};
@@ -46,11 +47,22 @@ pub struct RecordOptions {
     /// sample until it is due, and the bounded queue holds the simulation (`None`: as fast as
     /// possible). Finite and > 0.
     pub realtime: Option<f64>,
+    /// Rate [Hz, simulated time] of the viewer topics (`/naxle/body`, `/naxle/wheels`,
+    /// `/naxle/energy`, `/tf`, `/naxle/trail`, `/naxle/forces`): > 0, default
+    /// [`DEFAULT_VIEW_RATE`]; `f64::INFINITY` writes them at every sample. The exact record
+    /// (`/naxle/trajectory`) has every sample whatever the rate.
+    pub view_rate: f64,
 }
 
 impl RecordOptions {
     /// Checks the options: the real-time factor (finite, > 0) and the live view's host.
     pub fn check(&self) -> Result<(), McapError> {
+        if self.view_rate.is_nan() || self.view_rate <= 0.0 {
+            return Err(McapError::Invalid(format!(
+                "view_rate = {}: the viewer topics' rate must be > 0 Hz (inf: every sample)",
+                self.view_rate
+            )));
+        }
         if let Some(f) = self.realtime {
             if !(f.is_finite() && f > 0.0) {
                 return Err(McapError::Invalid(format!(
@@ -72,7 +84,16 @@ impl Default for RecordOptions {
             forces: false,
             live: None,
             realtime: None,
+            view_rate: DEFAULT_VIEW_RATE,
         }
+    }
+}
+
+impl RecordOptions {
+    /// The period of the viewer topics [ns] (0: every sample).
+    pub fn view_period_ns(&self) -> u64 {
+        // `as` saturates: a rate below 1e-9 Hz is a period of u64::MAX ns.
+        (1e9 / self.view_rate).round() as u64
     }
 }
 
@@ -113,7 +134,6 @@ impl TimeBase {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(usize)]
 enum Ch {
-    State,
     Body,
     Wheels,
     Energy,
@@ -122,6 +142,7 @@ enum Ch {
     Trail,
     Forces,
     Terrain,
+    Trajectory,
 }
 
 /// Number of channels.
@@ -129,7 +150,6 @@ const CHANNELS: usize = 9;
 
 /// The topics of [`Ch`], in its order.
 const CHANNEL_TOPICS: [&str; CHANNELS] = [
-    "/naxle/state",
     "/naxle/body",
     "/naxle/wheels",
     "/naxle/energy",
@@ -138,6 +158,7 @@ const CHANNEL_TOPICS: [&str; CHANNELS] = [
     "/naxle/trail",
     "/naxle/forces",
     TERRAIN_TOPIC,
+    TRAJECTORY_TOPIC,
 ];
 
 /// Samples a recorder may hold in its queue before the simulation waits for the writer.
@@ -145,10 +166,12 @@ const QUEUE: usize = 1024;
 
 /// Samples sent to the writer together: one wake-up of the writer thread per batch, not per
 /// sample (a wake-up costs a few µs on a VM, as much as encoding a sample).
-const BATCH: usize = 32;
+const BATCH: usize = 128;
 
-/// Period of the viewer topics (`/naxle/trail`, `/naxle/forces`) in simulated time: 50 Hz.
-pub const VIEWER_PERIOD_NS: u64 = 20_000_000;
+/// The default rate of the viewer topics ([`RecordOptions::view_rate`]): 25 Hz of simulated
+/// time (a period of 40 ms, on the grid of every usual output period), a video's frame rate
+/// for the 3D view and plots, a fortieth of the samples at 1 ms (docs/recording.md).
+pub const DEFAULT_VIEW_RATE: f64 = 25.0;
 
 /// What the simulation thread sends the writer thread.
 enum Job {
@@ -204,6 +227,10 @@ pub struct McapRecorder {
     surface_labels: Vec<String>,
     patch_count: usize,
     traction_point: TractionPoint,
+    /// The columns of `/naxle/trajectory` (the metadata's `trajectory_columns`).
+    trajectory_columns: Vec<String>,
+    /// The world as JSON (the metadata's `world`: what a reader rebuilds it from).
+    world: Value,
     /// The sensors recorded, when there are any: where their measurements come from, and their
     /// layouts (the metadata's `sensors`).
     feed: Option<Feed>,
@@ -537,6 +564,8 @@ impl McapRecorder {
             geometry,
             forces: options.forces,
             force_scale: messages::force_scale(weight),
+            blocks: BlockWriter::new(trajectory_columns(model).len()),
+            view_period_ns: options.view_period_ns(),
             next_viewer_ns: 0,
             trail_point: None,
             last_point: None,
@@ -583,6 +612,8 @@ impl McapRecorder {
             surface_labels: world.surface_labels(),
             patch_count: world.patches.len(),
             traction_point: model.config().traction_point,
+            trajectory_columns: trajectory_columns(model),
+            world: world.to_json_value(),
             feed,
             sensor_layouts,
             failure: None,
@@ -790,6 +821,16 @@ impl McapRecorder {
         put("n_wheels", json!(self.n_wheels));
         put("q_names", json!(self.q_names));
         put("v_names", json!(self.v_names));
+        put("trajectory_columns", json!(self.trajectory_columns));
+        put(
+            "view_rate",
+            if self.options.view_rate.is_finite() {
+                json!(self.options.view_rate)
+            } else {
+                json!("every sample")
+            },
+        );
+        put("world", self.world.clone());
         put(
             "sensors",
             Value::Array(self.sensor_layouts.iter().map(Layout::metadata).collect()),
@@ -842,11 +883,11 @@ fn channel_schema(k: usize) -> (String, Vec<u8>) {
         (s.name, s.data.into_owned())
     };
     match k {
-        0 => proto::schema(proto::state()),
-        1 => proto::schema(proto::body()),
-        2 => proto::schema(proto::wheels()),
-        3 => proto::schema(proto::energy()),
-        4 => fox(FrameTransforms::get_schema()),
+        0 => proto::schema(proto::body()),
+        1 => proto::schema(proto::wheels()),
+        2 => proto::schema(proto::energy()),
+        3 => fox(FrameTransforms::get_schema()),
+        8 => proto::schema(proto::trajectory_block()),
         _ => fox(SceneUpdate::get_schema()),
     }
 }
@@ -897,6 +938,15 @@ impl Output {
         }
     }
 
+    /// Writes one message of channel `ch` to the file only (the exact record, which a viewer
+    /// does not draw).
+    fn put_file(&mut self, ch: Ch, ns: u64, data: &[u8]) -> Result<(), McapError> {
+        let live = self.live.take();
+        let result = self.put(ch, ns, data);
+        self.live = live;
+        result
+    }
+
     fn put_scene(&mut self, ch: Ch, ns: u64, update: &SceneUpdate) -> Result<(), McapError> {
         let data = prost::Message::encode_to_vec(update);
         self.put(ch, ns, &data)
@@ -912,6 +962,10 @@ struct Sink {
     sensors: SensorEncoder,
     forces: bool,
     force_scale: f64,
+    /// The exact record being collected (`/naxle/trajectory`).
+    blocks: BlockWriter,
+    /// Period of the viewer topics [ns] (0: every sample).
+    view_period_ns: u64,
     /// Log time of the next viewer update.
     next_viewer_ns: u64,
     /// Position of `G` at the last trail update.
@@ -975,14 +1029,26 @@ impl Sink {
                 std::thread::sleep(wait.min(std::time::Duration::from_millis(20)));
             }
         }
-        // Each message is encoded into the encoder's buffer and written before the next.
-        let (g, enc, out) = (&self.geometry, &mut self.encoder, &mut self.out);
-        out.put(Ch::State, ns, enc.state(r))?;
-        out.put(Ch::Body, ns, enc.body(g, r))?;
-        out.put(Ch::Wheels, ns, enc.wheels(g, r))?;
-        out.put(Ch::Energy, ns, enc.energy(r))?;
-        out.put(Ch::Tf, ns, enc.transforms(g, r))?;
+        let row = std::iter::once(r.t)
+            .chain(r.q.iter().copied())
+            .chain(r.v.iter().copied())
+            .chain(r.tau.iter().copied())
+            .chain([r.input_work, r.dissipated]);
+        if self.blocks.push(ns, r.t, row) {
+            let (at, block) = self.blocks.take();
+            self.out.put_file(Ch::Trajectory, at, block)?;
+        }
+        let viewed = ns >= self.next_viewer_ns;
+        if viewed {
+            // Each message is encoded into the encoder's buffer and written before the next.
+            let (g, enc, out) = (&self.geometry, &mut self.encoder, &mut self.out);
+            out.put(Ch::Body, ns, enc.body(g, r))?;
+            out.put(Ch::Wheels, ns, enc.wheels(g, r))?;
+            out.put(Ch::Energy, ns, enc.energy(r))?;
+            out.put(Ch::Tf, ns, enc.transforms(g, r))?;
+        }
         if !r.sensors.sensor.is_empty() {
+            let out = &mut self.out;
             self.sensors
                 .encode(&r.sensors, |k, ns, data| out.put_at(CHANNELS + k, ns, data))?;
         }
@@ -999,8 +1065,8 @@ impl Sink {
         }
         let point = [r.q[0], r.q[1], r.q[2]];
         self.last_point = Some((point, ns));
-        if ns >= self.next_viewer_ns {
-            self.next_viewer_ns = ns.saturating_add(VIEWER_PERIOD_NS);
+        if viewed {
+            self.next_viewer_ns = ns.saturating_add(self.view_period_ns);
             self.trail_to(point, ns)?;
             if self.forces {
                 let update = messages::forces(&self.geometry, ns, r, self.force_scale);
@@ -1027,6 +1093,11 @@ impl Sink {
     }
 
     fn finish(mut self, job: FinishJob) -> Result<PathBuf, McapError> {
+        // The exact record's last block: the samples since the last full one.
+        if !self.blocks.is_empty() {
+            let (at, block) = self.blocks.take();
+            self.out.put_file(Ch::Trajectory, at, block)?;
+        }
         // The trail reaches the last sample.
         if let Some((point, ns)) = self.last_point {
             self.trail_to(point, ns)?;

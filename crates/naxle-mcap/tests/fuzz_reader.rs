@@ -316,14 +316,15 @@ fn encode(parts: &Parts, layout: Encoding) -> Vec<u8> {
     w.into_inner().into_inner()
 }
 
-/// The smallest naxle recording: the first two samples of the three topics the reader decodes,
-/// no schemas, no attachment.
+/// The smallest naxle recording: the first two messages of the topics the reader decodes (the
+/// exact record, and the viewer topics it reads in files without one), no schemas, no
+/// attachment.
 fn small(parts: &Parts) -> Parts {
     let mut p = parts.clone();
     let keep = |c: &ChannelDef| {
         matches!(
             c.topic.as_str(),
-            "/naxle/state" | "/naxle/energy" | "/naxle/wheels"
+            "/naxle/state" | "/naxle/energy" | "/naxle/wheels" | naxle_mcap::TRAJECTORY_TOPIC
         )
     };
     let mut seen: BTreeMap<usize, usize> = BTreeMap::new();
@@ -1164,8 +1165,23 @@ fn topics_and_names_that_disagree_are_refused() {
         p.messages.remove(i);
         p
     };
-    for topic in ["/naxle/energy", "/naxle/wheels", "/naxle/state"] {
-        std::fs::write(&path, encode(&drop_first(topic), Encoding::Zstd)).unwrap();
+    // A file with the exact record: a block missing, or the per-sample topics of a file
+    // without it (written before it) missing a message.
+    for (topic, without_blocks) in [
+        (naxle_mcap::TRAJECTORY_TOPIC, false),
+        ("/naxle/energy", true),
+        ("/naxle/wheels", true),
+    ] {
+        let mut p = drop_first(topic);
+        if without_blocks {
+            // A file written before the exact record: its channel is another (ignored) topic.
+            for c in &mut p.channels {
+                if c.topic == naxle_mcap::TRAJECTORY_TOPIC {
+                    c.topic = "/other".into();
+                }
+            }
+        }
+        std::fs::write(&path, encode(&p, Encoding::Zstd)).unwrap();
         let err = read_recording(&path).unwrap_err().to_string();
         assert!(err.contains("disagree"), "{topic}: {err}");
     }

@@ -52,7 +52,13 @@ fn two_patches() -> ScenarioConfig {
 fn record(path: &std::path::Path, config: &ScenarioConfig) -> (naxle_core::Scenario, Trajectory) {
     let sc = config.build().unwrap();
     let info = RunInfo::from_scenario("patches", config).unwrap();
-    let mut recorder = McapRecorder::create(path, &sc.model, &sc.world, info).unwrap();
+    // The viewer topics at every sample: the checks compare them with the samples one by one.
+    let options = naxle_mcap::RecordOptions {
+        view_rate: f64::INFINITY,
+        ..Default::default()
+    };
+    let mut recorder =
+        McapRecorder::create_with(path, &sc.model, &sc.world, info, options).unwrap();
     let mut trajectory = Trajectory::new(&sc.model);
     let summary = run(
         &sc.model,

@@ -48,14 +48,30 @@ fn live_and_replayed_recordings_hold_the_exact_trajectory() {
     assert_eq!(rec.trajectory, trajectory);
     assert_eq!(rec.balance_residual, trajectory.balance_residual());
     assert_eq!(rec.q_names, sc.model.q_names());
-    // One message per sample on each per-sample topic (one `FrameTransforms` with every frame);
-    // the scene once; the trail at 50 Hz of simulated time; no forces unless asked for.
+    // The exact record in one block (241 samples); the viewer topics at 25 Hz of simulated time
+    // (one `FrameTransforms` with every frame), each message the sample of its time; the scene
+    // once; the trail at 25 Hz; no forces unless asked for.
+    assert_eq!(rec.count(naxle_mcap::TRAJECTORY_TOPIC), 1);
+    let viewed: Vec<usize> = (0..trajectory.len()).step_by(8).collect();
+    assert_eq!(viewed.len(), 31);
     for topic in TOPICS {
-        assert_eq!(rec.count(topic), trajectory.len() as u64, "{topic}");
+        assert_eq!(rec.count(topic), viewed.len() as u64, "{topic}");
+    }
+    let mut bodies = Vec::new();
+    naxle_mcap::visit_messages(&live, |topic, ns, m| {
+        if topic == "/naxle/body" {
+            bodies.push((ns, m["t"].as_f64().unwrap(), m["x"].as_f64().unwrap()));
+        }
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(bodies.len(), viewed.len());
+    for (&(ns, t, x), &k) in bodies.iter().zip(&viewed) {
+        assert_eq!(ns, (k as u64) * 5_000_000);
+        assert_eq!((t, x), (trajectory.t[k], trajectory.q_at(k)[0]));
     }
     assert_eq!(rec.count("/scene"), 1);
-    let updates = (1.2 / 0.02) as u64;
-    assert_eq!(rec.count("/naxle/trail"), updates, "one segment per 20 ms");
+    assert_eq!(rec.count("/naxle/trail"), 30, "one segment per 40 ms");
     assert_eq!(rec.count("/naxle/forces"), 0);
     assert_eq!(rec.count(naxle_mcap::TERRAIN_TOPIC), 1);
     assert_eq!(rec.metadata["format"], naxle_mcap::FORMAT_VERSION);
@@ -110,7 +126,7 @@ fn forces_and_the_wall_time_base_are_recorded_when_asked_for() {
         rec.trajectory, trajectory,
         "the samples keep simulated time in t"
     );
-    assert_eq!(rec.count("/naxle/forces"), 6, "0, 20, …, 100 ms");
+    assert_eq!(rec.count("/naxle/forces"), 3, "0, 40, 80 ms");
     assert_eq!(rec.metadata["time_base"], "wall");
     let offset = rec.metadata["time_offset_ns"].as_u64().unwrap();
     assert!(
@@ -129,7 +145,7 @@ fn forces_and_the_wall_time_base_are_recorded_when_asked_for() {
         Ok(())
     })
     .unwrap();
-    assert!(arrows >= 4 * 5, "{arrows} arrows");
+    assert!(arrows >= 4 * 2, "{arrows} arrows");
 }
 
 #[test]
@@ -314,4 +330,127 @@ fn an_interrupted_paced_recording_finishes_without_playing_out_its_queue() {
     assert_eq!(rec.metadata["status"], "interrupted");
     assert_eq!(rec.len(), summary.samples);
     assert!(rec.len() >= 41, "{} samples", rec.len());
+}
+
+/// A protobuf recording written before the exact record (format 2 with `/naxle/state` and the
+/// other topics at every sample; paper-case1, 0.1 s, `dt_out = 0.005`): it reads back from its
+/// per-sample topics as the trajectory the simulation gives today, bit for bit.
+#[test]
+fn a_protobuf_recording_without_the_exact_record_still_reads() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/protobuf-v2-per-sample-paper-case1.mcap");
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.metadata["format"], 2);
+    assert_eq!(rec.count(naxle_mcap::TRAJECTORY_TOPIC), 0);
+    assert_eq!(rec.count("/naxle/state"), 21);
+    assert!(rec.warnings.is_empty());
+    let (_, sc) = scenario(0.1);
+    let mut trajectory = Trajectory::new(&sc.model);
+    run(
+        &sc.model,
+        &sc.world,
+        sc.torque_input(),
+        &sc.options,
+        &mut trajectory,
+    )
+    .unwrap();
+    assert_eq!(rec.trajectory, trajectory);
+}
+
+/// The exact record holds every sample bit for bit whatever the viewer rate, across blocks;
+/// the viewer topics follow the rate; a rate that is no rate is refused, naming it.
+#[test]
+fn the_exact_record_does_not_depend_on_the_view_rate() {
+    let mut config = ScenarioConfig::preset("paper-case2").unwrap();
+    config.t_end = 2.5;
+    config.solver.dt_out = 0.001;
+    let sc = config.build().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut first = None;
+    for (rate, viewed) in [(25.0, 63), (10.0, 26), (f64::INFINITY, 2501)] {
+        let path = dir.path().join(format!("{rate}.mcap"));
+        let options = naxle_mcap::RecordOptions {
+            view_rate: rate,
+            ..Default::default()
+        };
+        let (trajectory, _) = record(&path, &config, &sc, options);
+        let rec = read_recording(&path).unwrap();
+        assert_eq!(rec.trajectory, trajectory, "view rate {rate}");
+        assert_eq!(rec.count(naxle_mcap::TRAJECTORY_TOPIC), 3, "2501 samples");
+        for topic in TOPICS {
+            assert_eq!(rec.count(topic), viewed, "{topic} at {rate} Hz");
+        }
+        let rate_meta = rec.metadata["view_rate"].clone();
+        assert!(rate_meta == rate || (rate.is_infinite() && rate_meta == "every sample"));
+        first.get_or_insert(trajectory);
+    }
+    for bad in [0.0, -1.0, f64::NAN] {
+        let options = naxle_mcap::RecordOptions {
+            view_rate: bad,
+            ..Default::default()
+        };
+        let info = RunInfo::from_scenario("paper-case2", &config).unwrap();
+        let path = dir.path().join("bad.mcap");
+        let e = McapRecorder::create_with(&path, &sc.model, &sc.world, info, options)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("view_rate"), "{e}");
+        assert!(!path.exists());
+    }
+}
+
+/// A recording whose world cannot be rebuilt still reads its exact states, with the outputs
+/// that need the world as NaN and a warning saying why.
+#[test]
+fn a_recording_whose_world_cannot_be_rebuilt_reads_its_states_and_warns() {
+    let (config, sc) = scenario(0.05);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let (trajectory, _) = record(&path, &config, &sc, Default::default());
+    // Copy the file with a `world` that is no world.
+    let bytes = std::fs::read(&path).unwrap();
+    let broken = dir.path().join("broken.mcap");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(&broken).unwrap(),
+    ))
+    .unwrap();
+    let mut channels = std::collections::BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let id = *channels.entry(m.channel.id).or_insert_with(|| {
+            let c = &m.channel;
+            let schema = c
+                .schema
+                .as_ref()
+                .map_or(0, |s| w.add_schema(&s.name, &s.encoding, &s.data).unwrap());
+            w.add_channel(schema, &c.topic, &c.message_encoding, &c.metadata)
+                .unwrap()
+        });
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        w.write_to_known_channel(&header, &m.data).unwrap();
+    }
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    for index in &summary.metadata_indexes {
+        let mut md = mcap::read::metadata(&bytes, index).unwrap();
+        if md.name == "naxle" {
+            md.metadata
+                .insert("world".into(), r#"{"surface": "nowhere"}"#.into());
+        }
+        w.write_metadata(&md).unwrap();
+    }
+    w.finish().unwrap();
+    drop(w);
+    let path = broken;
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.trajectory.q, trajectory.q);
+    assert_eq!(rec.trajectory.input_work, trajectory.input_work);
+    assert!(rec.trajectory.wheels.slip_ratio.iter().all(|x| x.is_nan()));
+    assert!(rec.trajectory.kinetic.iter().all(|x| x.is_nan()));
+    assert_eq!(rec.warnings.len(), 1);
+    assert!(rec.warnings[0].contains("world"), "{}", rec.warnings[0]);
 }

@@ -7,8 +7,8 @@ use std::path::Path;
 use naxle_core::simulate::Tee;
 use naxle_core::{run, Model, ScenarioConfig, Trajectory};
 use naxle_mcap::{
-    input_json, read_recording, visit_messages, write_trajectory, McapRecorder, Recording, RunInfo,
-    MODEL_VERSION, TERRAIN_TOPIC,
+    input_json, read_recording, visit_messages, McapRecorder, Recording, RunInfo, MODEL_VERSION,
+    TERRAIN_TOPIC,
 };
 use serde_json::Value;
 
@@ -52,7 +52,13 @@ fn record(
     sc: &naxle_core::Scenario,
 ) -> (Trajectory, naxle_core::RunSummary) {
     let info = RunInfo::from_scenario("test", config).unwrap();
-    let mut recorder = McapRecorder::create(path, &sc.model, &sc.world, info).unwrap();
+    // The viewer topics at every sample: the checks compare them with the samples one by one.
+    let options = naxle_mcap::RecordOptions {
+        view_rate: f64::INFINITY,
+        ..Default::default()
+    };
+    let mut recorder =
+        McapRecorder::create_with(path, &sc.model, &sc.world, info, options).unwrap();
     let mut trajectory = Trajectory::new(&sc.model);
     let summary = run(
         &sc.model,
@@ -224,7 +230,20 @@ fn a_run_on_terrain_records_heights_wheel_frames_mesh_and_metadata() {
         input_json(&sc.input),
         &sc.options,
     );
-    write_trajectory(&replayed, model, &sc.world, info, &trajectory, &summary).unwrap();
+    let every_sample = naxle_mcap::RecordOptions {
+        view_rate: f64::INFINITY,
+        ..Default::default()
+    };
+    naxle_mcap::write_trajectory_with(
+        &replayed,
+        model,
+        &sc.world,
+        info,
+        &trajectory,
+        &summary,
+        every_sample,
+    )
+    .unwrap();
     let again = read_recording(&replayed).unwrap();
     assert_eq!(again.trajectory, rec.trajectory);
     assert_eq!(again.topics, rec.topics);

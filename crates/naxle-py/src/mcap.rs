@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use naxle_core::{Model, RobotConfig};
+use naxle_core::Model;
 use naxle_mcap::{read_recording, McapError, Recording as CoreRecording};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -58,16 +58,7 @@ pub struct Recording {
 }
 
 fn model_of(rec: &CoreRecording) -> Option<Arc<Model>> {
-    let mut robot = rec.metadata.get("robot")?.clone();
-    if let Some(map) = robot.as_object_mut() {
-        map.remove("preset");
-    }
-    let config = RobotConfig::from_json_value(robot).ok()?;
-    let model = Model::new(&config).ok()?;
-    (model.nq == rec.trajectory.nq
-        && model.nv == rec.trajectory.nv
-        && model.n_wheels == rec.trajectory.n_wheels)
-        .then(|| Arc::new(model))
+    rec.model().ok().map(Arc::new)
 }
 
 /// Reads an MCAP recording written by ``naxle run`` or ``Trajectory.to_mcap``. Raises
@@ -217,6 +208,13 @@ impl Recording {
     #[getter]
     fn robot(&self) -> Option<Robot> {
         self.model.clone().map(Robot::from_model)
+    }
+
+    /// What could not be read as it should though the rest could (for example per-wheel
+    /// outputs that could not be recomputed from the exact record); empty for a sound file.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.rec.warnings.clone()
     }
 
     fn __len__(&self) -> usize {

@@ -566,7 +566,14 @@ pub(crate) fn simulate<'py>(
     }
     match (live, realtime) {
         (Some(port), _) => {
-            let options = live_options(Some(port), live_host, realtime, false, "sim")?;
+            let options = live_options(
+                Some(port),
+                live_host,
+                realtime,
+                false,
+                "sim",
+                naxle_mcap::DEFAULT_VIEW_RATE,
+            )?;
             let view = match &job.sensors {
                 // The view measures with a copy of the suite: the same streams, the same values.
                 Some(suite) => naxle_mcap::McapRecorder::live_only_with_sensors(
@@ -607,13 +614,14 @@ pub(crate) fn simulate<'py>(
 }
 
 /// The recording options of the Python keywords (`live=PORT` on `host`, `realtime`, `forces`,
-/// `time_base`), checked: a bad value is a `ValueError` naming the keyword.
+/// `time_base`, `view_rate`), checked: a bad value is a `ValueError` naming the keyword.
 fn live_options(
     port: Option<u16>,
     host: &str,
     realtime: Option<f64>,
     forces: bool,
     time_base: &str,
+    view_rate: f64,
 ) -> PyResult<naxle_mcap::RecordOptions> {
     let value_error =
         |e: naxle_mcap::McapError| pyo3::exceptions::PyValueError::new_err(e.to_string());
@@ -625,6 +633,7 @@ fn live_options(
             port,
         }),
         realtime,
+        view_rate,
     };
     options.check().map_err(value_error)?;
     Ok(options)
@@ -1242,8 +1251,9 @@ impl Trajectory {
     }
 
     /// Writes the trajectory to an MCAP file at ``path``, in the layout of ``naxle run``
-    /// (protobuf topics ``/naxle/state``, ``/naxle/body``, ``/naxle/wheels``,
-    /// ``/naxle/energy``, ``/tf``, the scene, the trail and the terrain; with ``sensors=``, one
+    /// (protobuf topics: the exact record ``/naxle/trajectory``, the viewer topics
+    /// ``/naxle/body``, ``/naxle/wheels``, ``/naxle/energy`` and ``/tf``, the scene, the trail
+    /// and the terrain; with ``sensors=``, one
     /// topic ``/naxle/sensors/<name>`` per sensor; a ``naxle`` metadata record with the robot,
     /// surface, torque and solver configuration; a ``naxle.error`` record for a failed run;
     /// ``docs/recording.md``). ``read_mcap`` reads it back with ``t``, ``q``, ``v`` and the
@@ -1251,10 +1261,12 @@ impl Trajectory {
     /// (``/naxle/forces``); ``time_base="wall"`` stamps the messages from now instead of 0.
     /// ``live=PORT`` serves the run on a Foxglove WebSocket (``live_host``, default
     /// ``127.0.0.1``) while it is written, at ``realtime`` times real time (``None``: as fast
-    /// as possible). Raises ``RecordingError`` (an ``OSError``) when the file cannot be written
-    /// and ``ValueError`` for a bad option.
+    /// as possible). ``view_rate`` is the rate in Hz of the viewer topics (``/tf``,
+    /// ``/naxle/body``, ``/naxle/wheels``, …; ``float("inf")``: every sample); the exact
+    /// record ``/naxle/trajectory`` has every sample. Raises ``RecordingError`` (an
+    /// ``OSError``) when the file cannot be written and ``ValueError`` for a bad option.
     #[pyo3(signature = (path, *, forces = false, time_base = "sim", live = None,
-                        live_host = "127.0.0.1", realtime = None))]
+                        live_host = "127.0.0.1", realtime = None, view_rate = 25.0))]
     #[allow(clippy::too_many_arguments)] // Python keyword arguments
     fn to_mcap(
         &self,
@@ -1265,8 +1277,9 @@ impl Trajectory {
         live: Option<u16>,
         live_host: &str,
         realtime: Option<f64>,
+        view_rate: f64,
     ) -> PyResult<()> {
-        let options = live_options(live, live_host, realtime, forces, time_base)?;
+        let options = live_options(live, live_host, realtime, forces, time_base, view_rate)?;
         let info = RunInfo::from_parts(
             "python",
             &self.model,

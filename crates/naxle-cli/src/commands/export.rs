@@ -67,6 +67,10 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
         if topic == naxle_mcap::TERRAIN_TOPIC {
             return Ok(());
         }
+        // The exact record's blocks are written below as one table of the samples.
+        if topic == naxle_mcap::TRAJECTORY_TOPIC {
+            return Ok(());
+        }
         let path = dir.join(names.name(topic));
         let io = |e: std::io::Error| McapError::Io {
             path: path.display().to_string(),
@@ -108,6 +112,20 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
         Ok(())
     })?;
     let mut report = String::new();
+    if rec
+        .topics
+        .iter()
+        .any(|t| t.topic == naxle_mcap::TRAJECTORY_TOPIC)
+    {
+        let path = dir.join(names.name(naxle_mcap::TRAJECTORY_TOPIC));
+        let rows = write_trajectory_table(&path, &rec)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        report.push_str(&format!(
+            "{:<16} {rows:>8} rows → {} (every sample)\n",
+            naxle_mcap::TRAJECTORY_TOPIC,
+            path.display()
+        ));
+    }
     for (topic, mut t) in tables {
         t.out
             .flush()
@@ -126,6 +144,65 @@ pub fn run(args: ExportArgs) -> Result<Outcome> {
     }
     crate::output::print(&report)?;
     Ok(Outcome::Success)
+}
+
+/// Writes the samples of `rec` (the exact record, with the recomputed per-wheel outputs) as one
+/// table: `t`, `q.<name>`, `v.<name>`, `tau.<j>`, the energies and the balance residual, then
+/// `<quantity>.<j>` for every per-wheel output; NaN as an empty cell. Returns the rows.
+fn write_trajectory_table(path: &std::path::Path, rec: &naxle_mcap::Recording) -> Result<usize> {
+    let t = &rec.trajectory;
+    let name = |names: &[String], prefix: &str, k: usize| match names.get(k) {
+        Some(n) => format!("{prefix}.{n}"),
+        None => format!("{prefix}.{k}"),
+    };
+    let mut header = vec!["t".to_string()];
+    header.extend((0..t.nq).map(|k| name(&rec.q_names, "q", k)));
+    header.extend((0..t.nv).map(|k| name(&rec.v_names, "v", k)));
+    header.extend((0..t.n_wheels).map(|j| format!("tau.{j}")));
+    for e in [
+        "kinetic",
+        "potential",
+        "input_work",
+        "dissipated",
+        "balance_residual",
+    ] {
+        header.push(e.into());
+    }
+    for q in naxle_core::WheelOutputs::QUANTITIES {
+        header.extend((0..t.n_wheels).map(|j| format!("{}.{j}", q.name)));
+    }
+    let mut out = BufWriter::new(File::create(path)?);
+    let header: Vec<String> = header.iter().map(|c| csv_field(c)).collect();
+    writeln!(out, "{}", header.join(","))?;
+    let cell = |x: f64| {
+        if x.is_nan() {
+            String::new()
+        } else {
+            format!("{x:?}")
+        }
+    };
+    let w = t.n_wheels;
+    for k in 0..t.len() {
+        let mut row = vec![cell(t.t[k])];
+        row.extend(t.q_at(k).iter().map(|&x| cell(x)));
+        row.extend(t.v_at(k).iter().map(|&x| cell(x)));
+        row.extend(t.tau[k * w..(k + 1) * w].iter().map(|&x| cell(x)));
+        for x in [
+            t.kinetic[k],
+            t.potential[k],
+            t.input_work[k],
+            t.dissipated[k],
+            rec.balance_residual[k],
+        ] {
+            row.push(cell(x));
+        }
+        for column in t.wheels.columns() {
+            row.extend(column[k * w..(k + 1) * w].iter().map(|&x| cell(x)));
+        }
+        writeln!(out, "{}", row.join(","))?;
+    }
+    out.flush()?;
+    Ok(t.len())
 }
 
 /// The longest stem [`csv_name`] gives, in bytes: with a `-N` suffix and `.csv`, a file name stays

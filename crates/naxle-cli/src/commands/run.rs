@@ -16,6 +16,14 @@ use naxle_mcap::{Figures, McapRecorder, RunInfo, ScenarioFile};
 use crate::scenario::{self, Overrides, Source};
 use crate::Outcome;
 
+/// `--view-rate`: a rate in Hz (finite, > 0) or `all` (every sample: infinity).
+fn view_rate(s: &str) -> std::result::Result<f64, String> {
+    match s {
+        "all" => Ok(f64::INFINITY),
+        _ => scenario::positive_f64(s).map_err(|e| format!("{e} (or `all`: every sample)")),
+    }
+}
+
 /// Arguments of `naxle run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
@@ -46,7 +54,7 @@ pub struct RunArgs {
         next_help_heading = "Solver options (replace the scenario's [solver] values)"
     )]
     pub solver: scenario::SolverFlags,
-    /// Record the traction force of every wheel as arrows on `/naxle/forces` (50 Hz).
+    /// Record the traction force of every wheel as arrows on `/naxle/forces` (at the view rate).
     #[arg(long)]
     pub forces: bool,
     /// Time base of the recording's log times: `sim` (the run starts at 0) or `wall` (it
@@ -71,6 +79,11 @@ pub struct RunArgs {
     /// Pace the run at this many times real time (default: as fast as possible).
     #[arg(long, value_name = "FACTOR", value_parser = scenario::positive_f64)]
     pub realtime: Option<f64>,
+    /// Rate of the viewer topics (`/tf`, `/naxle/body`, `/naxle/wheels`, … for Foxglove) in
+    /// Hz of simulated time, or `all` for every sample; the exact record
+    /// `/naxle/trajectory` has every sample either way.
+    #[arg(long, value_name = "HZ", default_value = "25", value_parser = view_rate)]
+    pub view_rate: f64,
     /// Seed of the sensors' noise (the `[[sensor]]` tables; as `seed=` of `naxle.simulate`).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub seed: u64,
@@ -200,6 +213,7 @@ pub fn run(args: RunArgs) -> Result<Outcome> {
             port: args.port,
         }),
         realtime: args.realtime,
+        view_rate: args.view_rate,
     };
     let recorder = match sensors {
         None => McapRecorder::create_with(&output, &sc.model, &sc.world, info, options),

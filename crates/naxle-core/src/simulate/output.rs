@@ -233,9 +233,18 @@ impl Trajectory {
 
     /// `E(t) − E(0) − (W_in − W_diss)` of every sample: the energy-balance residual.
     pub fn balance_residual(&self) -> Vec<f64> {
-        let e0 = self.kinetic.first().copied().unwrap_or(0.0)
-            + self.potential.first().copied().unwrap_or(0.0);
-        (0..self.len())
+        self.balance_residual_against(None)
+    }
+
+    /// `E(t) − E_0 − (W_in − W_diss)` of every sample against the initial energy `E_0`
+    /// (`None`: the first sample's energy, [`Trajectory::balance_residual`]); the formula of
+    /// [`Sample::balance_residual`], so a recorded residual comes back bit for bit.
+    pub fn balance_residual_against(&self, initial_energy: Option<f64>) -> Vec<f64> {
+        let e0 = initial_energy.unwrap_or_else(|| {
+            self.kinetic.first().copied().unwrap_or(0.0)
+                + self.potential.first().copied().unwrap_or(0.0)
+        });
+        (0..self.len().min(self.kinetic.len()))
             .map(|k| {
                 self.kinetic[k] + self.potential[k] - e0 - (self.input_work[k] - self.dissipated[k])
             })
