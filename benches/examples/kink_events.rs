@@ -3,14 +3,15 @@
 //! accepted and rejected steps (the rejected ones split into error-test failures and trial steps
 //! shortened to end at a located kink), right-hand-side evaluations, the final pose error against
 //! an RK45 reference at `rtol = 1e-10` (without events) and the best-of-3 wall time.
-//! `cargo run --release -p naxle-benches --example kink_events [case…]`.
+//! `cargo run --release -p naxle-benches --example kink_events [--rodas] [case…]`: `--rodas`
+//! measures RODAS (`rtol` 1e-3, 1e-4, 1e-6) instead of RK45.
 
 use std::time::Instant;
 
 use naxle_benches::{accuracy_case, LastPose};
-use naxle_core::integrate::{Dopri5, Integrator, OdeSystem};
+use naxle_core::integrate::{Dopri5, Integrator, OdeSystem, Rodas};
 use naxle_core::simulate::RobotOde;
-use naxle_core::{equilibrium, run, Scenario};
+use naxle_core::{equilibrium, run, Method, Scenario};
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
@@ -54,7 +55,13 @@ fn measure(sc: &Scenario, reps: usize) -> Res<Measured> {
     let (nq, nv) = (sc.model.nq, sc.model.nv);
     let mut y = vec![0.0; nq + nv + 2];
     y[..nq].copy_from_slice(&equilibrium(&sc.model, &sc.world.terrain, 0.0, 0.0, 0.0)?);
-    let mut integrator = Dopri5::new(y.len(), sc.options.solver.dopri5_config())?;
+    let config = sc.options.solver.dopri5_config();
+    let rodas = sc.options.solver.method == Method::Rodas;
+    let (mut dopri5, mut rodas) = if rodas {
+        (None, Some(Rodas::new(y.len(), config)?))
+    } else {
+        (Some(Dopri5::new(y.len(), config)?), None)
+    };
     let segments = schedule.segments();
     let t_end = sc.options.t_end;
     for (k, (t_a, tau)) in segments.iter().enumerate() {
@@ -65,10 +72,20 @@ fn measure(sc: &Scenario, reps: usize) -> Res<Measured> {
         }
         let mut ode = RobotOde::new(&sc.model, &sc.world, tau)?;
         assert_eq!(ode.dim(), y.len());
-        integrator.restart();
-        integrator.integrate(&mut ode, t_a, t_b, &mut y, &mut ())?;
+        if let Some(i) = dopri5.as_mut() {
+            i.restart();
+            i.integrate(&mut ode, t_a, t_b, &mut y, &mut ())?;
+        }
+        if let Some(i) = rodas.as_mut() {
+            i.restart();
+            i.integrate(&mut ode, t_a, t_b, &mut y, &mut ())?;
+        }
     }
-    let bare = integrator.stats();
+    let (bare, event_steps) = match (&dopri5, &rodas) {
+        (Some(i), _) => (i.stats(), i.event_steps()),
+        (_, Some(i)) => (i.stats(), i.event_steps()),
+        _ => unreachable!("one integrator"),
+    };
     if bare != stats {
         eprintln!("note: the bare integration's stats {bare:?} differ from the run's {stats:?}");
     }
@@ -77,13 +94,20 @@ fn measure(sc: &Scenario, reps: usize) -> Res<Measured> {
         evals: stats.rhs_evaluations,
         accepted: stats.accepted_steps,
         rejected: stats.rejected_steps,
-        event_steps: integrator.event_steps(),
+        event_steps,
         wall: best,
     })
 }
 
 fn main() -> Res<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let rodas = args.iter().any(|a| a == "--rodas");
+    args.retain(|a| a != "--rodas");
+    let (method, rtols) = if rodas {
+        (Method::Rodas, [1e-3, 1e-4, 1e-6])
+    } else {
+        (Method::Rk45, [1e-3, 1e-6, 1e-8])
+    };
     let cases: Vec<&str> = if args.is_empty() {
         vec!["paper-case1", "paper-case2", "straight-asphalt"]
     } else {
@@ -95,15 +119,16 @@ fn main() -> Res<()> {
         reference.options.solver.rtol = 1e-10;
         reference.options.solver.atol = 1e-12;
         let p_ref = measure(&reference, 1)?.pose;
-        println!("\n{name} (t_end {} s)", base.options.t_end);
+        println!("\n{name} (t_end {} s), {method}", base.options.t_end);
         println!(
             "| rtol | events | accepted | rejected (error test + event) | rhs evaluations | \
              pose error [mm] | yaw error [mrad] | best of 3 wall [ms] |"
         );
         println!("|---|---|---:|---:|---:|---:|---:|---:|");
-        for rtol in [1e-3, 1e-6, 1e-8] {
+        for rtol in rtols {
             for events in [false, true] {
                 let mut sc = base.clone();
+                sc.options.solver.method = method;
                 sc.options.solver.rtol = rtol;
                 sc.options.solver.events = events;
                 match measure(&sc, 3) {

@@ -141,12 +141,18 @@ impl BlockWriter {
 
     /// Adds one sample logged at `ns` (`t` its simulated time), its columns from `row` (exactly
     /// `columns` values). True when the block is full: then [`BlockWriter::take`] it.
+    /// A row with fewer values has NaN in the missing columns; values beyond `columns` are
+    /// ignored; a push to a full block (not taken) is ignored too.
     pub fn push(&mut self, ns: u64, t: f64, row: impl IntoIterator<Item = f64>) -> bool {
+        if self.n == BLOCK_SAMPLES {
+            return true;
+        }
         if self.n == 0 {
             (self.first_ns, self.first_t) = (ns, t);
         }
-        for (c, x) in row.into_iter().take(self.columns).enumerate() {
-            self.values[c * BLOCK_SAMPLES + self.n] = x;
+        let mut row = row.into_iter();
+        for c in 0..self.columns {
+            self.values[c * BLOCK_SAMPLES + self.n] = row.next().unwrap_or(f64::NAN);
         }
         self.n += 1;
         self.n == BLOCK_SAMPLES

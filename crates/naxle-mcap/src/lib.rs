@@ -20,8 +20,8 @@
 //! | `/naxle/energy` | `naxle.Energy`             | 1 per viewer update                          |
 //! | `/tf`           | `foxglove.FrameTransforms` | 1 per viewer update (world→base_link, base_link→wheel_j) |
 //! | `/scene`        | `foxglove.SceneUpdate`     | 1 per run: body and wheels, frame-locked; the surface patches on the ground (`patch_k`) |
-//! | `/naxle/trail`  | `foxglove.SceneUpdate`     | 1 per viewer update: one more segment of the path of `G` |
-//! | `/naxle/forces` | `foxglove.SceneUpdate`     | 1 per viewer update, with [`RecordOptions::forces`]: traction arrows |
+//! | `/naxle/trail`  | `foxglove.SceneUpdate`     | 1 per viewer update, at most 50 Hz: one more segment of the path of `G` |
+//! | `/naxle/forces` | `foxglove.SceneUpdate`     | 1 per viewer update, at most 50 Hz, with [`RecordOptions::forces`]: traction arrows |
 //! | `/terrain`      | `foxglove.SceneUpdate`     | 1 per run                                    |
 //! | `/naxle/sensors/<name>` | `naxle.<Kind>Measurement` | 1 per measurement of the sensor, at its time |
 //! | `/naxle/sensors/<name>/pose`, `/truth_pose` | `foxglove.PoseInFrame` | odometry: 1 per measurement |
@@ -102,18 +102,23 @@ pub use reader::{read_recording, visit_messages, Recording, TopicInfo, MAX_RECOR
 pub use sensors::SENSOR_TOPIC_PREFIX;
 pub use writer::{
     temporary_path, write_run, write_trajectory, write_trajectory_with, FinishedRun, McapRecorder,
-    OutputFile, RecordOptions, TimeBase, DEFAULT_VIEW_RATE,
+    OutputFile, RecordOptions, TimeBase, DEFAULT_VIEW_RATE, WORLD_INLINE_BYTES,
 };
 
 /// The viewer topics of a sample, in the order they are written, at
 /// [`RecordOptions::view_rate`] (the recording also has the exact record
 /// [`TRAJECTORY_TOPIC`], `/scene` once, `/naxle/trail` and `/naxle/forces` at the viewer rate
-/// too, and [`TERRAIN_TOPIC`], one message per run).
+/// but at most at 50 Hz, and [`TERRAIN_TOPIC`], one message per run).
 pub const TOPICS: &[&str] = &["/naxle/body", "/naxle/wheels", "/naxle/energy", "/tf"];
 
 /// The version of the recording format, written to the `naxle` metadata record as `format`:
 /// 2 for protobuf files with one `/scene` per run (files without the key are format 1, JSON).
 pub const FORMAT_VERSION: u32 = 2;
+
+/// The attachment holding a large world's JSON, zstd-compressed, when the metadata's `world`
+/// is `{"attachment": "naxle-world.json.zst"}` (a world over [`WORLD_INLINE_BYTES`]: height
+/// maps).
+pub const WORLD_ATTACHMENT: &str = "naxle-world.json.zst";
 
 /// The topic of the terrain mesh, one `foxglove.SceneUpdate` per run.
 pub const TERRAIN_TOPIC: &str = "/terrain";

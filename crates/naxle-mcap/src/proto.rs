@@ -32,7 +32,7 @@ pub(crate) enum Kind {
     Uint32,
     /// `string`.
     Str,
-    /// `bytes`.
+    /// `bytes` (its length in the JSON form of [`decode`]).
     Bytes,
     /// `google.protobuf.Timestamp` (`{sec, nsec}` in the JSON form, as Foxglove writes it).
     Stamp,
@@ -406,7 +406,7 @@ pub(crate) fn decode(spec: &Spec, mut data: &[u8]) -> Result<Value, String> {
             Kind::Double => number(0.0),
             Kind::Uint32 => Value::from(0u32),
             Kind::Str => Value::String(String::new()),
-            Kind::Bytes => Value::Array(Vec::new()),
+            Kind::Bytes => Value::from(0u64),
             Kind::Stamp => serde_json::json!({ "sec": 0, "nsec": 0 }),
             Kind::Doubles | Kind::Messages(_) => Value::Array(Vec::new()),
             // The nested message's defaults (decoding nothing cannot fail).
@@ -482,8 +482,9 @@ pub(crate) fn decode(spec: &Spec, mut data: &[u8]) -> Result<Value, String> {
                 );
             }
             (Kind::Bytes, WireType::LengthDelimited) => {
-                let body = delimited(&mut data)?;
-                out[k] = Value::Array(body.iter().map(|&b| Value::from(b)).collect());
+                // Its length only: a JSON array of the bytes would take 32 times their size (the
+                // exact record's blocks are read by `crate::blocks`, not through this form).
+                out[k] = Value::from(delimited(&mut data)?.len());
             }
             (Kind::Stamp, WireType::LengthDelimited) => {
                 let mut body = delimited(&mut data)?;

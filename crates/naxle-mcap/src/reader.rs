@@ -90,10 +90,41 @@ impl Recording {
     /// The recorded world, rebuilt from the metadata's `world` ([`naxle_core::World::to_json_value`]:
     /// written since the exact record `/naxle/trajectory`); an error says why it cannot be.
     pub fn world(&self) -> Result<naxle_core::World, String> {
-        if self.metadata["world"].is_null() {
+        let world = &self.metadata["world"];
+        if world.is_null() {
             return Err("the metadata has no `world`".into());
         }
-        naxle_core::World::from_json_value(&self.metadata["world"])
+        let attached;
+        let world = match world["attachment"].as_str() {
+            // A large world: its JSON, zstd-compressed, in an attachment.
+            Some(name) => {
+                let file = self
+                    .attachments
+                    .iter()
+                    .find(|a| a.name == name)
+                    .ok_or_else(|| format!("the world's attachment `{name}` is missing"))?;
+                let mut text = Vec::new();
+                let limit = MAX_WORLD_BYTES as u64;
+                zstd::stream::read::Decoder::new(file.data.as_slice())
+                    .and_then(|d| {
+                        std::io::Read::read_to_end(
+                            &mut std::io::Read::take(d, limit + 1),
+                            &mut text,
+                        )
+                    })
+                    .map_err(|e| format!("the world's attachment `{name}` is damaged ({e})"))?;
+                if text.len() as u64 > limit {
+                    return Err(format!(
+                        "the world's attachment `{name}` holds more than {MAX_WORLD_BYTES} bytes"
+                    ));
+                }
+                attached = serde_json::from_slice::<Value>(&text)
+                    .map_err(|e| format!("the world's attachment `{name}` is no JSON ({e})"))?;
+                &attached
+            }
+            None => world,
+        };
+        naxle_core::World::from_json_value(world)
             .map_err(|e| format!("the metadata's `world` does not build ({e})"))
     }
 
@@ -498,6 +529,10 @@ impl BlockColumns {
         }
     }
 }
+
+/// The largest world JSON a reader decompresses from [`crate::WORLD_ATTACHMENT`] (the largest
+/// height maps, 16.7 M heights, take about 320 MB).
+const MAX_WORLD_BYTES: usize = 1 << 29;
 
 /// Recomputes the per-wheel outputs and the kinetic and potential energies of `traj` from its
 /// exact states, with the robot and in the world of the metadata ([`Recording::model`],

@@ -48,8 +48,8 @@ pub struct RecordOptions {
     /// possible). Finite and > 0.
     pub realtime: Option<f64>,
     /// Rate [Hz, simulated time] of the viewer topics (`/naxle/body`, `/naxle/wheels`,
-    /// `/naxle/energy`, `/tf`, `/naxle/trail`, `/naxle/forces`): > 0, default
-    /// [`DEFAULT_VIEW_RATE`]; `f64::INFINITY` writes them at every sample. The exact record
+    /// `/naxle/energy`, `/tf`, and at most 50 Hz of them `/naxle/trail`, `/naxle/forces`): > 0,
+    /// default [`DEFAULT_VIEW_RATE`]; `f64::INFINITY` writes them at every sample. The exact record
     /// (`/naxle/trajectory`) has every sample whatever the rate.
     pub view_rate: f64,
 }
@@ -173,6 +173,39 @@ const BATCH: usize = 128;
 /// for the 3D view and plots, a fortieth of the samples at 1 ms (docs/recording.md).
 pub const DEFAULT_VIEW_RATE: f64 = 25.0;
 
+/// The shortest period of the scene updates (`/naxle/trail`, `/naxle/forces`): 50 Hz at most,
+/// whatever the viewer rate (a trail segment per sample would be thousands of entities).
+pub const MIN_SCENE_PERIOD_NS: u64 = 20_000_000;
+
+/// The largest world (its JSON) kept in the metadata record itself; a larger one (a height map)
+/// is attached, zstd-compressed, as [`crate::WORLD_ATTACHMENT`] (a metadata record is not
+/// compressed, and a reader takes records of at most [`crate::MAX_RECORD_BYTES`]).
+pub const WORLD_INLINE_BYTES: usize = 1 << 20;
+
+/// The metadata's `world` and, for a large world, its attachment.
+fn world_record(
+    world: &World,
+    shown: &str,
+) -> Result<(String, Option<crate::info::ScenarioFile>), McapError> {
+    let text = world.to_json_value().to_string();
+    if text.len() <= WORLD_INLINE_BYTES {
+        return Ok((text, None));
+    }
+    let data = zstd::bulk::compress(text.as_bytes(), 3).map_err(|source| McapError::Io {
+        path: shown.to_string(),
+        source,
+    })?;
+    let reference = json!({ "attachment": crate::WORLD_ATTACHMENT }).to_string();
+    Ok((
+        reference,
+        Some(crate::info::ScenarioFile {
+            name: crate::WORLD_ATTACHMENT.into(),
+            media_type: "application/zstd".into(),
+            data,
+        }),
+    ))
+}
+
 /// What the simulation thread sends the writer thread.
 enum Job {
     /// The first `n` samples of the batch.
@@ -187,7 +220,7 @@ struct FinishJob {
     first_ns: u64,
     metadata: BTreeMap<String, String>,
     error_record: Option<BTreeMap<String, String>>,
-    attachment: Option<crate::info::ScenarioFile>,
+    attachments: Vec<crate::info::ScenarioFile>,
 }
 
 /// Writes a run to an MCAP file as it goes (see the crate docs for the layout).
@@ -229,8 +262,11 @@ pub struct McapRecorder {
     traction_point: TractionPoint,
     /// The columns of `/naxle/trajectory` (the metadata's `trajectory_columns`).
     trajectory_columns: Vec<String>,
-    /// The world as JSON (the metadata's `world`: what a reader rebuilds it from).
-    world: Value,
+    /// The metadata's `world`: the world as JSON (what a reader rebuilds it from), or, for a
+    /// world larger than [`WORLD_INLINE_BYTES`], a reference to [`Self::world_attachment`].
+    world: String,
+    /// A large world's JSON, zstd-compressed ([`crate::WORLD_ATTACHMENT`]).
+    world_attachment: Option<crate::info::ScenarioFile>,
     /// The sensors recorded, when there are any: where their measurements come from, and their
     /// layouts (the metadata's `sensors`).
     feed: Option<Feed>,
@@ -551,6 +587,7 @@ impl McapRecorder {
                 + model.n_wheels as f64
                     * (model.wheel_mass + model.wheels.first().map_or(0.0, |w| w.particle_mass)));
         let unpaced = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (world_json, world_attachment) = world_record(world, &shown)?;
         let sink = Sink {
             out: Output {
                 writer,
@@ -567,6 +604,7 @@ impl McapRecorder {
             blocks: BlockWriter::new(trajectory_columns(model).len()),
             view_period_ns: options.view_period_ns(),
             next_viewer_ns: 0,
+            next_scene_ns: 0,
             trail_point: None,
             last_point: None,
             trail_segments: 0,
@@ -613,7 +651,8 @@ impl McapRecorder {
             patch_count: world.patches.len(),
             traction_point: model.config().traction_point,
             trajectory_columns: trajectory_columns(model),
-            world: world.to_json_value(),
+            world: world_json,
+            world_attachment,
             feed,
             sensor_layouts,
             failure: None,
@@ -767,7 +806,13 @@ impl McapRecorder {
             first_ns: self.first_ns.unwrap_or(self.offset_ns),
             metadata,
             error_record,
-            attachment: self.info.scenario_file.clone(),
+            attachments: self
+                .info
+                .scenario_file
+                .iter()
+                .chain(&self.world_attachment)
+                .cloned()
+                .collect(),
         };
         // A writer that has already stopped answers with its error through `join`.
         if let Some(tx) = self.tx.take() {
@@ -830,7 +875,7 @@ impl McapRecorder {
                 json!("every sample")
             },
         );
-        put("world", self.world.clone());
+        put("world", Value::String(self.world.clone()));
         put(
             "sensors",
             Value::Array(self.sensor_layouts.iter().map(Layout::metadata).collect()),
@@ -968,6 +1013,8 @@ struct Sink {
     view_period_ns: u64,
     /// Log time of the next viewer update.
     next_viewer_ns: u64,
+    /// Log time of the next trail and forces update (at most every [`MIN_SCENE_PERIOD_NS`]).
+    next_scene_ns: u64,
     /// Position of `G` at the last trail update.
     trail_point: Option<[f64; 3]>,
     /// Position and log time of `G` at the last sample.
@@ -1067,6 +1114,10 @@ impl Sink {
         self.last_point = Some((point, ns));
         if viewed {
             self.next_viewer_ns = ns.saturating_add(self.view_period_ns);
+        }
+        // The scene updates at the viewer rate, but never faster than a viewer needs.
+        if viewed && ns >= self.next_scene_ns {
+            self.next_scene_ns = ns.saturating_add(MIN_SCENE_PERIOD_NS);
             self.trail_to(point, ns)?;
             if self.forces {
                 let update = messages::forces(&self.geometry, ns, r, self.force_scale);
@@ -1131,7 +1182,7 @@ impl Sink {
                 })
                 .map_err(mcap_err)?;
         }
-        if let Some(file) = &job.attachment {
+        for file in &job.attachments {
             writer
                 .attach(&Attachment {
                     log_time: 0,

@@ -367,7 +367,9 @@ fn the_exact_record_does_not_depend_on_the_view_rate() {
     let sc = config.build().unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut first = None;
-    for (rate, viewed) in [(25.0, 63), (10.0, 26), (f64::INFINITY, 2501)] {
+    // Rate, viewer messages, trail segments (one per viewer update, at most 50 Hz, and one to
+    // the last sample when it was not a viewer sample).
+    for (rate, viewed, segments) in [(25.0, 63, 63), (10.0, 26, 25), (f64::INFINITY, 2501, 125)] {
         let path = dir.path().join(format!("{rate}.mcap"));
         let options = naxle_mcap::RecordOptions {
             view_rate: rate,
@@ -380,6 +382,7 @@ fn the_exact_record_does_not_depend_on_the_view_rate() {
         for topic in TOPICS {
             assert_eq!(rec.count(topic), viewed, "{topic} at {rate} Hz");
         }
+        assert_eq!(rec.count("/naxle/trail"), segments, "{rate} Hz");
         let rate_meta = rec.metadata["view_rate"].clone();
         assert!(rate_meta == rate || (rate.is_infinite() && rate_meta == "every sample"));
         first.get_or_insert(trajectory);

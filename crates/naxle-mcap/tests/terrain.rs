@@ -403,3 +403,50 @@ fn a_run_without_samples_still_gets_its_terrain_and_malformed_samples_are_refuse
         "{lo} {hi}"
     );
 }
+
+/// A world too large for the metadata record (a 300 × 300 height map: about 1.8 MB of JSON) is
+/// attached, zstd-compressed, and the reader rebuilds it from there: the per-wheel outputs come
+/// back bit for bit.
+#[test]
+fn a_large_height_map_travels_in_an_attachment() {
+    let mut config = ScenarioConfig::preset("paper-case1").unwrap();
+    config.t_end = 0.05;
+    config.solver.dt_out = 0.01;
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let rows: Vec<Vec<f64>> = (0..300)
+        .map(|_| {
+            (0..300)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 11) as f64 / (1u64 << 53) as f64 * 1e-3
+                })
+                .collect()
+        })
+        .collect();
+    config.terrain = vec![naxle_core::TerrainConfig::Grid {
+        origin: [-7.5, -7.5],
+        spacing: [0.05, 0.05],
+        heights: Some(rows),
+        file: None,
+    }];
+    let sc = config.build().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("grid.mcap");
+    let (trajectory, _) = record(&path, &config, &sc);
+    let rec = read_recording(&path).unwrap();
+    assert!(rec.warnings.is_empty(), "{:?}", rec.warnings);
+    assert_eq!(
+        rec.metadata["world"]["attachment"],
+        naxle_mcap::WORLD_ATTACHMENT
+    );
+    let attached = rec
+        .attachments
+        .iter()
+        .find(|a| a.name == naxle_mcap::WORLD_ATTACHMENT)
+        .expect("the world's attachment");
+    assert!(attached.data.len() < 2_000_000, "{}", attached.data.len());
+    assert!(trajectory.wheels.terrain_height.iter().any(|&h| h != 0.0));
+    assert_eq!(rec.trajectory, trajectory);
+}

@@ -54,7 +54,7 @@ pub struct RunArgs {
         next_help_heading = "Solver options (replace the scenario's [solver] values)"
     )]
     pub solver: scenario::SolverFlags,
-    /// Record the traction force of every wheel as arrows on `/naxle/forces` (at the view rate).
+    /// Record the traction force of every wheel as arrows on `/naxle/forces` (at the view rate, at most 50 Hz).
     #[arg(long)]
     pub forces: bool,
     /// Time base of the recording's log times: `sim` (the run starts at 0) or `wall` (it

@@ -130,8 +130,8 @@ pub struct SolverSettings {
     /// First step of RK45 and RODAS [s] (default: automatic; Hairer's for RK45).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub h0: Option<f64>,
-    /// Kink events (`[solver] events = true`, default `false`; RK45 only): RK45 ends its steps
-    /// just past every kink of the right-hand side (the traction table's saturations, the slip
+    /// Kink events (`[solver] events = true`, default `false`; RK45 and RODAS): the adaptive
+    /// methods end their steps just past every kink of the right-hand side (the traction table's saturations, the slip
     /// ratio's `max`, `N = 0`, the dead zone's edges; [`crate::integrate::events`]), so that no
     /// step straddles one. Not yet in [`SOLVER_OPTIONS`] (no command-line flag or Python
     /// keyword; it needs a boolean option kind there), and serialized only when on, so that
@@ -347,12 +347,13 @@ impl SolverSettings {
         if let Some(h) = self.h0 {
             pos("h0", h)?;
         }
-        if self.events && self.method != Method::Rk45 {
+        if self.events && !matches!(self.method, Method::Rk45 | Method::Rodas) {
             return Err(invalid(
                 "solver.events",
                 self.events,
                 format!(
-                    "kink events are supported by the method rk45 only, not `{}`",
+                    "kink events are supported by the adaptive methods rk45 and rodas only, not \
+                     `{}`",
                     self.method
                 ),
             ));
@@ -540,6 +541,9 @@ mod tests {
                 "{method}: {e}"
             );
         }
+        let rodas: SolverSettings = toml::from_str("events = true\nmethod = \"rodas\"").unwrap();
+        rodas.validate().unwrap();
+        assert!(rodas.dopri5_config().events);
         let e = toml::from_str::<SolverSettings>("events = 1").unwrap_err();
         assert!(e.to_string().contains("events"), "{e}");
     }

@@ -3,8 +3,8 @@
 //! A system with kinks (a saturation, a `max`, a dead zone, a contact that opens) describes them
 //! by *switching functions* ([`OdeSystem::switches`]): continuous functions `g_i(t, y)` whose sign
 //! tells the branch, so that a sign change of a component between two states marks a kink
-//! between them. An integrator that supports events ([`super::Dopri5`]; the fixed-step methods
-//! not yet) compares the signs at both ends of every trial step and, where a component changed
+//! between them. An integrator that supports events ([`super::Dopri5`] and [`super::Rodas`];
+//! the fixed-step methods not yet) compares the signs at both ends of every trial step and, where a component changed
 //! sign, locates the earliest crossing on the step's continuous extension with
 //! [`EventLocator::locate`] and ends the step just past it, so that no accepted step straddles a
 //! kink. Nothing here knows what
@@ -22,6 +22,17 @@
 //!   equation*, BIT 11 (1971) 168–174 (the Illinois method).
 
 use super::OdeSystem;
+
+/// The location tolerance of an integrator's events, a fraction of the trial step.
+pub(crate) const EVENT_TOL: f64 = 1e-9;
+
+/// A crossing located within this fraction of the trial step from either end is left inside
+/// the step (shortening the step would gain nothing).
+pub(crate) const EVENT_MIN_FRACTION: f64 = 1e-3;
+
+/// The most consecutive shortenings of one step (then the step is taken as the error test
+/// says, kink or not).
+pub(crate) const MAX_EVENT_RETAKES: u32 = 3;
 
 /// Largest number of root-finding iterations per location (the bracket shrinks at least by
 /// half every third iteration, so 1e-6 of a step takes far fewer).
@@ -74,6 +85,25 @@ impl EventLocator {
             g_mid: zeros(),
             y_probe: vec![0.0; dim],
             located: 0,
+        }
+    }
+
+    /// The locator an integration of `sys` (dimension `dim`) uses when events are `on` and the
+    /// system has switching functions: `previous` when it fits, else a new one (allocated at the
+    /// first call, or when the count changes); `None` otherwise.
+    pub fn reuse<S: OdeSystem + ?Sized>(
+        previous: Option<EventLocator>,
+        on: bool,
+        sys: &S,
+        dim: usize,
+    ) -> Option<EventLocator> {
+        let n = sys.n_switches();
+        if !on || n == 0 {
+            return None;
+        }
+        match previous {
+            Some(ev) if ev.len() == n && ev.y_probe.len() == dim => Some(ev),
+            _ => Some(EventLocator::new(n, dim)),
         }
     }
 
@@ -194,6 +224,29 @@ impl EventLocator {
             }
         }
         tb
+    }
+}
+
+/// A system with one kink, shared by the integrators' event tests: `y0' = −y0`,
+/// `y1' = max(0.5 − y0, 0)` from `(1, 0)`: a kink of `f` at `t* = ln 2`, where `y0 = 0.5`; after
+/// it `y1 = 0.5 (t − ln 2) + e^{−t} − 0.5`.
+#[cfg(test)]
+pub(crate) struct Kinked;
+
+#[cfg(test)]
+impl OdeSystem for Kinked {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        dy[0] = -y[0];
+        dy[1] = (0.5 - y[0]).max(0.0);
+    }
+    fn n_switches(&self) -> usize {
+        1
+    }
+    fn switches(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+        g[0] = y[0] - 0.5;
     }
 }
 

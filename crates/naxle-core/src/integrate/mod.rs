@@ -24,7 +24,7 @@
 //! A call to [`Integrator::integrate`] assumes that the right-hand side is smooth on `[t0, t1]`:
 //! known discontinuities (a new control input, an impact) belong at segment ends. Kinks that
 //! depend on the state (a saturation, a contact that opens) can be described by switching
-//! functions ([`OdeSystem::switches`]); with [`SolverConfig::events`], [`Dopri5`] then ends its
+//! functions ([`OdeSystem::switches`]); with [`SolverConfig::events`], [`Dopri5`] and [`Rodas`] then end their
 //! steps at them ([`events`]). Consecutive calls
 //! continue where the last one stopped, reusing the last step-size proposal and (when `t0` and `y`
 //! are exactly where the previous call left them) the FSAL derivative; after a discontinuous change
@@ -89,7 +89,7 @@ pub trait OdeSystem {
     /// The switching functions at `(t, y)` into `g` (`g.len() == n_switches()`): continuous
     /// functions whose sign tells which branch of a non-smooth `f` applies (a saturation, a
     /// `max`, a contact that opens), so that a sign change marks a kink of `f`. With events on
-    /// ([`SolverConfig::events`]) [`Dopri5`] ends its steps just past every kink ([`events`]). Must not allocate. A component that is zero, or that changes sign where
+    /// ([`SolverConfig::events`]) [`Dopri5`] and [`Rodas`] end their steps just past every kink ([`events`]). Must not allocate. A component that is zero, or that changes sign where
     /// `f` has no kink, costs only a shortened step. The default writes nothing.
     fn switches(&mut self, _t: f64, _y: &[f64], _g: &mut [f64]) {}
     /// The block structure of `∂f/∂y`, when it has one: disjoint sets of indices of `y`

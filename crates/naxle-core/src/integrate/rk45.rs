@@ -6,6 +6,7 @@
 //! and the dense output (`CONTD5`) are those of the Fortran code `DOPRI5`; see the module
 //! [`crate::integrate`] for the references. Stiffness detection of `DOPRI5` is not implemented.
 
+use super::events::{EVENT_MIN_FRACTION, EVENT_TOL, MAX_EVENT_RETAKES};
 use super::{
     check_call, first_non_finite, invalid, AcceptedStep, EventLocator, Integrator, Observer,
     OdeSystem, SolverConfig, SolverError, Stats, Tolerance,
@@ -76,17 +77,6 @@ const MAX_NON_FINITE_RETRIES: u32 = 5;
 
 /// Initial value of the PI controller's memory `facold` (as in `DOPRI5`).
 const FACOLD_INIT: f64 = 1e-4;
-
-/// Kink events: the location tolerance, a fraction of the trial step.
-const EVENT_TOL: f64 = 1e-9;
-
-/// Kink events: a crossing located within this fraction of the trial step from either end is
-/// left inside the step (shortening the step would gain nothing).
-const EVENT_MIN_FRACTION: f64 = 1e-3;
-
-/// Kink events: the most consecutive shortenings of one step (then the step is taken as the
-/// error test says, kink or not).
-const MAX_EVENT_RETAKES: u32 = 3;
 
 /// `x / sk`, with `0 / 0 = 0` (a zero tolerance on an exactly zero quantity contributes nothing).
 fn scaled(x: f64, sk: f64) -> f64 {
@@ -430,19 +420,6 @@ impl Dopri5 {
         }
     }
 
-    /// The event locator for `sys` when events are on and it has switching functions (taken out
-    /// of `self` for the call; allocated at the first call, or when the count changes).
-    fn take_events<S: OdeSystem + ?Sized>(&mut self, sys: &S) -> Option<EventLocator> {
-        let n = sys.n_switches();
-        if !self.config.events || n == 0 {
-            return None;
-        }
-        match self.events.take() {
-            Some(ev) if ev.len() == n => Some(ev),
-            _ => Some(EventLocator::new(n, self.dim)),
-        }
-    }
-
     /// Hairer's `HINIT` (order 5), with `k[0] = f(t, y)`; uses `k[1]`, `k[2]` as work space and
     /// one right-hand-side evaluation at `t + h`, `h <= min(h_max, t_end - t)`.
     fn initial_step<S: OdeSystem + ?Sized>(
@@ -524,7 +501,7 @@ impl Integrator for Dopri5 {
         // shortened to a kink (`forced`: its size was set by the event, not the controller; the
         // controller's proposal from the shortened step is kept for the next one, which
         // measured fewer rejections than restoring the longer step tried before the event).
-        let mut events = self.take_events(sys);
+        let mut events = EventLocator::reuse(self.events.take(), self.config.events, sys, self.dim);
         if let Some(ev) = events.as_mut() {
             ev.start(sys, t0, y);
         }
@@ -675,26 +652,8 @@ impl Integrator for Dopri5 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::events::Kinked;
     use super::*;
-
-    /// `y0' = −y0`, `y1' = max(0.5 − y0, 0)` from `(1, 0)`: a kink of `f` at `t* = ln 2`, where
-    /// `y0 = 0.5`; after it `y1 = 0.5 (t − ln 2) + e^{−t} − 0.5`.
-    struct Kinked;
-    impl OdeSystem for Kinked {
-        fn dim(&self) -> usize {
-            2
-        }
-        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-            dy[0] = -y[0];
-            dy[1] = (0.5 - y[0]).max(0.0);
-        }
-        fn n_switches(&self) -> usize {
-            1
-        }
-        fn switches(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-            g[0] = y[0] - 0.5;
-        }
-    }
 
     /// An integration of [`Kinked`] over `[0, 2]`: the steps `(t_old, t)`, the number of them
     /// that straddle the kink (the switching function `y0 − 0.5` of the continuous extension

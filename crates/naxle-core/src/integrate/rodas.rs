@@ -41,10 +41,11 @@
 
 use std::ops::ControlFlow;
 
+use super::events::{EVENT_MIN_FRACTION, EVENT_TOL, MAX_EVENT_RETAKES};
 use super::linear::{JacobianSource, ShiftedLu};
 use super::{
-    check_call, first_non_finite, invalid, start_derivative, AcceptedStep, Integrator, Observer,
-    OdeSystem, SolverConfig, SolverError, Stats, Tolerance,
+    check_call, first_non_finite, invalid, start_derivative, AcceptedStep, EventLocator,
+    Integrator, Observer, OdeSystem, SolverConfig, SolverError, Stats, Tolerance,
 };
 
 /// Stages of RODAS4.
@@ -184,11 +185,16 @@ pub struct Rodas {
     h: Option<f64>,
     reject: bool,
     stats: Stats,
+    /// Kink events ([`SolverConfig::events`]): the switching functions and the root finder's
+    /// work space, allocated at the first call with events on for a system that has them.
+    events: Option<EventLocator>,
+    /// Trial steps shortened to end just past a kink (each also counted as rejected).
+    event_steps: u64,
 }
 
 impl Rodas {
     /// A RODAS4 integrator for systems of dimension `dim` (1..=4096) with the tolerances, step
-    /// bounds, step budget and controller factors of `config` (its `beta` and `events` are not
+    /// bounds, step budget, controller factors and kink events of `config` (its `beta` is not
     /// used).
     ///
     /// # Errors
@@ -224,7 +230,16 @@ impl Rodas {
             h: None,
             reject: false,
             stats: Stats::default(),
+            events: None,
+            event_steps: 0,
         })
+    }
+
+    /// Trial steps shortened to end just past a kink located with events on
+    /// ([`SolverConfig::events`]); each is also counted in [`Stats::rejected_steps`] (it was
+    /// attempted and discarded), so the rejections of the error test are the difference.
+    pub fn event_steps(&self) -> u64 {
+        self.event_steps
     }
 
     /// Difference `f` for the Jacobian even where the system has its own
@@ -398,6 +413,14 @@ impl Integrator for Rodas {
             (None, None) => self.initial_step(t0, t1, y),
         }
         .min(h_max);
+        // Kink events, as in `Dopri5`: the switching functions at the start; a step shortened
+        // to a kink is `forced` (its size set by the event, not the controller). A retake keeps
+        // the Jacobian of the step's start and refactors only the shifted matrix.
+        let mut events = EventLocator::reuse(self.events.take(), self.config.events, sys, self.dim);
+        if let Some(ev) = events.as_mut() {
+            ev.start(sys, t0, y);
+        }
+        let (mut event_retakes, mut forced) = (0u32, false);
         let mut t = t0;
         let mut retries = 0u32;
         let mut pending: Option<usize> = None;
@@ -435,7 +458,11 @@ impl Integrator for Rodas {
                 self.jac_fresh = true;
             }
             let h_unshortened = h;
-            let last = t + 1.01 * h - t1 > 0.0;
+            let last = if forced {
+                t + h >= t1
+            } else {
+                t + 1.01 * h - t1 > 0.0
+            };
             if last {
                 h = t1 - t;
             }
@@ -461,6 +488,7 @@ impl Integrator for Rodas {
                 }
                 pending = (index != usize::MAX).then_some(index);
                 self.reject = true;
+                forced = false;
                 h *= fac_min;
                 continue;
             }
@@ -468,8 +496,34 @@ impl Integrator for Rodas {
             retries = 0;
             let err = self.error_norm(y);
             let fac = (safety * err.max(1e-10).powf(-0.25)).clamp(fac_min, fac_max);
+            if let Some(ev) = events.as_mut() {
+                if ev.check(sys, t_new, &self.y_new) && event_retakes < MAX_EVENT_RETAKES {
+                    // A kink inside the step: located on the trial's continuous extension, the
+                    // step is taken again to end just past it (unless the kink lies within
+                    // `margin` of an end, or, for a failed step, beyond the controller's retry).
+                    self.fill_cont(y);
+                    let (y_new, cont) = (&self.y_new, &self.cont);
+                    let t_star = ev.locate(sys, t, t_new, EVENT_TOL * h, |s, out| {
+                        AcceptedStep::new(t, t_new, y_new, cont).interpolate(s, out)
+                    });
+                    let margin = EVENT_MIN_FRACTION * h;
+                    let h_retry = if err <= 1.0 { h } else { h * fac.min(1.0) };
+                    if t_star > t + margin && t_star < t_new - margin && t_star - t < h_retry {
+                        event_retakes += 1;
+                        self.event_steps += 1;
+                        self.stats.rejected_steps += 1;
+                        forced = true;
+                        h = t_star - t;
+                        continue;
+                    }
+                }
+            }
             if err <= 1.0 {
                 self.stats.accepted_steps += 1;
+                if let Some(ev) = events.as_mut() {
+                    ev.accept();
+                }
+                (event_retakes, forced) = (0, false);
                 self.fill_cont(y);
                 y.copy_from_slice(&self.y_new);
                 std::mem::swap(&mut self.f0, &mut self.f_new);
@@ -495,9 +549,11 @@ impl Integrator for Rodas {
             } else {
                 self.stats.rejected_steps += 1;
                 self.reject = true;
+                forced = false;
                 h *= fac.min(1.0);
             }
         };
+        self.events = events;
         self.h = Some(h);
         self.y_last.copy_from_slice(y);
         self.t_last = t;
@@ -713,5 +769,60 @@ mod tests {
             .integrate(&mut Prothero(-1.0), 0.0, 1.0, &mut y, &mut ())
             .unwrap_err();
         assert!(matches!(e, SolverError::NonFinite { index: 0, .. }), "{e}");
+    }
+
+    /// Kink events: with them no accepted step straddles the kink of [`Kinked`] (its switching
+    /// function on a step's continuous extension keeps its sign between `t_old + m` and `t − m`,
+    /// `m = EVENT_MIN_FRACTION h`) and a step ends at the kink; without them one step straddles
+    /// it.
+    #[test]
+    fn events_end_a_step_just_past_the_kink() {
+        use super::super::events::Kinked;
+        let run = |events| {
+            let config = SolverConfig {
+                rtol: 1e-6,
+                atol: Tolerance::Scalar(1e-9),
+                events,
+                ..SolverConfig::default()
+            };
+            let mut solver = Rodas::new(2, config).unwrap();
+            let mut y = [1.0, 0.0];
+            let (mut straddling, mut ends) = (0, Vec::new());
+            let mut obs = |s: &AcceptedStep<'_>| {
+                let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+                let m = EVENT_MIN_FRACTION * s.h();
+                s.interpolate(s.t_old() + m, &mut a);
+                s.interpolate(s.t() - m, &mut b);
+                if (a[0] - 0.5).signum() != (b[0] - 0.5).signum() {
+                    straddling += 1;
+                }
+                ends.push(s.t());
+                ControlFlow::Continue(())
+            };
+            solver
+                .integrate(&mut Kinked, 0.0, 2.0, &mut y, &mut obs)
+                .unwrap();
+            (straddling, ends, y, solver.event_steps())
+        };
+        let t_star = 2f64.ln();
+        let exact = 0.5 * (2.0 - t_star) + (-2f64).exp() - 0.5;
+        let (straddling, _, y_off, steps) = run(false);
+        assert_eq!(
+            (straddling, steps),
+            (1, 0),
+            "without events one step straddles"
+        );
+        let (straddling, ends, y_on, steps) = run(true);
+        assert_eq!(straddling, 0, "{ends:?}");
+        assert!((1..=3).contains(&steps), "{steps} event steps");
+        assert!(
+            ends.iter().any(|t| (t - t_star).abs() < 1e-6),
+            "no step ends at the kink {t_star}: {ends:?}"
+        );
+        // Both meet the tolerance (RODAS's error estimate already caught the kink's error).
+        for (y, what) in [(y_off, "without"), (y_on, "with")] {
+            let e = (y[1] - exact).abs();
+            assert!(e < 1e-6, "error {what} events: {e:e}");
+        }
     }
 }
