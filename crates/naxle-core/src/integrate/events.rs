@@ -233,6 +233,19 @@ impl EventLocator {
 #[cfg(test)]
 pub(crate) struct Kinked;
 
+/// Whether the accepted step `s` of [`Kinked`] straddles its kink: the switching function
+/// `y0 − 0.5` of the step's continuous extension changes sign between `t_old + m` and `t − m`,
+/// `m = EVENT_MIN_FRACTION h` (with events, the steps end within `m` of the kink of the
+/// numerical solution, located on a trial step's extension).
+#[cfg(test)]
+pub(crate) fn straddles_kink(s: &super::AcceptedStep<'_>) -> bool {
+    let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+    let m = EVENT_MIN_FRACTION * s.h();
+    s.interpolate(s.t_old() + m, &mut a);
+    s.interpolate(s.t() - m, &mut b);
+    (a[0] - 0.5).signum() != (b[0] - 0.5).signum()
+}
+
 #[cfg(test)]
 impl OdeSystem for Kinked {
     fn dim(&self) -> usize {

@@ -652,7 +652,7 @@ impl Integrator for Dopri5 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::events::Kinked;
+    use super::super::events::{straddles_kink, Kinked};
     use super::*;
 
     /// An integration of [`Kinked`] over `[0, 2]`: the steps `(t_old, t)`, the number of them
@@ -673,13 +673,7 @@ mod tests {
         let mut straddling = 0;
         let mut obs = |s: &AcceptedStep<'_>| {
             steps.push((s.t_old(), s.t()));
-            let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
-            let m = EVENT_MIN_FRACTION * s.h();
-            s.interpolate(s.t_old() + m, &mut a);
-            s.interpolate(s.t() - m, &mut b);
-            if (a[0] - 0.5).signum() != (b[0] - 0.5).signum() {
-                straddling += 1;
-            }
+            straddling += usize::from(straddles_kink(s));
             ControlFlow::Continue(())
         };
         solver

@@ -777,7 +777,7 @@ mod tests {
     /// it.
     #[test]
     fn events_end_a_step_just_past_the_kink() {
-        use super::super::events::Kinked;
+        use super::super::events::{straddles_kink, Kinked};
         let run = |events| {
             let config = SolverConfig {
                 rtol: 1e-6,
@@ -789,13 +789,7 @@ mod tests {
             let mut y = [1.0, 0.0];
             let (mut straddling, mut ends) = (0, Vec::new());
             let mut obs = |s: &AcceptedStep<'_>| {
-                let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
-                let m = EVENT_MIN_FRACTION * s.h();
-                s.interpolate(s.t_old() + m, &mut a);
-                s.interpolate(s.t() - m, &mut b);
-                if (a[0] - 0.5).signum() != (b[0] - 0.5).signum() {
-                    straddling += 1;
-                }
+                straddling += usize::from(straddles_kink(s));
                 ends.push(s.t());
                 ControlFlow::Continue(())
             };
