@@ -68,6 +68,11 @@ fn advertised(ws: &mut Socket, wanted: &[&str], deadline: Instant) -> Vec<(u64, 
             }
         }
     }
+    // The exact record is the file's, not the viewer's.
+    assert!(
+        !topics.iter().any(|t| t == naxle_mcap::TRAJECTORY_TOPIC),
+        "{topics:?}"
+    );
     found
         .into_iter()
         .zip(wanted)

@@ -49,14 +49,15 @@ mod server {
     pub(crate) struct LiveServer {
         _context: Arc<Context>,
         server: Option<WebSocketServerHandle>,
-        channels: Vec<Arc<RawChannel>>,
+        channels: Vec<Option<Arc<RawChannel>>>,
     }
 
     impl LiveServer {
-        /// Binds the server and declares `channels` (topic, schema name, descriptor).
+        /// Binds the server and declares `channels` (topic, schema name, descriptor; `None`: a
+        /// recording channel the view does not serve, logged to nowhere).
         pub fn start(
             options: &LiveOptions,
-            channels: &[(&str, String, Vec<u8>)],
+            channels: &[Option<(&str, String, Vec<u8>)>],
         ) -> Result<LiveServer, McapError> {
             options.check()?;
             let context = Context::new();
@@ -79,13 +80,17 @@ mod server {
                     .map_err(bind)?;
             let channels = channels
                 .iter()
-                .map(|(topic, name, data)| {
-                    context
-                        .channel_builder(*topic)
-                        .message_encoding("protobuf")
-                        .schema(Schema::new(name.clone(), "protobuf", data.clone()))
-                        .build_raw()
-                        .map_err(bind)
+                .map(|c| {
+                    c.as_ref()
+                        .map(|(topic, name, data)| {
+                            context
+                                .channel_builder(*topic)
+                                .message_encoding("protobuf")
+                                .schema(Schema::new(name.clone(), "protobuf", data.clone()))
+                                .build_raw()
+                                .map_err(bind)
+                        })
+                        .transpose()
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             Ok(LiveServer {
@@ -102,7 +107,7 @@ mod server {
 
         /// Sends a message of channel `k` to every subscribed client.
         pub fn log(&self, k: usize, ns: u64, data: &[u8]) {
-            if let Some(c) = self.channels.get(k) {
+            if let Some(Some(c)) = self.channels.get(k) {
                 c.log_with_meta(data, PartialMetadata { log_time: Some(ns) });
             }
         }
@@ -125,7 +130,7 @@ pub(crate) struct LiveServer;
 impl LiveServer {
     pub fn start(
         _options: &LiveOptions,
-        _channels: &[(&str, String, Vec<u8>)],
+        _channels: &[Option<(&str, String, Vec<u8>)>],
     ) -> Result<LiveServer, crate::McapError> {
         Err(crate::McapError::Invalid(
             "this build of naxle-mcap has no live view (the `live` feature)".into(),

@@ -569,12 +569,13 @@ impl McapRecorder {
             }
             writer = Some(w);
         }
+        // The live view serves what a viewer draws: not the exact record.
         for (k, topic) in CHANNEL_TOPICS.iter().enumerate() {
             let (name, data) = channel_schema(k);
-            declared.push((*topic, name, data));
+            declared.push((k != Ch::Trajectory as usize).then_some((*topic, name, data)));
         }
         for (topic, name, data) in &extra {
-            declared.push((topic.as_str(), name.clone(), data.clone()));
+            declared.push(Some((topic.as_str(), name.clone(), data.clone())));
         }
         let live = match &options.live {
             Some(l) => Some(LiveServer::start(l, &declared)?),
@@ -983,15 +984,6 @@ impl Output {
         }
     }
 
-    /// Writes one message of channel `ch` to the file only (the exact record, which a viewer
-    /// does not draw).
-    fn put_file(&mut self, ch: Ch, ns: u64, data: &[u8]) -> Result<(), McapError> {
-        let live = self.live.take();
-        let result = self.put(ch, ns, data);
-        self.live = live;
-        result
-    }
-
     fn put_scene(&mut self, ch: Ch, ns: u64, update: &SceneUpdate) -> Result<(), McapError> {
         let data = prost::Message::encode_to_vec(update);
         self.put(ch, ns, &data)
@@ -1083,7 +1075,7 @@ impl Sink {
             .chain([r.input_work, r.dissipated]);
         if self.blocks.push(ns, r.t, row) {
             let (at, block) = self.blocks.take();
-            self.out.put_file(Ch::Trajectory, at, block)?;
+            self.out.put(Ch::Trajectory, at, block)?;
         }
         let viewed = ns >= self.next_viewer_ns;
         if viewed {
@@ -1147,7 +1139,7 @@ impl Sink {
         // The exact record's last block: the samples since the last full one.
         if !self.blocks.is_empty() {
             let (at, block) = self.blocks.take();
-            self.out.put_file(Ch::Trajectory, at, block)?;
+            self.out.put(Ch::Trajectory, at, block)?;
         }
         // The trail reaches the last sample.
         if let Some((point, ns)) = self.last_point {
