@@ -126,7 +126,7 @@ def test_same_exit_codes_output_and_files(tmp_path: Path) -> None:
     for args, b, s in zip(COMMANDS, results["binary"], results["script"]):
         assert s == b, f"`naxle {' '.join(args)}`: script {s!r} != binary {b!r}"
     written = files(dirs["binary"])
-    assert {"csv/naxle_state.csv", "sweep.csv"} <= set(written)
+    assert {"csv/naxle_trajectory.csv", "sweep.csv"} <= set(written)
     assert any(k.startswith("figures/") and k.endswith(".png") for k in written), sorted(written)
     script_written = files(dirs["script"])
     assert sorted(script_written) == sorted(written)
