@@ -70,10 +70,6 @@ fn codec(col: &[f64], kind: &str) -> Vec<u64> {
                 _ => bits[i] ^ (2.0 * col[i - 1] - col[i - 2]).to_bits(),
             })
             .collect(),
-        "best" => {
-            // Per column: the smallest of delta and delta2 (chosen per block by the encoder).
-            unreachable!()
-        }
         _ => unreachable!(),
     }
 }
@@ -113,7 +109,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ));
     println!("{case}: {n} samples, blocks of {block}");
     for level in [1, 3] {
-        for kind in ["delta", "delta2", "delta3", "min"] {
+        for kind in ["raw", "xor", "delta", "delta2", "delta3", "fxor2", "min"] {
             let mut line = format!("zstd {level} {kind:>6}:");
             let mut total = 0.0;
             for (name, cols) in &groups {

@@ -247,6 +247,12 @@ pub(crate) fn decode_block(mut msg: &[u8]) -> Result<Block, String> {
 /// (the kinetic and potential energies are functions of the state, recomputed on reading).
 pub(crate) const ENERGY_COLUMNS: [&str; 2] = ["input_work", "dissipated"];
 
+/// The number of a block's columns for a robot of sizes `nq`, `nv` and `w` wheels (the length
+/// of [`trajectory_columns`]).
+pub(crate) fn column_count(nq: usize, nv: usize, w: usize) -> usize {
+    1 + nq + nv + w + ENERGY_COLUMNS.len()
+}
+
 /// The names of a block's columns for `model` (the metadata's `trajectory_columns`): `t`,
 /// `q.<name>` and `v.<name>` (the model's `q_names`, `v_names`), `tau.<j>` per wheel, then
 /// [`ENERGY_COLUMNS`].

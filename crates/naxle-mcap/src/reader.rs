@@ -315,8 +315,8 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         .channels
         .values()
         .any(|c| c.topic == crate::TRAJECTORY_TOPIC);
-    let columns = 1 + nq + nv + w + crate::blocks::ENERGY_COLUMNS.len();
-    let mut blocks = BlockColumns::new(columns);
+    let columns = crate::blocks::column_count(nq, nv, w);
+    let mut blocks: Vec<crate::blocks::Block> = Vec::new();
     let traj = &mut rec.trajectory;
     let mut balance_residual = Vec::new();
     let mut wheel_messages = 0usize;
@@ -337,7 +337,13 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         match topic {
             crate::TRAJECTORY_TOPIC => {
                 let block = crate::blocks::decode_block(m.data).map_err(bad)?;
-                blocks.add(block).map_err(bad)?;
+                if block.columns != columns {
+                    return Err(bad(format!(
+                        "the block has {} columns; the metadata's sizes give {columns}",
+                        block.columns
+                    )));
+                }
+                blocks.push(block);
             }
             // The viewer's copies of samples of the exact record.
             "/naxle/state" | "/naxle/energy" | "/naxle/wheels" if exact => {}
@@ -408,7 +414,7 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
         Ok(())
     })?;
     if exact {
-        let samples: usize = blocks.blocks.iter().map(|b| b.samples).sum();
+        let samples: usize = blocks.iter().map(|b| b.samples).sum();
         if let Some(declared) = rec.metadata["samples"].as_u64() {
             if declared != samples as u64 {
                 return Err(format(format!(
@@ -417,14 +423,8 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
                 )));
             }
         }
-        let (nq, nv, w) = (traj.nq, traj.nv, traj.n_wheels);
-        *traj = Trajectory {
-            nq,
-            nv,
-            n_wheels: w,
-            ..Default::default()
-        };
-        blocks.fill(traj);
+        // (The per-sample topics were skipped: `traj` is still empty.)
+        fill_from_blocks(&blocks, traj);
         let initial = rec.metadata["initial_energy"].as_f64();
         if let Err(why) = derive_outputs(&mut rec) {
             rec.warnings.push(format!(
@@ -478,55 +478,29 @@ pub fn read_recording(path: impl AsRef<Path>) -> Result<Recording, McapError> {
     Ok(rec)
 }
 
-/// The exact record's columns, gathered block by block (column-major per block).
-struct BlockColumns {
-    columns: usize,
-    /// Per block: its samples and its values (column-major).
-    blocks: Vec<crate::blocks::Block>,
-}
-
-impl BlockColumns {
-    fn new(columns: usize) -> BlockColumns {
-        BlockColumns {
-            columns,
-            blocks: Vec::new(),
+/// Appends the samples of the exact record's `blocks` (each column-major, with the columns of
+/// `crate::blocks::column_count`) to `traj`; its per-wheel outputs and kinetic and potential
+/// energies are NaN ([`derive_outputs`] recomputes them).
+fn fill_from_blocks(blocks: &[crate::blocks::Block], traj: &mut Trajectory) {
+    let (nq, nv, w) = (traj.nq, traj.nv, traj.n_wheels);
+    for b in blocks {
+        let col = |c: usize| &b.values[c * b.samples..(c + 1) * b.samples];
+        let energy = 1 + nq + nv + w;
+        traj.t.extend_from_slice(col(0));
+        for i in 0..b.samples {
+            traj.q.extend((0..nq).map(|c| col(1 + c)[i]));
+            traj.v.extend((0..nv).map(|c| col(1 + nq + c)[i]));
+            traj.tau.extend((0..w).map(|c| col(1 + nq + nv + c)[i]));
         }
+        traj.input_work.extend_from_slice(col(energy));
+        traj.dissipated.extend_from_slice(col(energy + 1));
     }
-
-    fn add(&mut self, block: crate::blocks::Block) -> Result<(), String> {
-        if block.columns != self.columns {
-            return Err(format!(
-                "the block has {} columns; the metadata's sizes give {}",
-                block.columns, self.columns
-            ));
-        }
-        self.blocks.push(block);
-        Ok(())
-    }
-
-    /// Moves the samples into `traj` (its per-wheel outputs and kinetic and potential energies
-    /// NaN: [`derive_outputs`] recomputes them).
-    fn fill(self, traj: &mut Trajectory) {
-        let (nq, nv, w) = (traj.nq, traj.nv, traj.n_wheels);
-        for b in &self.blocks {
-            let col = |c: usize| &b.values[c * b.samples..(c + 1) * b.samples];
-            let energy = 1 + nq + nv + w;
-            traj.t.extend_from_slice(col(0));
-            for i in 0..b.samples {
-                traj.q.extend((0..nq).map(|c| col(1 + c)[i]));
-                traj.v.extend((0..nv).map(|c| col(1 + nq + c)[i]));
-                traj.tau.extend((0..w).map(|c| col(1 + nq + nv + c)[i]));
-            }
-            traj.input_work.extend_from_slice(col(energy));
-            traj.dissipated.extend_from_slice(col(energy + 1));
-        }
-        let n = traj.t.len();
-        traj.kinetic = vec![f64::NAN; n];
-        traj.potential = vec![f64::NAN; n];
-        for column in traj.wheels.columns_mut() {
-            column.clear();
-            column.resize(n * w, f64::NAN);
-        }
+    let n = traj.t.len();
+    traj.kinetic = vec![f64::NAN; n];
+    traj.potential = vec![f64::NAN; n];
+    for column in traj.wheels.columns_mut() {
+        column.clear();
+        column.resize(n * w, f64::NAN);
     }
 }
 

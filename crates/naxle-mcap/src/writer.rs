@@ -20,7 +20,7 @@ use naxle_core::{
 };
 use serde_json::{json, Value};
 
-use crate::blocks::{trajectory_columns, BlockWriter, TRAJECTORY_TOPIC};
+use crate::blocks::{column_count, trajectory_columns, BlockWriter, TRAJECTORY_TOPIC};
 use crate::figures::Figures;
 use crate::info::RunInfo;
 use crate::live::{LiveOptions, LiveServer};
@@ -602,7 +602,7 @@ impl McapRecorder {
             geometry,
             forces: options.forces,
             force_scale: messages::force_scale(weight),
-            blocks: BlockWriter::new(trajectory_columns(model).len()),
+            blocks: BlockWriter::new(column_count(model.nq, model.nv, model.n_wheels)),
             view_period_ns: options.view_period_ns(),
             next_viewer_ns: 0,
             next_scene_ns: 0,
@@ -933,7 +933,7 @@ fn channel_schema(k: usize) -> (String, Vec<u8>) {
         1 => proto::schema(proto::wheels()),
         2 => proto::schema(proto::energy()),
         3 => fox(FrameTransforms::get_schema()),
-        8 => proto::schema(proto::trajectory_block()),
+        k if k == Ch::Trajectory as usize => proto::schema(proto::trajectory_block()),
         _ => fox(SceneUpdate::get_schema()),
     }
 }

@@ -345,16 +345,8 @@ fn a_protobuf_recording_without_the_exact_record_still_reads() {
     assert_eq!(rec.count("/naxle/state"), 21);
     assert!(rec.warnings.is_empty());
     let (_, sc) = scenario(0.1);
-    let mut trajectory = Trajectory::new(&sc.model);
-    run(
-        &sc.model,
-        &sc.world,
-        sc.torque_input(),
-        &sc.options,
-        &mut trajectory,
-    )
-    .unwrap();
-    assert_eq!(rec.trajectory, trajectory);
+    let run = naxle_core::simulate(&sc.model, &sc.world, sc.torque_input(), &sc.options);
+    assert_eq!(rec.trajectory, run.unwrap().trajectory);
 }
 
 /// The exact record holds every sample bit for bit whatever the viewer rate, across blocks;

@@ -233,6 +233,17 @@ impl EventLocator {
 #[cfg(test)]
 pub(crate) struct Kinked;
 
+/// The tolerances of the integrators' event tests on [`Kinked`], with `events` on or off.
+#[cfg(test)]
+pub(crate) fn kinked_config(events: bool) -> super::SolverConfig {
+    super::SolverConfig {
+        rtol: 1e-6,
+        atol: super::Tolerance::Scalar(1e-9),
+        events,
+        ..super::SolverConfig::default()
+    }
+}
+
 /// Whether the accepted step `s` of [`Kinked`] straddles its kink: the switching function
 /// `y0 − 0.5` of the step's continuous extension changes sign between `t_old + m` and `t − m`,
 /// `m = EVENT_MIN_FRACTION h` (with events, the steps end within `m` of the kink of the

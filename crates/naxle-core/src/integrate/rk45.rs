@@ -652,7 +652,7 @@ impl Integrator for Dopri5 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::events::{straddles_kink, Kinked};
+    use super::super::events::{kinked_config, straddles_kink, Kinked};
     use super::*;
 
     /// An integration of [`Kinked`] over `[0, 2]`: the steps `(t_old, t)`, the number of them
@@ -661,13 +661,7 @@ mod tests {
     /// within `m` of the kink of the numerical solution, located on a trial step's extension),
     /// the result and the integrator.
     fn kinked(events: bool) -> (Vec<(f64, f64)>, usize, [f64; 2], Dopri5) {
-        let config = SolverConfig {
-            rtol: 1e-6,
-            atol: Tolerance::Scalar(1e-9),
-            events,
-            ..SolverConfig::default()
-        };
-        let mut solver = Dopri5::new(2, config).unwrap();
+        let mut solver = Dopri5::new(2, kinked_config(events)).unwrap();
         let mut y = [1.0, 0.0];
         let mut steps = Vec::new();
         let mut straddling = 0;

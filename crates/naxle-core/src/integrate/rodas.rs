@@ -777,15 +777,9 @@ mod tests {
     /// it.
     #[test]
     fn events_end_a_step_just_past_the_kink() {
-        use super::super::events::{straddles_kink, Kinked};
+        use super::super::events::{kinked_config, straddles_kink, Kinked};
         let run = |events| {
-            let config = SolverConfig {
-                rtol: 1e-6,
-                atol: Tolerance::Scalar(1e-9),
-                events,
-                ..SolverConfig::default()
-            };
-            let mut solver = Rodas::new(2, config).unwrap();
+            let mut solver = Rodas::new(2, kinked_config(events)).unwrap();
             let mut y = [1.0, 0.0];
             let (mut straddling, mut ends) = (0, Vec::new());
             let mut obs = |s: &AcceptedStep<'_>| {
